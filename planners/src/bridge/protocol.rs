@@ -1,0 +1,63 @@
+//! The line-delimited JSON protocol between a [`super::pool::WorkerPool`] and its
+//! worker processes: one [`WorkerInit`], then [`WorkerRequest`]s answered in order.
+
+use ambient_scenes::maze::MazeSpec;
+use serde::{Deserialize, Serialize};
+
+use super::gcs::GcsConfig;
+use super::ompl::OmplConfig;
+
+/// The first line a worker reads: which backend to set up, on which scene.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(tag = "backend", rename_all = "snake_case")]
+pub enum WorkerInit {
+    /// OMPL on the maze, validity checked with the padding grown by
+    /// `config.resolution / 2` so that discrete motion checks are exact.
+    Ompl {
+        scene: Box<MazeSpec>,
+        config: OmplConfig,
+    },
+    /// Drake GCS through the maze's free boxes.
+    Gcs {
+        scene: Box<MazeSpec>,
+        config: GcsConfig,
+    },
+}
+
+/// One query.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorkerRequest {
+    pub id: u64,
+    pub start: Vec<f64>,
+    pub goal: Vec<f64>,
+    /// OMPL seed for this query (ignored by GCS, which is deterministic).
+    pub seed: u32,
+    /// Waypoints GCS samples (ignored by OMPL, which returns its raw path).
+    pub horizon: usize,
+}
+
+/// A worker's answer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum WorkerResponse {
+    Ready {
+        backend: String,
+    },
+    Solved {
+        id: u64,
+        /// OMPL: the raw path. GCS: `horizon` waypoints at `times`.
+        path: Vec<Vec<f64>>,
+        times: Vec<f64>,
+        /// GCS: dense samples for re-checking; empty for OMPL.
+        dense: Vec<Vec<f64>>,
+        solve_time_s: f64,
+        checks: u64,
+    },
+    Failed {
+        id: u64,
+        reason: String,
+    },
+    Fatal {
+        reason: String,
+    },
+}

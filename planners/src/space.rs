@@ -1,0 +1,80 @@
+//! The state space: a box in R^D with the Euclidean metric.
+
+use rand::Rng;
+
+use crate::validity::{MotionValidator, StateValidityChecker};
+
+/// A box-bounded real vector space, `lower <= q <= upper` per coordinate (metres for
+/// the maze, radians for an arm).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoxSpace<const D: usize> {
+    pub lower: [f64; D],
+    pub upper: [f64; D],
+}
+
+impl<const D: usize> BoxSpace<D> {
+    pub fn new(lower: [f64; D], upper: [f64; D]) -> Self {
+        Self { lower, upper }
+    }
+
+    /// Euclidean distance between two states.
+    #[inline]
+    pub fn distance(&self, a: &[f64; D], b: &[f64; D]) -> f64 {
+        distance(a, b)
+    }
+
+    /// The state a fraction `t` of the way from `a` to `b`.
+    #[inline]
+    pub fn interpolate(&self, a: &[f64; D], b: &[f64; D], t: f64) -> [f64; D] {
+        std::array::from_fn(|i| a[i] + t * (b[i] - a[i]))
+    }
+
+    /// A uniformly random state in the box.
+    #[inline]
+    pub fn sample_uniform(&self, rng: &mut impl Rng) -> [f64; D] {
+        std::array::from_fn(|i| rng.gen_range(self.lower[i]..=self.upper[i]))
+    }
+
+    /// True when `q` lies in the closed box.
+    pub fn contains(&self, q: &[f64; D]) -> bool {
+        (0..D).all(|i| q[i] >= self.lower[i] && q[i] <= self.upper[i])
+    }
+
+    /// Length of the box's diagonal, OMPL's "maximum extent".
+    pub fn max_extent(&self) -> f64 {
+        distance(&self.lower, &self.upper)
+    }
+}
+
+/// Euclidean distance in R^D.
+#[inline]
+pub fn distance<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..D {
+        let d = a[i] - b[i];
+        s += d * d;
+    }
+    s.sqrt()
+}
+
+/// Everything a planner needs to know about the problem's geometry: the space, which
+/// states are valid, and which straight motions are valid.
+pub struct SpaceInformation<'a, const D: usize> {
+    pub space: BoxSpace<D>,
+    pub validity: &'a (dyn StateValidityChecker<D> + Sync),
+    pub motion: &'a (dyn MotionValidator<D> + Sync),
+}
+
+impl<'a, const D: usize> SpaceInformation<'a, D> {
+    pub fn new(
+        space: BoxSpace<D>,
+        validity: &'a (dyn StateValidityChecker<D> + Sync),
+        motion: &'a (dyn MotionValidator<D> + Sync),
+    ) -> Self {
+        Self {
+            space,
+            validity,
+            motion,
+        }
+    }
+}

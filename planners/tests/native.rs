@@ -1,0 +1,167 @@
+//! Native RRT and RRTConnect: valid, exact-endpoint paths on the maze and in higher
+//! dimensions, reproducible by seed; time parameterisation respects the limits.
+
+use ambient_planners::prelude::*;
+use ambient_planners::time_param::time_parameterize;
+use ambient_scenes::{Maze, MazeConfig, QuerySampler, SamplerConfig};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+fn maze_si(maze: &Maze) -> (MazeValidity<'_>, BoxSpace<2>) {
+    let b = maze.bounds();
+    (MazeValidity::new(maze), BoxSpace::new(b.lower, b.upper))
+}
+
+fn check_planner(planner: &dyn Planner<2>) {
+    for seed in 0..3 {
+        let maze = Maze::generate(&MazeConfig {
+            seed,
+            ..MazeConfig::default()
+        })
+        .unwrap();
+        let (checker, space) = maze_si(&maze);
+        let si = SpaceInformation::new(space, &checker, &checker);
+        let sampler = QuerySampler::new(&maze, SamplerConfig::default());
+        for i in 0..100 {
+            let q = sampler.query(seed, i);
+            let mut rng = ChaCha8Rng::seed_from_u64(i);
+            let path = planner
+                .solve(&si, q.start, q.goal, &Termination::default(), &mut rng)
+                .unwrap_or_else(|e| panic!("{} query {i}: {e}", planner.name()));
+            assert_eq!(path.states[0], q.start);
+            assert_eq!(*path.states.last().unwrap(), q.goal);
+            for w in path.states.windows(2) {
+                assert!(maze.segment_is_free(w[0], w[1]), "{:?}", w);
+            }
+            let mut rng = ChaCha8Rng::seed_from_u64(i);
+            let again = planner
+                .solve(&si, q.start, q.goal, &Termination::default(), &mut rng)
+                .unwrap();
+            assert_eq!(path, again, "same seed, same path");
+        }
+    }
+}
+
+#[test]
+fn rrt_paths_are_valid_exact_and_seeded() {
+    check_planner(&Rrt::new(RrtConfig {
+        range: 0.3,
+        goal_bias: 0.05,
+    }));
+}
+
+#[test]
+fn rrt_connect_paths_are_valid_exact_and_seeded() {
+    check_planner(&RrtConnect::new(RrtConnectConfig { range: 0.3 }));
+}
+
+#[test]
+fn invalid_endpoints_and_iteration_limits_are_clear_errors() {
+    let maze = Maze::default_maze();
+    let (checker, space) = maze_si(&maze);
+    let si = SpaceInformation::new(space, &checker, &checker);
+    let rrt = Rrt::new(RrtConfig::default());
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let t = Termination::default();
+    let e = rrt.solve(&si, [0.0, 0.0], [0.5, 0.5], &t, &mut rng).unwrap_err();
+    assert!(matches!(e, PlanError::InvalidStart(_)));
+    let e = rrt.solve(&si, [0.5, 0.5], [9.0, 0.5], &t, &mut rng).unwrap_err();
+    assert!(matches!(e, PlanError::InvalidGoal(_)));
+    let tight = Termination {
+        max_iterations: 3,
+        time_limit_s: 10.0,
+    };
+    let e = rrt
+        .solve(&si, [0.5, 0.5], [4.5, 4.5], &tight, &mut rng)
+        .unwrap_err();
+    assert!(matches!(e, PlanError::Timeout { iterations: 3, .. }), "{e}");
+}
+
+/// A 7-D box world with a slab obstacle that leaves a window: the planners are generic
+/// over dimension, as the 7-DoF arm will need.
+struct Slab7;
+impl StateValidityChecker<7> for Slab7 {
+    fn is_valid(&self, q: &[f64; 7]) -> bool {
+        // Obstacle: 0.4 < q0 < 0.6 unless every other coordinate is in the window.
+        !(q[0] > 0.4 && q[0] < 0.6 && q[1..].iter().any(|&x| !(0.3..=0.7).contains(&x)))
+    }
+}
+
+#[test]
+fn planners_work_in_seven_dimensions() {
+    let checker = Slab7;
+    let motion = DiscreteMotionValidator {
+        checker: &checker,
+        resolution: 0.005,
+    };
+    let si = SpaceInformation::new(BoxSpace::new([0.0; 7], [1.0; 7]), &checker, &motion);
+    let start = [0.1, 0.1, 0.9, 0.1, 0.9, 0.1, 0.9];
+    let goal = [0.9, 0.9, 0.1, 0.9, 0.1, 0.9, 0.1];
+    let planners: [&dyn Planner<7>; 2] = [
+        &Rrt::new(RrtConfig {
+            range: 0.2,
+            goal_bias: 0.05,
+        }),
+        &RrtConnect::new(RrtConnectConfig { range: 0.2 }),
+    ];
+    for p in planners {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let path = p
+            .solve(&si, start, goal, &Termination::default(), &mut rng)
+            .unwrap();
+        assert_eq!(path.states[0], start);
+        assert_eq!(*path.states.last().unwrap(), goal);
+        for w in path.states.windows(2) {
+            // Check densely and independently of the planner's validator.
+            for k in 0..=1000 {
+                let t = k as f64 / 1000.0;
+                let q: [f64; 7] = std::array::from_fn(|i| w[0][i] + t * (w[1][i] - w[0][i]));
+                assert!(checker.is_valid(&q), "{} crossed the slab", p.name());
+            }
+        }
+    }
+}
+
+#[test]
+fn time_parameterisation_respects_per_axis_limits_and_resampling_is_uniform() {
+    let maze = Maze::default_maze();
+    let (checker, space) = maze_si(&maze);
+    let si = SpaceInformation::new(space, &checker, &checker);
+    let sampler = QuerySampler::new(&maze, SamplerConfig::default());
+    let rrt = Rrt::new(RrtConfig {
+        range: 0.3,
+        goal_bias: 0.05,
+    });
+    for i in 0..50 {
+        let q = sampler.query(5, i);
+        let mut rng = ChaCha8Rng::seed_from_u64(i);
+        let path = rrt
+            .solve(&si, q.start, q.goal, &Termination::default(), &mut rng)
+            .unwrap();
+        let timed = time_parameterize(&path.states, &[1.0, 1.0]);
+        // Duration is the sum of per-segment L∞ lengths at 1 m/s.
+        let linf: f64 = path
+            .states
+            .windows(2)
+            .map(|w| (w[1][0] - w[0][0]).abs().max((w[1][1] - w[0][1]).abs()))
+            .sum();
+        assert!((timed.duration() - linf).abs() < 1e-9);
+        let plan = timed.resample_uniform(64);
+        assert_eq!(plan.len(), 64);
+        assert_eq!(plan.waypoint(0), &q.start[..]);
+        assert_eq!(plan.waypoint(63), &q.goal[..]);
+        let dt = plan.duration() / 63.0;
+        for k in 1..64 {
+            assert!((plan.times()[k] - plan.times()[k - 1] - dt).abs() < 1e-9);
+            let (a, b) = (plan.waypoint(k - 1), plan.waypoint(k));
+            for d in 0..2 {
+                assert!((b[d] - a[d]).abs() <= dt * 1.0 + 1e-9, "axis {d} too fast");
+            }
+        }
+        // Resampled waypoints lie on the original path, which is collision-free.
+        for k in 0..64 {
+            let p = plan.waypoint(k);
+            assert!(maze.is_free([p[0], p[1]]));
+        }
+    }
+}
