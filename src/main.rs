@@ -1,1 +1,66 @@
-fn main() {}
+//! `ambient`: scenes, planners and paired datasets for Ambient diffusion motion planning.
+//!
+//! Run `ambient --help` for the commands; README.md shows the main workflows.
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+mod cmd;
+
+#[derive(Parser)]
+#[command(name = "ambient", version, about = "Ambient diffusion motion-planning benchmark")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Write a scene file.
+    #[command(subcommand)]
+    Scene(cmd::scene::SceneCommand),
+    /// Generate paired D_p / D_q datasets.
+    #[command(subcommand)]
+    Generate(cmd::generate::GenerateCommand),
+    /// Inspect datasets.
+    #[command(subcommand)]
+    Dataset(cmd::dataset::DatasetCommand),
+    /// Benchmarks recorded in docs/BENCHMARKS.md.
+    #[command(subcommand)]
+    Bench(cmd::bench::BenchCommand),
+    /// The main job on small defaults: generate, summarise and plot a maze dataset.
+    Demo(cmd::demo::DemoArgs),
+    /// Serve OMPL/GCS queries on stdin/stdout (started by the dataset generator).
+    #[command(hide = true)]
+    BridgeWorker,
+}
+
+fn main() {
+    if let Some("bridge-worker") = std::env::args().nth(1).as_deref() {
+        std::process::exit(ambient_planners::bridge::worker::serve_stdio());
+    }
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_target(false)
+        .init();
+    if let Err(e) = run(Cli::parse()) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Scene(c) => cmd::scene::run(c),
+        Command::Generate(c) => cmd::generate::run(c),
+        Command::Dataset(c) => cmd::dataset::run(c),
+        Command::Bench(c) => cmd::bench::run(c),
+        Command::Demo(a) => cmd::demo::run(a),
+        Command::BridgeWorker => unreachable!("handled before argument parsing"),
+    }
+}

@@ -38,7 +38,7 @@ impl Default for MazeConfig {
             cell_size: 1.0,
             wall_thickness: 0.1,
             padding: 0.1,
-            extra_openings: 4,
+            extra_openings: 2,
         }
     }
 }

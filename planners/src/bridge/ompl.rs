@@ -133,6 +133,7 @@ pub struct OmplSolution {
 /// ```
 pub struct OmplPlanner {
     problem: Py<PyAny>,
+    validity: ValidityFn,
     calls: Arc<AtomicU64>,
     time_limit_s: f64,
 }
@@ -166,7 +167,7 @@ impl OmplPlanner {
             let checker = Py::new(
                 py,
                 RustValidity {
-                    f,
+                    f: f.clone(),
                     dim: lower.len(),
                     calls: calls.clone(),
                 },
@@ -197,14 +198,23 @@ impl OmplPlanner {
         })?;
         Ok(Self {
             problem,
+            validity: f,
             calls,
             time_limit_s: config.time_limit_s,
         })
     }
 
-    /// Plans from `start` to `goal`; `seed` (made positive and odd-free of zero) seeds
-    /// OMPL's generator for this query alone.
+    /// Plans from `start` to `goal`; `seed` (0 is taken as 1, since OMPL reads 0 as
+    /// "random") seeds OMPL's generator for this query alone.
     pub fn solve(&self, start: &[f64], goal: &[f64], seed: u32) -> Result<OmplSolution, PlanError> {
+        // OMPL's RRT would sample an invalid goal until its time limit: refuse early,
+        // as the native planners do.
+        if !(self.validity)(start) {
+            return Err(PlanError::InvalidStart(start.to_vec()));
+        }
+        if !(self.validity)(goal) {
+            return Err(PlanError::InvalidGoal(goal.to_vec()));
+        }
         let before = self.calls.load(Ordering::Relaxed);
         let seed = seed.max(1);
         let out = Python::with_gil(|py| {

@@ -1,0 +1,193 @@
+//! `ambient bench rrt`: native RRT against OMPL's RRT on the same maze queries, with
+//! the same validity checker and range, single-threaded, in one run.
+
+use anyhow::{Context, Result};
+use clap::{Args, Subcommand};
+use rand::SeedableRng;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use ambient_planners::bridge::ompl::{
+    maze_checkers, MotionCheck, OmplConfig, OmplPlanner, OmplPlannerKind,
+};
+use ambient_planners::prelude::*;
+use ambient_scenes::{Maze, QuerySampler, SamplerConfig};
+
+#[derive(Subcommand)]
+pub enum BenchCommand {
+    /// Native vs OMPL RRT per-query time on maze queries.
+    Rrt(RrtBenchArgs),
+}
+
+#[derive(Args)]
+pub struct RrtBenchArgs {
+    /// Number of queries.
+    #[arg(long, default_value_t = 1000)]
+    queries: u64,
+    /// RRT range (m), the D_q default.
+    #[arg(long, default_value_t = 0.3)]
+    range: f64,
+    /// Resolution of the discrete motion checks (m).
+    #[arg(long, default_value_t = 0.01)]
+    resolution: f64,
+    /// Query seed.
+    #[arg(long, default_value_t = 2026)]
+    seed: u64,
+    /// Write the figures as JSON here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct Row {
+    motion_check: &'static str,
+    planner: &'static str,
+    solved: usize,
+    median_ms: f64,
+    p90_ms: f64,
+    mean_checks: f64,
+}
+
+#[derive(Serialize)]
+struct Report {
+    command: String,
+    queries: u64,
+    range_m: f64,
+    resolution_m: f64,
+    rows: Vec<Row>,
+    /// OMPL median / native median, per motion check.
+    ratios: Vec<(String, f64)>,
+}
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[((v.len() as f64 - 1.0) * p).round() as usize]
+}
+
+fn row(motion_check: &'static str, planner: &'static str, mut t: Vec<f64>, checks: f64) -> Row {
+    let n = t.len();
+    Row {
+        motion_check,
+        planner,
+        solved: n,
+        median_ms: percentile(&mut t, 0.5) * 1e3,
+        p90_ms: percentile(&mut t, 0.9) * 1e3,
+        mean_checks: checks / n.max(1) as f64,
+    }
+}
+
+struct Counting<'a, C> {
+    inner: &'a C,
+    calls: std::sync::atomic::AtomicU64,
+}
+
+impl<C: StateValidityChecker<2>> StateValidityChecker<2> for Counting<'_, C> {
+    fn is_valid(&self, q: &[f64; 2]) -> bool {
+        self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.inner.is_valid(q)
+    }
+}
+
+impl<C: MotionValidator<2>> MotionValidator<2> for Counting<'_, C> {
+    fn check_motion(&self, a: &[f64; 2], b: &[f64; 2]) -> bool {
+        self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.inner.check_motion(a, b)
+    }
+}
+
+pub fn run(c: BenchCommand) -> Result<()> {
+    let BenchCommand::Rrt(a) = c;
+    let maze = Arc::new(Maze::default_maze());
+    let sampler = QuerySampler::new(&maze, SamplerConfig::default());
+    let b = maze.bounds();
+    let rrt = Rrt::new(RrtConfig {
+        range: a.range,
+        goal_bias: 0.05,
+    });
+    let mut rows = Vec::new();
+    let mut ratios = Vec::new();
+    for (mode, name) in [(MotionCheck::Exact, "exact"), (MotionCheck::Discrete, "discrete")] {
+        let cfg = OmplConfig {
+            planner: OmplPlannerKind::Rrt,
+            range: a.range,
+            goal_bias: 0.05,
+            motion_check: mode,
+            resolution: a.resolution,
+            time_limit_s: 10.0,
+        };
+        // The same Rust checker for both planners under each motion-check mode.
+        let margin = if mode == MotionCheck::Exact { 0.0 } else { 0.5 * a.resolution };
+        let checker = MazeValidity::with_margin(&maze, margin);
+        // Count calls into the checker as OMPL's bridge counts them: state checks
+        // (inside discrete motion checks too) plus exact motion checks.
+        let counting_state = Counting { inner: &checker, calls: 0.into() };
+        let counting_motion = Counting { inner: &checker, calls: 0.into() };
+        let discrete = DiscreteMotionValidator {
+            checker: &counting_state,
+            resolution: a.resolution,
+        };
+        let motion: &(dyn MotionValidator<2> + Sync) = match mode {
+            MotionCheck::Exact => &counting_motion,
+            MotionCheck::Discrete => &discrete,
+        };
+        let si = SpaceInformation::new(BoxSpace::new(b.lower, b.upper), &counting_state, motion);
+        let (f, m) = maze_checkers(&maze, &cfg);
+        let ompl = OmplPlanner::new(&b.lower, &b.upper, f, m, &cfg)?;
+        let (mut tn, mut to) = (Vec::new(), Vec::new());
+        let mut ompl_checks = 0u64;
+        let bar = indicatif::ProgressBar::new(a.queries);
+        for i in 0..a.queries {
+            let q = sampler.query(a.seed, i);
+            // Skip queries this checker rejects (within the discrete margin of a wall).
+            if !checker.is_valid(&q.start) || !checker.is_valid(&q.goal) {
+                continue;
+            }
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(i);
+            let t0 = Instant::now();
+            let r = rrt.solve(&si, q.start, q.goal, &Termination::default(), &mut rng);
+            let dt = t0.elapsed().as_secs_f64();
+            if r.is_ok() {
+                tn.push(dt);
+            }
+            if let Ok(s) = ompl.solve(&q.start, &q.goal, i as u32 + 1) {
+                to.push(s.solve_time_s);
+                ompl_checks += s.checks;
+            }
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        let native_checks = (counting_state.calls.into_inner() + counting_motion.calls.into_inner()) as f64;
+        let rn = row(name, "native", tn, native_checks);
+        let ro = row(name, "ompl", to, ompl_checks as f64);
+        ratios.push((name.to_string(), ro.median_ms / rn.median_ms));
+        rows.push(rn);
+        rows.push(ro);
+    }
+    let report = Report {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        queries: a.queries,
+        range_m: a.range,
+        resolution_m: a.resolution,
+        rows,
+        ratios,
+    };
+    println!("| motion check | planner | solved | median ms/query | p90 ms/query | checks/query |");
+    println!("|---|---|---|---|---|---|");
+    for r in &report.rows {
+        println!(
+            "| {} | {} | {} | {:.4} | {:.4} | {:.0} |",
+            r.motion_check, r.planner, r.solved, r.median_ms, r.p90_ms, r.mean_checks
+        );
+    }
+    for (mode, ratio) in &report.ratios {
+        println!("{mode}: OMPL / native median time = {ratio:.1}x");
+    }
+    if let Some(out) = &a.out {
+        super::ensure_parent(out)?;
+        std::fs::write(out, serde_json::to_string_pretty(&report)? + "\n")
+            .with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    Ok(())
+}

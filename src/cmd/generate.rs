@@ -1,0 +1,142 @@
+//! `ambient generate maze`: the paired D_p (GCS) / D_q (RRT) maze datasets.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use std::path::PathBuf;
+
+use ambient_datasets::generate::{generate_maze_datasets, DqPlanner, MazeDatasetsConfig, Runtime};
+use ambient_planners::bridge::pool::WorkerCommand;
+
+#[derive(Subcommand)]
+pub enum GenerateCommand {
+    /// D_p = GCS trajectories (Drake), D_q = raw RRT paths, into OUT/dp and OUT/dq.
+    Maze(MazeGenArgs),
+}
+
+#[derive(Args, Clone)]
+pub struct MazeGenArgs {
+    /// Output folder; OUT/dp and OUT/dq are created (or resumed).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Scene file (default: the built-in maze, generator seed 0).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// TOML file with a full `MazeDatasetsConfig`; flags override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// D_p samples (GCS).
+    #[arg(long)]
+    pub dp: Option<usize>,
+    /// D_q samples (RRT).
+    #[arg(long)]
+    pub dq: Option<usize>,
+    /// D_q planner: ompl-rrt, native-rrt, ompl-rrt-connect, native-rrt-connect.
+    #[arg(long)]
+    pub dq_planner: Option<String>,
+    /// Seed of queries and planners.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Waypoints per plan.
+    #[arg(long)]
+    pub horizon: Option<usize>,
+    /// RRT range (m).
+    #[arg(long)]
+    pub rrt_range: Option<f64>,
+    /// Query slots per shard.
+    #[arg(long)]
+    pub shard_size: Option<usize>,
+    /// Worker processes / threads (default: all cores).
+    #[arg(long)]
+    pub workers: Option<usize>,
+}
+
+/// The config from `--config` (or defaults) with flags applied.
+pub fn resolve_config(a: &MazeGenArgs) -> Result<MazeDatasetsConfig> {
+    let mut cfg = match &a.config {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("{}: cannot read config", p.display()))?;
+            toml::from_str(&text).with_context(|| format!("{}: invalid config", p.display()))?
+        }
+        None => MazeDatasetsConfig::default(),
+    };
+    if let Some(v) = a.dp {
+        cfg.dp.count = v;
+    }
+    if let Some(v) = a.dq {
+        cfg.dq.count = v;
+    }
+    if let Some(p) = &a.dq_planner {
+        cfg.dq.planner = match DqPlanner::parse(p) {
+            Some(p) => p,
+            None => bail!(
+                "--dq-planner {p:?}: expected ompl-rrt, native-rrt, ompl-rrt-connect or native-rrt-connect"
+            ),
+        };
+    }
+    if let Some(v) = a.seed {
+        cfg.common.seed = v;
+    }
+    if let Some(v) = a.horizon {
+        cfg.common.horizon = v;
+    }
+    if let Some(v) = a.rrt_range {
+        cfg.dq.range = v;
+    }
+    if let Some(v) = a.shard_size {
+        cfg.common.shard_size = v;
+    }
+    Ok(cfg)
+}
+
+/// Worker processes are this binary's hidden `bridge-worker` command.
+pub fn runtime(workers: Option<usize>) -> Result<Runtime> {
+    let workers = workers.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(2, |n| n.get())
+    });
+    if workers == 0 {
+        bail!("--workers 0: need at least one worker");
+    }
+    // Ignore the error when a pool already exists (the demo generates twice).
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(workers)
+        .build_global();
+    Ok(Runtime {
+        worker: WorkerCommand::current_exe(&["bridge-worker"])
+            .context("cannot locate the ambient executable for worker processes")?,
+        workers,
+        progress: true,
+    })
+}
+
+pub fn generate(a: &MazeGenArgs) -> Result<()> {
+    let cfg = resolve_config(a)?;
+    let maze = super::load_scene(a.scene.as_deref())?;
+    let rt = runtime(a.workers)?;
+    let t0 = std::time::Instant::now();
+    let report = generate_maze_datasets(&a.out, &maze, &cfg, &rt)?;
+    for (m, secs, dir) in [
+        (&report.dp, report.dp_seconds, a.out.join("dp")),
+        (&report.dq, report.dq_seconds, a.out.join("dq")),
+    ] {
+        println!(
+            "{}: {} {} ({}) samples {}/{} ({} failed attempts) in {:.1} s",
+            dir.display(),
+            m.name,
+            m.generator.name,
+            m.generator.backend,
+            m.counts.succeeded,
+            m.counts.requested,
+            m.counts.failed_attempts,
+            secs
+        );
+    }
+    println!("total {:.1} s", t0.elapsed().as_secs_f64());
+    Ok(())
+}
+
+pub fn run(c: GenerateCommand) -> Result<()> {
+    match c {
+        GenerateCommand::Maze(a) => generate(&a),
+    }
+}

@@ -1,0 +1,29 @@
+//! One module per top-level command.
+
+pub mod bench;
+pub mod dataset;
+pub mod demo;
+pub mod generate;
+pub mod scene;
+
+use anyhow::{Context, Result};
+use std::path::Path;
+
+use ambient_scenes::Maze;
+
+/// The scene at `path`, or the paper's default maze.
+pub fn load_scene(path: Option<&Path>) -> Result<Maze> {
+    match path {
+        Some(p) => Ok(Maze::load(p)?),
+        None => Ok(Maze::default_maze()),
+    }
+}
+
+/// Creates the parent folder of `path`.
+pub fn ensure_parent(path: &Path) -> Result<()> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("{}: cannot create folder", parent.display()))?;
+    }
+    Ok(())
+}
