@@ -43,7 +43,7 @@ pub enum DatasetError {
     },
     #[error(transparent)]
     Scene(#[from] ambient_scenes::SceneError),
-    #[error("{0}")]
+    #[error(transparent)]
     Bridge(#[from] ambient_planners::bridge::BridgeError),
     #[error("{context}: {message}")]
     Invalid { context: String, message: String },

@@ -170,11 +170,16 @@ fn gcs_trajectories_are_collision_free_endpoint_exact_and_within_velocity_limits
                 assert!((b[d] - a[d]).abs() <= dt * (1.0 + 1e-3) + 1e-6);
             }
         }
-        let v0 = (s.plan.waypoint(1)[0] - first[0]).hypot(s.plan.waypoint(1)[1] - first[1]) / dt;
-        let vk = (s.plan.waypoint(32)[0] - s.plan.waypoint(31)[0])
-            .hypot(s.plan.waypoint(32)[1] - s.plan.waypoint(31)[1])
-            / dt;
-        assert!(v0 < 0.5 * vk.max(0.2), "starts from rest: {v0} vs {vk}");
+        // Zero velocity at both ends: over the first and last ~1 ms the mean speed is
+        // a few cm/s at most (without the end constraints GCS leaves at up to 1 m/s).
+        if i < 5 {
+            let fine = gcs.solve(q.start, q.goal, 4001).unwrap();
+            let dt = fine.plan.duration() / 4000.0;
+            let speed = |a: &[f64], b: &[f64]| (a[0] - b[0]).hypot(a[1] - b[1]) / dt;
+            let v0 = speed(fine.plan.waypoint(0), fine.plan.waypoint(1));
+            let v1 = speed(fine.plan.waypoint(3999), fine.plan.waypoint(4000));
+            assert!(v0 < 0.1 && v1 < 0.1, "query {i}: end speeds {v0}, {v1} m/s");
+        }
     }
 }
 

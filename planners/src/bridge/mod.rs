@@ -28,15 +28,15 @@ pub enum BridgeError {
 }
 
 impl From<pyo3::PyErr> for BridgeError {
+    /// Keeps the exception on one line; the traceback goes to the debug log.
     fn from(e: pyo3::PyErr) -> Self {
         use pyo3::types::PyTracebackMethods;
         pyo3::Python::with_gil(|py| {
-            let tb = e
-                .traceback(py)
-                .and_then(|t| t.format().ok())
-                .unwrap_or_default();
-            BridgeError::Python(format!("{e}\n{tb}").trim().to_string())
-        })
+            if let Some(tb) = e.traceback(py).and_then(|t| t.format().ok()) {
+                tracing::debug!("python traceback:\n{tb}");
+            }
+        });
+        BridgeError::Python(e.to_string())
     }
 }
 

@@ -1,0 +1,256 @@
+//! End-to-end tests of the `ambient` binary: paired generation through the OMPL and
+//! Drake worker processes, determinism, resumption after SIGKILL, reading shards from
+//! Python, and clear errors on bad input. Needs the venv (`cargo xtask test`).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+use ambient_datasets::manifest::Manifest;
+use ambient_datasets::shard::{sha256_hex, ShardData};
+
+const BIN: &str = env!("CARGO_BIN_EXE_ambient");
+
+/// The binary with none of the variables `cargo xtask` sets: it must find its venv
+/// and libpython by itself.
+fn ambient(args: &[&str]) -> Command {
+    let mut c = Command::new(BIN);
+    c.args(args)
+        .env_remove("AMBIENT_VENV")
+        .env_remove("VIRTUAL_ENV")
+        .env_remove("PYO3_PYTHON")
+        .env_remove("LD_LIBRARY_PATH")
+        .env_remove("PYTHONPATH")
+        .env("PATH", "/usr/bin:/bin");
+    c
+}
+
+fn run_ok(args: &[&str]) -> Output {
+    let out = ambient(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "ambient {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Runs a command that must fail with exactly one `error:` line naming `needles`.
+fn run_err(args: &[&str], needles: &[&str]) -> String {
+    let out = ambient(args).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "ambient {args:?} should fail");
+    assert!(!stderr.contains("panicked"), "panic: {stderr}");
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "one error line expected: {stderr}");
+    for n in needles {
+        assert!(errors[0].contains(n), "{n:?} missing from {:?}", errors[0]);
+    }
+    errors[0].to_string()
+}
+
+fn shards(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".safetensors"))
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn venv_python() -> PathBuf {
+    ambient_planners::python_env::default_venv_dir()
+        .join("bin")
+        .join("python")
+}
+
+#[test]
+fn paired_generation_is_deterministic_across_worker_counts_and_readable_from_python() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let common = ["--dp", "6", "--dq", "60", "--shard-size", "25"];
+    for (dir, workers) in [(&a, "1"), (&b, "2")] {
+        let mut args = vec!["generate", "maze", "--out", s(dir), "--workers", workers];
+        args.extend(common);
+        run_ok(&args);
+    }
+    for sub in ["dp", "dq"] {
+        let (sa, sb) = (shards(&a.join(sub)), shards(&b.join(sub)));
+        assert!(!sa.is_empty());
+        assert_eq!(sa, sb, "{sub} differs between 1 and 2 workers");
+    }
+    let dp = Manifest::load(&a.join("dp/manifest.json")).unwrap();
+    let dq = Manifest::load(&a.join("dq/manifest.json")).unwrap();
+    assert_eq!((dp.generator.backend.as_str(), dp.counts.succeeded), ("drake", 6));
+    assert_eq!((dq.generator.backend.as_str(), dq.counts.succeeded), ("ompl", 60));
+    assert_eq!(dq.shards.len(), 3);
+
+    // Python's safetensors reads the same tensors, bit for bit.
+    let script = r#"
+import hashlib, json, sys
+from safetensors.numpy import load_file
+out = {}
+for path in sys.argv[1:]:
+    t = load_file(path)
+    out[path] = {k: [str(v.dtype), list(v.shape), "sha256:" + hashlib.sha256(v.tobytes()).hexdigest()]
+                 for k, v in t.items()}
+print(json.dumps(out))
+"#;
+    let mut files: Vec<String> = Vec::new();
+    for sub in ["dp", "dq"] {
+        for (f, _) in shards(&a.join(sub)) {
+            files.push(s(&a.join(sub).join(f)).to_string());
+        }
+    }
+    let out = Command::new(venv_python())
+        .arg("-c")
+        .arg(script)
+        .args(&files)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for f in &files {
+        let (data, _) = ShardData::read(Path::new(f), 64, 2).unwrap();
+        let n = data.len();
+        let f32s = |v: &[f32]| sha256_hex(&v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>());
+        let expect = serde_json::json!({
+            "start": ["float32", [n, 2], f32s(&data.start)],
+            "goal": ["float32", [n, 2], f32s(&data.goal)],
+            "plan": ["float32", [n, 64, 2], f32s(&data.plan)],
+            "duration": ["float32", [n], f32s(&data.duration)],
+            "query_index": ["int64", [n], sha256_hex(&data.query_index.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>())],
+        });
+        assert_eq!(py[f], expect, "{f}");
+    }
+
+    // D_p and D_q answer the same queries slot by slot.
+    let (pd, _) = ShardData::read(&a.join("dp/shard-00000.safetensors"), 64, 2).unwrap();
+    let (qd, _) = ShardData::read(&a.join("dq/shard-00000.safetensors"), 64, 2).unwrap();
+    assert_eq!(pd.start[..12], qd.start[..12]);
+    assert_eq!(pd.goal[..12], qd.goal[..12]);
+
+    let info = String::from_utf8(run_ok(&["dataset", "info", s(&a.join("dq"))]).stdout).unwrap();
+    assert!(info.contains("60 of 60 requested") && info.contains("rrt (ompl)"), "{info}");
+    let svg = tmp.path().join("fig/maze.svg");
+    run_ok(&["dataset", "plot", s(&a.join("dp")), s(&a.join("dq")), "--out", s(&svg), "--n", "5"]);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.matches("<polyline").count() >= 10);
+}
+
+#[test]
+fn a_killed_generation_resumes_to_identical_shards() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (killed, reference) = (tmp.path().join("killed"), tmp.path().join("ref"));
+    let args = |out: &Path| -> Vec<String> {
+        ["generate", "maze", "--out", s(out), "--dp", "2", "--dq", "6000", "--shard-size", "100"]
+            .iter()
+            .map(|x| x.to_string())
+            .collect()
+    };
+    let a = args(&killed);
+    let mut child = ambient(&a.iter().map(String::as_str).collect::<Vec<_>>())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let manifest = killed.join("dq/manifest.json");
+    let t0 = Instant::now();
+    loop {
+        if let Ok(m) = Manifest::load(&manifest) {
+            assert!(!m.complete, "generation finished before it could be killed");
+            if m.shards.len() >= 3 {
+                break;
+            }
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "no progress");
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("generation exited early: {status}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+
+    // Whatever is listed is complete and checksummed; the dataset is marked incomplete.
+    let m = Manifest::load(&manifest).unwrap();
+    assert!(!m.complete && m.shards.len() < m.total_shards);
+    for e in &m.shards {
+        let bytes = std::fs::read(killed.join("dq").join(&e.file)).unwrap();
+        assert_eq!(sha256_hex(&bytes), e.sha256);
+    }
+    run_err(&["dataset", "info", s(&killed.join("dq"))], &["incomplete", "resume"]);
+
+    run_ok(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    run_ok(&args(&reference).iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(shards(&killed.join("dq")), shards(&reference.join("dq")));
+    let (mk, mr) = (
+        Manifest::load(&manifest).unwrap(),
+        Manifest::load(&reference.join("dq/manifest.json")).unwrap(),
+    );
+    assert!(mk.complete);
+    assert_eq!(mk.shards, mr.shards);
+    assert_eq!(mk.counts, mr.counts);
+    let leftovers: Vec<_> = std::fs::read_dir(killed.join("dq"))
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(leftovers.len() <= 1, "at most the killed run's temporary file remains");
+}
+
+#[test]
+fn bad_input_gives_one_clear_error_line_and_no_output() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+
+    let missing = tmp.path().join("missing.json");
+    run_err(
+        &["generate", "maze", "--out", s(&out), "--scene", s(&missing), "--dp", "1", "--dq", "1"],
+        &["missing.json", "cannot read"],
+    );
+    let corrupt = tmp.path().join("corrupt.json");
+    std::fs::write(&corrupt, "{\"format\": \"ambient-scene/maze2d\", \"version\": 1").unwrap();
+    run_err(
+        &["generate", "maze", "--out", s(&out), "--scene", s(&corrupt)],
+        &["corrupt.json", "not a valid scene file"],
+    );
+    run_err(
+        &["generate", "maze", "--out", s(&out), "--dq-planner", "prm"],
+        &["--dq-planner", "prm"],
+    );
+    assert!(!out.exists(), "nothing written on bad input");
+
+    // A dataset, then a request for the same folder on another scene.
+    let scene_b = tmp.path().join("b.json");
+    run_ok(&["scene", "maze", "--seed", "3", "--out", s(&scene_b)]);
+    run_ok(&["generate", "maze", "--out", s(&out), "--dp", "2", "--dq", "5", "--dq-planner", "native-rrt"]);
+    run_err(
+        &["generate", "maze", "--out", s(&out), "--scene", s(&scene_b), "--dp", "2", "--dq", "5", "--dq-planner", "native-rrt"],
+        &["different parameters", "scene.hash"],
+    );
+    let other = tmp.path().join("other");
+    run_ok(&["generate", "maze", "--out", s(&other), "--scene", s(&scene_b), "--dp", "2", "--dq", "5", "--dq-planner", "native-rrt"]);
+    run_err(
+        &["dataset", "plot", s(&out.join("dq")), s(&other.join("dq")), "--out", s(&tmp.path().join("x.svg"))],
+        &["manifest is for scene"],
+    );
+
+    let shard = out.join("dq/shard-00000.safetensors");
+    std::fs::write(&shard, b"not a shard").unwrap();
+    run_err(&["dataset", "info", s(&out.join("dq"))], &["shard-00000.safetensors"]);
+    std::fs::remove_file(&shard).unwrap();
+    run_err(&["dataset", "info", s(&out.join("dq"))], &["shard-00000.safetensors", "No such file"]);
+    run_err(&["dataset", "info", s(&tmp.path().join("nowhere"))], &["nowhere", "manifest.json"]);
+}
