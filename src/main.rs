@@ -8,7 +8,11 @@ use clap::{Parser, Subcommand};
 mod cmd;
 
 #[derive(Parser)]
-#[command(name = "ambient", version, about = "Ambient diffusion motion-planning benchmark")]
+#[command(
+    name = "ambient",
+    version,
+    about = "Ambient diffusion motion-planning benchmark"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -41,8 +45,7 @@ fn main() {
     }
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "info".into()),
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
         )
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))

@@ -92,8 +92,14 @@ fn paired_generation_is_deterministic_across_worker_counts_and_readable_from_pyt
     }
     let dp = Manifest::load(&a.join("dp/manifest.json")).unwrap();
     let dq = Manifest::load(&a.join("dq/manifest.json")).unwrap();
-    assert_eq!((dp.generator.backend.as_str(), dp.counts.succeeded), ("drake", 6));
-    assert_eq!((dq.generator.backend.as_str(), dq.counts.succeeded), ("ompl", 60));
+    assert_eq!(
+        (dp.generator.backend.as_str(), dp.counts.succeeded),
+        ("drake", 6)
+    );
+    assert_eq!(
+        (dq.generator.backend.as_str(), dq.counts.succeeded),
+        ("ompl", 60)
+    );
     assert_eq!(dq.shards.len(), 3);
 
     // Python's safetensors reads the same tensors, bit for bit.
@@ -119,12 +125,17 @@ print(json.dumps(out))
         .args(&files)
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for f in &files {
         let (data, _) = ShardData::read(Path::new(f), 64, 2).unwrap();
         let n = data.len();
-        let f32s = |v: &[f32]| sha256_hex(&v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>());
+        let f32s =
+            |v: &[f32]| sha256_hex(&v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>());
         let expect = serde_json::json!({
             "start": ["float32", [n, 2], f32s(&data.start)],
             "goal": ["float32", [n, 2], f32s(&data.goal)],
@@ -142,9 +153,21 @@ print(json.dumps(out))
     assert_eq!(pd.goal[..12], qd.goal[..12]);
 
     let info = String::from_utf8(run_ok(&["dataset", "info", s(&a.join("dq"))]).stdout).unwrap();
-    assert!(info.contains("60 of 60 requested") && info.contains("rrt (ompl)"), "{info}");
+    assert!(
+        info.contains("60 of 60 requested") && info.contains("rrt (ompl)"),
+        "{info}"
+    );
     let svg = tmp.path().join("fig/maze.svg");
-    run_ok(&["dataset", "plot", s(&a.join("dp")), s(&a.join("dq")), "--out", s(&svg), "--n", "5"]);
+    run_ok(&[
+        "dataset",
+        "plot",
+        s(&a.join("dp")),
+        s(&a.join("dq")),
+        "--out",
+        s(&svg),
+        "--n",
+        "5",
+    ]);
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg") && text.matches("<polyline").count() >= 10);
 }
@@ -154,10 +177,21 @@ fn a_killed_generation_resumes_to_identical_shards() {
     let tmp = tempfile::tempdir().unwrap();
     let (killed, reference) = (tmp.path().join("killed"), tmp.path().join("ref"));
     let args = |out: &Path| -> Vec<String> {
-        ["generate", "maze", "--out", s(out), "--dp", "2", "--dq", "6000", "--shard-size", "100"]
-            .iter()
-            .map(|x| x.to_string())
-            .collect()
+        [
+            "generate",
+            "maze",
+            "--out",
+            s(out),
+            "--dp",
+            "2",
+            "--dq",
+            "6000",
+            "--shard-size",
+            "100",
+        ]
+        .iter()
+        .map(|x| x.to_string())
+        .collect()
     };
     let a = args(&killed);
     let mut child = ambient(&a.iter().map(String::as_str).collect::<Vec<_>>())
@@ -190,10 +224,18 @@ fn a_killed_generation_resumes_to_identical_shards() {
         let bytes = std::fs::read(killed.join("dq").join(&e.file)).unwrap();
         assert_eq!(sha256_hex(&bytes), e.sha256);
     }
-    run_err(&["dataset", "info", s(&killed.join("dq"))], &["incomplete", "resume"]);
+    run_err(
+        &["dataset", "info", s(&killed.join("dq"))],
+        &["incomplete", "resume"],
+    );
 
     run_ok(&a.iter().map(String::as_str).collect::<Vec<_>>());
-    run_ok(&args(&reference).iter().map(String::as_str).collect::<Vec<_>>());
+    run_ok(
+        &args(&reference)
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
     assert_eq!(shards(&killed.join("dq")), shards(&reference.join("dq")));
     let (mk, mr) = (
         Manifest::load(&manifest).unwrap(),
@@ -207,7 +249,10 @@ fn a_killed_generation_resumes_to_identical_shards() {
         .flatten()
         .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
         .collect();
-    assert!(leftovers.len() <= 1, "at most the killed run's temporary file remains");
+    assert!(
+        leftovers.len() <= 1,
+        "at most the killed run's temporary file remains"
+    );
 }
 
 #[test]
@@ -217,11 +262,26 @@ fn bad_input_gives_one_clear_error_line_and_no_output() {
 
     let missing = tmp.path().join("missing.json");
     run_err(
-        &["generate", "maze", "--out", s(&out), "--scene", s(&missing), "--dp", "1", "--dq", "1"],
+        &[
+            "generate",
+            "maze",
+            "--out",
+            s(&out),
+            "--scene",
+            s(&missing),
+            "--dp",
+            "1",
+            "--dq",
+            "1",
+        ],
         &["missing.json", "cannot read"],
     );
     let corrupt = tmp.path().join("corrupt.json");
-    std::fs::write(&corrupt, "{\"format\": \"ambient-scene/maze2d\", \"version\": 1").unwrap();
+    std::fs::write(
+        &corrupt,
+        "{\"format\": \"ambient-scene/maze2d\", \"version\": 1",
+    )
+    .unwrap();
     run_err(
         &["generate", "maze", "--out", s(&out), "--scene", s(&corrupt)],
         &["corrupt.json", "not a valid scene file"],
@@ -235,22 +295,75 @@ fn bad_input_gives_one_clear_error_line_and_no_output() {
     // A dataset, then a request for the same folder on another scene.
     let scene_b = tmp.path().join("b.json");
     run_ok(&["scene", "maze", "--seed", "3", "--out", s(&scene_b)]);
-    run_ok(&["generate", "maze", "--out", s(&out), "--dp", "2", "--dq", "5", "--dq-planner", "native-rrt"]);
+    run_ok(&[
+        "generate",
+        "maze",
+        "--out",
+        s(&out),
+        "--dp",
+        "2",
+        "--dq",
+        "5",
+        "--dq-planner",
+        "native-rrt",
+    ]);
     run_err(
-        &["generate", "maze", "--out", s(&out), "--scene", s(&scene_b), "--dp", "2", "--dq", "5", "--dq-planner", "native-rrt"],
+        &[
+            "generate",
+            "maze",
+            "--out",
+            s(&out),
+            "--scene",
+            s(&scene_b),
+            "--dp",
+            "2",
+            "--dq",
+            "5",
+            "--dq-planner",
+            "native-rrt",
+        ],
         &["different parameters", "scene.hash"],
     );
     let other = tmp.path().join("other");
-    run_ok(&["generate", "maze", "--out", s(&other), "--scene", s(&scene_b), "--dp", "2", "--dq", "5", "--dq-planner", "native-rrt"]);
+    run_ok(&[
+        "generate",
+        "maze",
+        "--out",
+        s(&other),
+        "--scene",
+        s(&scene_b),
+        "--dp",
+        "2",
+        "--dq",
+        "5",
+        "--dq-planner",
+        "native-rrt",
+    ]);
     run_err(
-        &["dataset", "plot", s(&out.join("dq")), s(&other.join("dq")), "--out", s(&tmp.path().join("x.svg"))],
+        &[
+            "dataset",
+            "plot",
+            s(&out.join("dq")),
+            s(&other.join("dq")),
+            "--out",
+            s(&tmp.path().join("x.svg")),
+        ],
         &["manifest is for scene"],
     );
 
     let shard = out.join("dq/shard-00000.safetensors");
     std::fs::write(&shard, b"not a shard").unwrap();
-    run_err(&["dataset", "info", s(&out.join("dq"))], &["shard-00000.safetensors"]);
+    run_err(
+        &["dataset", "info", s(&out.join("dq"))],
+        &["shard-00000.safetensors"],
+    );
     std::fs::remove_file(&shard).unwrap();
-    run_err(&["dataset", "info", s(&out.join("dq"))], &["shard-00000.safetensors", "No such file"]);
-    run_err(&["dataset", "info", s(&tmp.path().join("nowhere"))], &["nowhere", "manifest.json"]);
+    run_err(
+        &["dataset", "info", s(&out.join("dq"))],
+        &["shard-00000.safetensors", "No such file"],
+    );
+    run_err(
+        &["dataset", "info", s(&tmp.path().join("nowhere"))],
+        &["nowhere", "manifest.json"],
+    );
 }

@@ -36,7 +36,7 @@ use crate::manifest::{
 };
 use crate::shard::{sha256_hex, shard_file_name, ShardData};
 
-const QUERY_STREAM: u64 = 0x5155_4552_59;
+const QUERY_STREAM: u64 = 0x0051_5545_5259;
 const PLANNER_STREAM: u64 = 0x504c_414e;
 
 /// Settings shared by D_p and D_q; defaults are the paper's maze setup.
@@ -194,7 +194,11 @@ impl MazeDatasetsConfig {
             return bad("dq.range", self.dq.range.to_string(), "must be > 0 (m)");
         }
         if !(0.0..=1.0).contains(&self.dq.goal_bias) {
-            return bad("dq.goal_bias", self.dq.goal_bias.to_string(), "must be in [0, 1]");
+            return bad(
+                "dq.goal_bias",
+                self.dq.goal_bias.to_string(),
+                "must be in [0, 1]",
+            );
         }
         Ok(())
     }
@@ -248,7 +252,10 @@ pub fn raw_path_to_plan(
         .windows(2)
         .find(|w| !maze.segment_is_free(w[0], w[1]))
     {
-        return Err(format!("segment {:?} -> {:?} enters the padding", w[0], w[1]));
+        return Err(format!(
+            "segment {:?} -> {:?} enters the padding",
+            w[0], w[1]
+        ));
     }
     Ok(time_parameterize(states, v_max).resample_uniform(horizon))
 }
@@ -278,10 +285,22 @@ impl SlotSolver for NativeSolver<'_> {
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(job.seed);
                 let r = self
                     .planner
-                    .solve(&si, job.query.start, job.query.goal, &self.termination, &mut rng)
+                    .solve(
+                        &si,
+                        job.query.start,
+                        job.query.goal,
+                        &self.termination,
+                        &mut rng,
+                    )
                     .map_err(|e| e.to_string())
                     .and_then(|p| {
-                        raw_path_to_plan(self.maze, &job.query, &p.states, &self.v_max, self.horizon)
+                        raw_path_to_plan(
+                            self.maze,
+                            &job.query,
+                            &p.states,
+                            &self.v_max,
+                            self.horizon,
+                        )
                     });
                 done();
                 r
@@ -345,9 +364,19 @@ pub struct GcsSolver<'a> {
 }
 
 impl GcsSolver<'_> {
-    fn check(&self, job: &SlotJob, path: &[Vec<f64>], times: &[f64], dense: &[Vec<f64>]) -> Result<Plan, String> {
+    fn check(
+        &self,
+        job: &SlotJob,
+        path: &[Vec<f64>],
+        times: &[f64],
+        dense: &[Vec<f64>],
+    ) -> Result<Plan, String> {
         if path.len() != self.horizon || times.len() != self.horizon {
-            return Err(format!("GCS returned {} waypoints, expected {}", path.len(), self.horizon));
+            return Err(format!(
+                "GCS returned {} waypoints, expected {}",
+                path.len(),
+                self.horizon
+            ));
         }
         let spacing = self.config.gcs.dense_spacing * (1.0 + 1e-6);
         if dense.len() < 2
@@ -448,7 +477,11 @@ fn parameter_mismatch(old: &Manifest, new: &Manifest) -> Option<(String, String,
         ("horizon", j(&old.horizon), j(&new.horizon)),
         ("shard_size", j(&old.shard_size), j(&new.shard_size)),
         ("max_attempts", j(&old.max_attempts), j(&new.max_attempts)),
-        ("counts.requested", j(&old.counts.requested), j(&new.counts.requested)),
+        (
+            "counts.requested",
+            j(&old.counts.requested),
+            j(&new.counts.requested),
+        ),
     ];
     fields
         .into_iter()

@@ -36,8 +36,18 @@ impl Bounds {
     /// The smallest bounds containing both.
     pub fn union(&self, other: &Bounds) -> Bounds {
         Bounds {
-            lower: self.lower.iter().zip(&other.lower).map(|(a, b)| a.min(*b)).collect(),
-            upper: self.upper.iter().zip(&other.upper).map(|(a, b)| a.max(*b)).collect(),
+            lower: self
+                .lower
+                .iter()
+                .zip(&other.lower)
+                .map(|(a, b)| a.min(*b))
+                .collect(),
+            upper: self
+                .upper
+                .iter()
+                .zip(&other.upper)
+                .map(|(a, b)| a.max(*b))
+                .collect(),
         }
     }
 }

@@ -78,10 +78,18 @@ fn draw_panel<DB: DrawingBackend>(
     };
     let padded = RGBColor(225, 225, 225).filled();
     chart
-        .draw_series(maze.padded_walls().iter().map(|w| Rectangle::new(rect(w), padded)))
+        .draw_series(
+            maze.padded_walls()
+                .iter()
+                .map(|w| Rectangle::new(rect(w), padded)),
+        )
         .map_err(|e| e.to_string())?;
     chart
-        .draw_series(maze.walls().iter().map(|w| Rectangle::new(rect(w), BLACK.filled())))
+        .draw_series(
+            maze.walls()
+                .iter()
+                .map(|w| Rectangle::new(rect(w), BLACK.filled())),
+        )
         .map_err(|e| e.to_string())?;
     let d = ds.dof();
     for s in ds.iter().take(n) {
@@ -94,7 +102,10 @@ fn draw_panel<DB: DrawingBackend>(
         chart
             .draw_series(LineSeries::new(pts, color.stroke_width(2)))
             .map_err(|e| e.to_string())?;
-        let (s0, g0) = ((s.start[0] as f64, s.start[1] as f64), (s.goal[0] as f64, s.goal[1] as f64));
+        let (s0, g0) = (
+            (s.start[0] as f64, s.start[1] as f64),
+            (s.goal[0] as f64, s.goal[1] as f64),
+        );
         chart
             .draw_series([
                 Circle::new(s0, 4, GREEN.filled()),

@@ -47,7 +47,8 @@ impl ShardData {
     /// Appends one sample; `plan` is `[H, dof]` row-major (f64, stored as f32).
     pub fn push(&mut self, query_index: u64, plan: &[f64], duration: f64) {
         assert_eq!(plan.len(), self.horizon * self.dof);
-        self.start.extend(plan[..self.dof].iter().map(|&v| v as f32));
+        self.start
+            .extend(plan[..self.dof].iter().map(|&v| v as f32));
         self.goal
             .extend(plan[plan.len() - self.dof..].iter().map(|&v| v as f32));
         self.plan.extend(plan.iter().map(|&v| v as f32));
@@ -63,7 +64,11 @@ impl ShardData {
         let goal = f32_bytes(&self.goal);
         let plan = f32_bytes(&self.plan);
         let duration = f32_bytes(&self.duration);
-        let qi: Vec<u8> = self.query_index.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let qi: Vec<u8> = self
+            .query_index
+            .iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect();
         let tensors = vec![
             ("start", view(Dtype::F32, vec![n, self.dof], &start)),
             ("goal", view(Dtype::F32, vec![n, self.dof], &goal)),

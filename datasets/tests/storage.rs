@@ -3,9 +3,7 @@
 
 use std::path::Path;
 
-use ambient_datasets::generate::{
-    generate_dataset, CommonConfig, DatasetSpec, NativeSolver,
-};
+use ambient_datasets::generate::{generate_dataset, CommonConfig, DatasetSpec, NativeSolver};
 use ambient_datasets::manifest::{GeneratorInfo, Manifest};
 use ambient_datasets::shard::ShardData;
 use ambient_datasets::{Dataset, DatasetError};
@@ -19,7 +17,12 @@ fn common(shard_size: usize) -> CommonConfig {
     }
 }
 
-fn native_dq(dir: &Path, maze: &Maze, count: usize, c: &CommonConfig) -> Result<Manifest, DatasetError> {
+fn native_dq(
+    dir: &Path,
+    maze: &Maze,
+    count: usize,
+    c: &CommonConfig,
+) -> Result<Manifest, DatasetError> {
     let spec = DatasetSpec {
         name: "dq",
         count,
@@ -48,7 +51,12 @@ fn shard_bytes(dir: &Path) -> Vec<(String, Vec<u8>)> {
         .unwrap()
         .flatten()
         .filter(|e| e.file_name().to_string_lossy().ends_with(".safetensors"))
-        .map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap()))
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
         .collect();
     v.sort();
     v
@@ -103,7 +111,16 @@ fn same_seed_gives_byte_identical_shards_for_any_thread_count() {
 
     // Another seed gives other data.
     let other = tempfile::tempdir().unwrap();
-    native_dq(other.path(), &maze, 100, &CommonConfig { seed: 1, ..c.clone() }).unwrap();
+    native_dq(
+        other.path(),
+        &maze,
+        100,
+        &CommonConfig {
+            seed: 1,
+            ..c.clone()
+        },
+    )
+    .unwrap();
     assert_ne!(shard_bytes(other.path()), sa);
 }
 
@@ -124,23 +141,47 @@ fn an_interrupted_run_resumes_to_the_same_bytes() {
     m.complete = false;
     m.save(&mpath).unwrap();
     std::fs::remove_file(part.path().join("shard-00002.safetensors")).unwrap();
-    std::fs::write(part.path().join(".shard-00001.safetensors.tmp-1"), b"partial").unwrap();
+    std::fs::write(
+        part.path().join(".shard-00001.safetensors.tmp-1"),
+        b"partial",
+    )
+    .unwrap();
     assert!(matches!(
         Dataset::open(part.path()),
-        Err(DatasetError::Incomplete { done: 1, total: 3, .. })
+        Err(DatasetError::Incomplete {
+            done: 1,
+            total: 3,
+            ..
+        })
     ));
 
     let resumed = native_dq(part.path(), &maze, 90, &c).unwrap();
     assert!(resumed.complete);
-    assert_eq!(resumed.shards, Manifest::load(&full.path().join("manifest.json")).unwrap().shards);
+    assert_eq!(
+        resumed.shards,
+        Manifest::load(&full.path().join("manifest.json"))
+            .unwrap()
+            .shards
+    );
     let sb: Vec<_> = shard_bytes(part.path());
     assert_eq!(sb, shard_bytes(full.path()));
 
     // Resuming with other parameters is refused, naming the field.
-    let e = native_dq(part.path(), &maze, 91, &c).unwrap_err().to_string();
-    assert!(e.contains("counts.requested") && e.contains("90") && e.contains("91"), "{e}");
-    let other = Maze::generate(&MazeConfig { seed: 5, ..MazeConfig::default() }).unwrap();
-    let e = native_dq(part.path(), &other, 90, &c).unwrap_err().to_string();
+    let e = native_dq(part.path(), &maze, 91, &c)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("counts.requested") && e.contains("90") && e.contains("91"),
+        "{e}"
+    );
+    let other = Maze::generate(&MazeConfig {
+        seed: 5,
+        ..MazeConfig::default()
+    })
+    .unwrap();
+    let e = native_dq(part.path(), &other, 90, &c)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("scene.hash"), "{e}");
 }
 
@@ -164,12 +205,18 @@ fn bad_datasets_give_errors_naming_the_file_and_problem() {
 
     let missing = dir.path().join("nothing-here");
     let e = Dataset::open(&missing).unwrap_err().to_string();
-    assert!(e.contains("nothing-here") && e.contains("manifest.json"), "{e}");
+    assert!(
+        e.contains("nothing-here") && e.contains("manifest.json"),
+        "{e}"
+    );
 
     let d = copy("corrupt-shard");
     std::fs::write(d.join("shard-00001.safetensors"), b"\x10\x00\x00garbage").unwrap();
     let e = Dataset::open(&d).unwrap_err().to_string();
-    assert!(e.contains("shard-00001.safetensors") && e.contains("not a readable safetensors"), "{e}");
+    assert!(
+        e.contains("shard-00001.safetensors") && e.contains("not a readable safetensors"),
+        "{e}"
+    );
 
     // A well-formed shard with a wrong shape, checksum updated so only the shape is wrong.
     let d = copy("wrong-shape");
@@ -182,19 +229,32 @@ fn bad_datasets_give_errors_naming_the_file_and_problem() {
     m.shards[0].sha256 = ambient_datasets::shard::sha256_hex(&bytes);
     m.save(&mpath).unwrap();
     let e = Dataset::open(&d).unwrap_err().to_string();
-    assert!(e.contains("shard-00000.safetensors") && e.contains("`plan`"), "{e}");
+    assert!(
+        e.contains("shard-00000.safetensors") && e.contains("`plan`"),
+        "{e}"
+    );
     assert!(e.contains("[1, 32, 2]") && e.contains("[1, 64, 2]"), "{e}");
 
     let d = copy("other-scene");
-    let other = Maze::generate(&MazeConfig { seed: 9, ..MazeConfig::default() }).unwrap();
+    let other = Maze::generate(&MazeConfig {
+        seed: 9,
+        ..MazeConfig::default()
+    })
+    .unwrap();
     other.save(&d.join("scene.json")).unwrap();
     let e = Dataset::open(&d).unwrap_err().to_string();
-    assert!(e.contains("manifest is for scene") && e.contains("scene.json"), "{e}");
+    assert!(
+        e.contains("manifest is for scene") && e.contains("scene.json"),
+        "{e}"
+    );
 
     let d = copy("bad-manifest");
     std::fs::write(d.join("manifest.json"), "{\"format\": 3}").unwrap();
     let e = Dataset::open(&d).unwrap_err().to_string();
-    assert!(e.contains("manifest.json") && e.contains("not a valid manifest"), "{e}");
+    assert!(
+        e.contains("manifest.json") && e.contains("not a valid manifest"),
+        "{e}"
+    );
 
     let d = copy("tampered");
     let p = d.join("shard-00001.safetensors");
@@ -203,7 +263,10 @@ fn bad_datasets_give_errors_naming_the_file_and_problem() {
     b[last] ^= 1;
     std::fs::write(&p, b).unwrap();
     let e = Dataset::open(&d).unwrap_err().to_string();
-    assert!(e.contains("shard-00001.safetensors") && e.contains("checksum"), "{e}");
+    assert!(
+        e.contains("shard-00001.safetensors") && e.contains("checksum"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -211,9 +274,16 @@ fn datasets_from_different_scenes_are_incompatible() {
     let c = common(50);
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     native_dq(a.path(), &Maze::default_maze(), 10, &c).unwrap();
-    let other = Maze::generate(&MazeConfig { seed: 2, ..MazeConfig::default() }).unwrap();
+    let other = Maze::generate(&MazeConfig {
+        seed: 2,
+        ..MazeConfig::default()
+    })
+    .unwrap();
     native_dq(b.path(), &other, 10, &c).unwrap();
-    let (da, db) = (Dataset::open(a.path()).unwrap(), Dataset::open(b.path()).unwrap());
+    let (da, db) = (
+        Dataset::open(a.path()).unwrap(),
+        Dataset::open(b.path()).unwrap(),
+    );
     assert!(da.check_compatible(&da).is_ok());
     let e = da.check_compatible(&db).unwrap_err().to_string();
     assert!(e.contains("manifest is for scene"), "{e}");

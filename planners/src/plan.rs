@@ -24,7 +24,10 @@ impl Plan {
     /// construction bugs, not user input.
     pub fn new(dof: usize, times: Vec<f64>, waypoints: Vec<f64>) -> Self {
         assert!(!times.is_empty() && waypoints.len() == times.len() * dof);
-        assert!(times.windows(2).all(|w| w[1] >= w[0]), "times must not decrease");
+        assert!(
+            times.windows(2).all(|w| w[1] >= w[0]),
+            "times must not decrease"
+        );
         Self {
             dof,
             times,

@@ -97,11 +97,8 @@ fn initialize_as(python: &Path) -> Result<(), String> {
         let mut config = config.assume_init();
         // Embedded use: leave the host's signal handlers alone.
         config.install_signal_handlers = 0;
-        let status = ffi::PyConfig_SetBytesString(
-            &mut config,
-            &mut config.program_name,
-            program.as_ptr(),
-        );
+        let status =
+            ffi::PyConfig_SetBytesString(&mut config, &mut config.program_name, program.as_ptr());
         if ffi::PyStatus_Exception(status) != 0 {
             ffi::PyConfig_Clear(&mut config);
             return Err("cannot set the interpreter's program name".into());
@@ -109,10 +106,7 @@ fn initialize_as(python: &Path) -> Result<(), String> {
         let status = ffi::Py_InitializeFromConfig(&config);
         ffi::PyConfig_Clear(&mut config);
         if ffi::PyStatus_Exception(status) != 0 {
-            return Err(format!(
-                "CPython failed to start as {}",
-                python.display()
-            ));
+            return Err(format!("CPython failed to start as {}", python.display()));
         }
         ffi::PyEval_SaveThread();
     }

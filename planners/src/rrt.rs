@@ -5,7 +5,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-use crate::nearest::LinearNearest;
+use crate::nearest::Nearest;
 use crate::problem::{check_endpoints, Path, PlanError, Planner, Termination};
 use crate::space::SpaceInformation;
 
@@ -69,13 +69,12 @@ impl<const D: usize> Planner<D> for Rrt {
         check_endpoints(si, &start, &goal)?;
         let range = self.config.effective_range(si);
         let t0 = Instant::now();
-        let mut tree = LinearNearest::new();
+        let mut tree = Nearest::new();
         let mut parent: Vec<usize> = Vec::new();
         tree.push(start);
         parent.push(usize::MAX);
         for iteration in 0..termination.max_iterations {
-            if iteration % 256 == 255 && t0.elapsed().as_secs_f64() > termination.time_limit_s
-            {
+            if iteration % 256 == 255 && t0.elapsed().as_secs_f64() > termination.time_limit_s {
                 return Err(PlanError::Timeout {
                     iterations: iteration,
                     elapsed_s: t0.elapsed().as_secs_f64(),
@@ -110,11 +109,7 @@ impl<const D: usize> Planner<D> for Rrt {
 }
 
 /// The branch from the root to node `leaf`, root first.
-pub(crate) fn trace<const D: usize>(
-    tree: &LinearNearest<D>,
-    parent: &[usize],
-    leaf: usize,
-) -> Path<D> {
+pub(crate) fn trace<const D: usize>(tree: &Nearest<D>, parent: &[usize], leaf: usize) -> Path<D> {
     let mut states = Vec::new();
     let mut i = leaf;
     while i != usize::MAX {

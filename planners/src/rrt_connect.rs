@@ -6,7 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-use crate::nearest::LinearNearest;
+use crate::nearest::Nearest;
 use crate::problem::{check_endpoints, Path, PlanError, Planner, Termination};
 use crate::rrt::trace;
 use crate::space::SpaceInformation;
@@ -32,7 +32,7 @@ impl RrtConnect {
 }
 
 struct Tree<const D: usize> {
-    nodes: LinearNearest<D>,
+    nodes: Nearest<D>,
     parent: Vec<usize>,
 }
 
@@ -45,7 +45,7 @@ enum Grow {
 
 impl<const D: usize> Tree<D> {
     fn rooted(q: [f64; D]) -> Self {
-        let mut nodes = LinearNearest::new();
+        let mut nodes = Nearest::new();
         nodes.push(q);
         Self {
             nodes,
@@ -59,7 +59,8 @@ impl<const D: usize> Tree<D> {
         let d = self.nodes.distance_to(near, target);
         let (new, reach) = if d > range {
             (
-                si.space.interpolate(self.nodes.get(near), target, range / d),
+                si.space
+                    .interpolate(self.nodes.get(near), target, range / d),
                 false,
             )
         } else {
@@ -102,8 +103,7 @@ impl<const D: usize> Planner<D> for RrtConnect {
         // `a` is the tree that grows towards the sample this iteration.
         let mut a = 0;
         for iteration in 0..termination.max_iterations {
-            if iteration % 256 == 255 && t0.elapsed().as_secs_f64() > termination.time_limit_s
-            {
+            if iteration % 256 == 255 && t0.elapsed().as_secs_f64() > termination.time_limit_s {
                 return Err(PlanError::Timeout {
                     iterations: iteration,
                     elapsed_s: t0.elapsed().as_secs_f64(),

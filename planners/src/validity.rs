@@ -81,9 +81,11 @@ impl MotionValidator<2> for MazeValidity<'_> {
         } else {
             self.maze.in_bounds(*a)
                 && self.maze.in_bounds(*b)
-                && !self.maze.padded_walls().iter().any(|w| {
-                    w.inflated(self.margin).segment_hits_interior(*a, *b)
-                })
+                && !self
+                    .maze
+                    .padded_walls()
+                    .iter()
+                    .any(|w| w.inflated(self.margin).segment_hits_interior(*a, *b))
         }
     }
 }

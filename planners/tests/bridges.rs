@@ -151,7 +151,10 @@ fn gcs_trajectories_are_collision_free_endpoint_exact_and_within_velocity_limits
         let s = gcs.solve(q.start, q.goal, 64).unwrap();
         let (first, last) = (s.plan.waypoint(0), s.plan.waypoint(63));
         for d in 0..2 {
-            assert!((first[d] - q.start[d]).abs() < 1e-6, "start {first:?} vs {q:?}");
+            assert!(
+                (first[d] - q.start[d]).abs() < 1e-6,
+                "start {first:?} vs {q:?}"
+            );
             assert!((last[d] - q.goal[d]).abs() < 1e-6, "goal {last:?} vs {q:?}");
         }
         // Re-check densely (≤ 5 mm apart) against the padded walls, 1 mm tolerance.
@@ -262,7 +265,10 @@ done"#;
     for (id, r) in results.iter().enumerate() {
         let e = r.as_ref().unwrap_err();
         if id % 2 == 1 {
-            assert!(e.contains("signal") && e.contains("dying on"), "job {id}: {e}");
+            assert!(
+                e.contains("signal") && e.contains("dying on"),
+                "job {id}: {e}"
+            );
         } else {
             assert_eq!(e, "no path");
         }

@@ -63,9 +63,13 @@ fn invalid_endpoints_and_iteration_limits_are_clear_errors() {
     let rrt = Rrt::new(RrtConfig::default());
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let t = Termination::default();
-    let e = rrt.solve(&si, [0.0, 0.0], [0.5, 0.5], &t, &mut rng).unwrap_err();
+    let e = rrt
+        .solve(&si, [0.0, 0.0], [0.5, 0.5], &t, &mut rng)
+        .unwrap_err();
     assert!(matches!(e, PlanError::InvalidStart(_)));
-    let e = rrt.solve(&si, [0.5, 0.5], [9.0, 0.5], &t, &mut rng).unwrap_err();
+    let e = rrt
+        .solve(&si, [0.5, 0.5], [9.0, 0.5], &t, &mut rng)
+        .unwrap_err();
     assert!(matches!(e, PlanError::InvalidGoal(_)));
     let tight = Termination {
         max_iterations: 3,
@@ -164,4 +168,29 @@ fn time_parameterisation_respects_per_axis_limits_and_resampling_is_uniform() {
             assert!(maze.is_free([p[0], p[1]]));
         }
     }
+}
+
+#[test]
+fn kd_tree_nearest_matches_linear_scan() {
+    use ambient_planners::nearest::{KdTree, LinearNearest};
+    use rand::Rng;
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut kd = KdTree::<3>::new();
+    let mut lin = LinearNearest::<3>::new();
+    for n in 0..3000 {
+        // Some duplicates and grid-aligned points to exercise ties.
+        let p: [f64; 3] = if n % 50 == 7 {
+            *lin.get(n / 2)
+        } else {
+            std::array::from_fn(|_| {
+                (rng.gen_range(0.0..10.0f64) * 4.0).round() / 4.0
+                    + rng.gen_range(0.0..1e-3) * (n % 2) as f64
+            })
+        };
+        kd.push(p);
+        lin.push(p);
+        let q: [f64; 3] = std::array::from_fn(|_| rng.gen_range(-1.0..11.0));
+        assert_eq!(kd.nearest(&q), lin.nearest(&q), "after {n} points");
+    }
+    assert_eq!(KdTree::<2>::new().nearest(&[0.0, 0.0]), None);
 }

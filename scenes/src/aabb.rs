@@ -82,6 +82,16 @@ impl Aabb {
     /// reported free.
     #[inline]
     pub fn segment_hits_interior(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        // Cheap reject: the segment's bounding box misses the box.
+        for i in 0..2 {
+            let (lo, hi) = (
+                self.center[i] - self.half_extents[i],
+                self.center[i] + self.half_extents[i],
+            );
+            if a[i].max(b[i]) <= lo || a[i].min(b[i]) >= hi {
+                return false;
+            }
+        }
         let mut t_enter = f64::NEG_INFINITY;
         let mut t_exit = f64::INFINITY;
         for i in 0..2 {

@@ -78,7 +78,10 @@ impl Maze {
             generator: Some(cfg.clone()),
             bounds: Bounds2 {
                 lower: [0.0, 0.0],
-                upper: [cfg.cols as f64 * cfg.cell_size, cfg.rows as f64 * cfg.cell_size],
+                upper: [
+                    cfg.cols as f64 * cfg.cell_size,
+                    cfg.rows as f64 * cfg.cell_size,
+                ],
             },
             padding: cfg.padding,
             walls: grid.walls(cfg),
@@ -140,7 +143,11 @@ impl Maze {
                 }
             }
         }
-        let padded = spec.walls.iter().map(|w| w.inflated(spec.padding)).collect();
+        let padded = spec
+            .walls
+            .iter()
+            .map(|w| w.inflated(spec.padding))
+            .collect();
         let hash = content_hash(&spec);
         Ok(Self { spec, padded, hash })
     }
@@ -241,7 +248,11 @@ impl Maze {
 
     /// Exact segment check against the unpadded walls (for evaluation).
     pub fn segment_is_free_unpadded(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-        !self.spec.walls.iter().any(|w| w.segment_hits_interior(a, b))
+        !self
+            .spec
+            .walls
+            .iter()
+            .any(|w| w.segment_hits_interior(a, b))
     }
 
     /// Area of the padded free space (m²), from a fine grid count; used to sanity-check

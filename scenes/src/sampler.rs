@@ -69,7 +69,7 @@ impl<'a> QuerySampler<'a> {
 
     /// Query number `index` of the stream `seed`.
     pub fn query(&self, seed: u64, index: u64) -> Query {
-        let mut rng = derived_rng(seed, &[0x7175_6572_79, index]);
+        let mut rng = derived_rng(seed, &[0x0071_7565_7279, index]);
         loop {
             let start = self.free_point(&mut rng);
             let goal = self.free_point(&mut rng);

@@ -22,7 +22,8 @@ fn mix64(mut z: u64) -> u64 {
 /// assert_ne!(derive_seed(0, &[1, 2]), derive_seed(0, &[2, 1]));
 /// ```
 pub fn derive_seed(seed: u64, path: &[u64]) -> u64 {
-    path.iter().fold(mix64(seed), |acc, &x| mix64(acc ^ mix64(x)))
+    path.iter()
+        .fold(mix64(seed), |acc, &x| mix64(acc ^ mix64(x)))
 }
 
 /// A ChaCha8 generator seeded by [`derive_seed`].

@@ -192,7 +192,10 @@ fn sampler_is_seeded_and_uniform_over_free_space() {
     let (mut left, mut total) = (0usize, 0usize);
     for iy in 0..n {
         for ix in 0..n {
-            let p = [(ix as f64 + 0.5) * 5.0 / n as f64, (iy as f64 + 0.5) * 5.0 / n as f64];
+            let p = [
+                (ix as f64 + 0.5) * 5.0 / n as f64,
+                (iy as f64 + 0.5) * 5.0 / n as f64,
+            ];
             if maze.is_free(p) {
                 total += 1;
                 left += (p[0] < mid) as usize;
@@ -223,8 +226,13 @@ fn scene_file_round_trips_and_bad_files_name_the_problem() {
     .unwrap();
     assert_ne!(other.content_hash(), maze.content_hash());
 
-    let missing = Maze::load(&dir.path().join("nope.json")).unwrap_err().to_string();
-    assert!(missing.contains("nope.json") && missing.contains("cannot read"), "{missing}");
+    let missing = Maze::load(&dir.path().join("nope.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        missing.contains("nope.json") && missing.contains("cannot read"),
+        "{missing}"
+    );
 
     std::fs::write(&path, "{ not json").unwrap();
     let corrupt = Maze::load(&path).unwrap_err().to_string();

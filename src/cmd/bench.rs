@@ -19,6 +19,15 @@ use ambient_scenes::{Maze, QuerySampler, SamplerConfig};
 pub enum BenchCommand {
     /// Native vs OMPL RRT per-query time on maze queries.
     Rrt(RrtBenchArgs),
+    /// Nearest-neighbour search: k-d tree vs linear scan, as RRT uses it.
+    Nearest(NearestBenchArgs),
+}
+
+#[derive(Args)]
+pub struct NearestBenchArgs {
+    /// Queries per tree size.
+    #[arg(long, default_value_t = 20_000)]
+    queries: usize,
 }
 
 #[derive(Args)]
@@ -57,7 +66,8 @@ struct Report {
     range_m: f64,
     resolution_m: f64,
     rows: Vec<Row>,
-    /// OMPL median / native median, per motion check.
+    /// OMPL median / native median, per motion check: OMPL's `solve()` alone, and the
+    /// whole call from Rust (reseed, planner set-up, solve, path read-back).
     ratios: Vec<(String, f64)>,
 }
 
@@ -85,20 +95,74 @@ struct Counting<'a, C> {
 
 impl<C: StateValidityChecker<2>> StateValidityChecker<2> for Counting<'_, C> {
     fn is_valid(&self, q: &[f64; 2]) -> bool {
-        self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.calls
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         self.inner.is_valid(q)
     }
 }
 
 impl<C: MotionValidator<2>> MotionValidator<2> for Counting<'_, C> {
     fn check_motion(&self, a: &[f64; 2], b: &[f64; 2]) -> bool {
-        self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.calls
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         self.inner.check_motion(a, b)
     }
 }
 
 pub fn run(c: BenchCommand) -> Result<()> {
-    let BenchCommand::Rrt(a) = c;
+    match c {
+        BenchCommand::Rrt(a) => rrt(a),
+        BenchCommand::Nearest(a) => nearest(a),
+    }
+}
+
+/// Trees of uniform random 2-D and 7-D points, queried at uniform random points (RRT's
+/// query pattern: samples fall anywhere, often far from the tree's nodes).
+fn nearest(a: NearestBenchArgs) -> Result<()> {
+    use ambient_planners::nearest::{KdTree, LinearNearest};
+    use rand::Rng;
+    fn run_dim<const D: usize>(queries: usize) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for (spread, n) in [0.3, 1.0]
+            .into_iter()
+            .flat_map(|s| [100usize, 1_000, 10_000].map(|n| (s, n)))
+        {
+            let (mut kd, mut lin) = (KdTree::<D>::new(), LinearNearest::<D>::new());
+            for _ in 0..n {
+                // Points in [0, spread]^D (0.3: a young tree in one corner), queries
+                // anywhere in the unit box.
+                let p: [f64; D] = std::array::from_fn(|_| rng.gen_range(0.0..spread));
+                kd.push(p);
+                lin.push(p);
+            }
+            let qs: Vec<[f64; D]> = (0..queries)
+                .map(|_| std::array::from_fn(|_| rng.gen_range(0.0..1.0)))
+                .collect();
+            let time = |f: &dyn Fn(&[f64; D]) -> Option<usize>| {
+                let t0 = Instant::now();
+                let mut acc = 0usize;
+                for q in &qs {
+                    acc = acc.wrapping_add(std::hint::black_box(f(q)).unwrap_or(0));
+                }
+                (t0.elapsed().as_secs_f64() / qs.len() as f64 * 1e9, acc)
+            };
+            let (tk, ak) = time(&|q| kd.nearest(q));
+            let (tl, al) = time(&|q| lin.nearest(q));
+            assert_eq!(ak, al, "both structures find the same neighbours");
+            println!(
+                "| {D} | {spread} | {n} | {tk:.0} | {tl:.0} | {:.1}x |",
+                tl / tk
+            );
+        }
+    }
+    println!("| dim | spread | points | k-d tree ns/query | linear ns/query | speed-up |");
+    println!("|---|---|---|---|---|---|");
+    run_dim::<2>(a.queries);
+    run_dim::<7>(a.queries);
+    Ok(())
+}
+
+fn rrt(a: RrtBenchArgs) -> Result<()> {
     let maze = Arc::new(Maze::default_maze());
     let sampler = QuerySampler::new(&maze, SamplerConfig::default());
     let b = maze.bounds();
@@ -108,7 +172,10 @@ pub fn run(c: BenchCommand) -> Result<()> {
     });
     let mut rows = Vec::new();
     let mut ratios = Vec::new();
-    for (mode, name) in [(MotionCheck::Exact, "exact"), (MotionCheck::Discrete, "discrete")] {
+    for (mode, name) in [
+        (MotionCheck::Exact, "exact"),
+        (MotionCheck::Discrete, "discrete"),
+    ] {
         let cfg = OmplConfig {
             planner: OmplPlannerKind::Rrt,
             range: a.range,
@@ -118,12 +185,22 @@ pub fn run(c: BenchCommand) -> Result<()> {
             time_limit_s: 10.0,
         };
         // The same Rust checker for both planners under each motion-check mode.
-        let margin = if mode == MotionCheck::Exact { 0.0 } else { 0.5 * a.resolution };
+        let margin = if mode == MotionCheck::Exact {
+            0.0
+        } else {
+            0.5 * a.resolution
+        };
         let checker = MazeValidity::with_margin(&maze, margin);
         // Count calls into the checker as OMPL's bridge counts them: state checks
         // (inside discrete motion checks too) plus exact motion checks.
-        let counting_state = Counting { inner: &checker, calls: 0.into() };
-        let counting_motion = Counting { inner: &checker, calls: 0.into() };
+        let counting_state = Counting {
+            inner: &checker,
+            calls: 0.into(),
+        };
+        let counting_motion = Counting {
+            inner: &checker,
+            calls: 0.into(),
+        };
         let discrete = DiscreteMotionValidator {
             checker: &counting_state,
             resolution: a.resolution,
@@ -135,35 +212,45 @@ pub fn run(c: BenchCommand) -> Result<()> {
         let si = SpaceInformation::new(BoxSpace::new(b.lower, b.upper), &counting_state, motion);
         let (f, m) = maze_checkers(&maze, &cfg);
         let ompl = OmplPlanner::new(&b.lower, &b.upper, f, m, &cfg)?;
-        let (mut tn, mut to) = (Vec::new(), Vec::new());
+        let (mut tn, mut to, mut trip) = (Vec::new(), Vec::new(), Vec::new());
         let mut ompl_checks = 0u64;
-        let bar = indicatif::ProgressBar::new(a.queries);
-        for i in 0..a.queries {
-            let q = sampler.query(a.seed, i);
-            // Skip queries this checker rejects (within the discrete margin of a wall).
-            if !checker.is_valid(&q.start) || !checker.is_valid(&q.goal) {
-                continue;
-            }
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(i);
+        let bar = indicatif::ProgressBar::new(2 * a.queries);
+        // Queries this checker rejects (within the discrete margin of a wall) are skipped.
+        let queries: Vec<_> = (0..a.queries)
+            .map(|i| (i, sampler.query(a.seed, i)))
+            .filter(|(_, q)| checker.is_valid(&q.start) && checker.is_valid(&q.goal))
+            .collect();
+        // One pass per planner, so neither runs on caches the other just evicted.
+        for (i, q) in &queries {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(*i);
             let t0 = Instant::now();
             let r = rrt.solve(&si, q.start, q.goal, &Termination::default(), &mut rng);
             let dt = t0.elapsed().as_secs_f64();
             if r.is_ok() {
                 tn.push(dt);
             }
-            if let Ok(s) = ompl.solve(&q.start, &q.goal, i as u32 + 1) {
+            bar.inc(1);
+        }
+        for (i, q) in &queries {
+            let t0 = Instant::now();
+            let r = ompl.solve(&q.start, &q.goal, *i as u32 + 1);
+            let dt = t0.elapsed().as_secs_f64();
+            if let Ok(s) = r {
                 to.push(s.solve_time_s);
+                trip.push(dt);
                 ompl_checks += s.checks;
             }
             bar.inc(1);
         }
         bar.finish_and_clear();
-        let native_checks = (counting_state.calls.into_inner() + counting_motion.calls.into_inner()) as f64;
+        let native_checks =
+            (counting_state.calls.into_inner() + counting_motion.calls.into_inner()) as f64;
         let rn = row(name, "native", tn, native_checks);
-        let ro = row(name, "ompl", to, ompl_checks as f64);
-        ratios.push((name.to_string(), ro.median_ms / rn.median_ms));
-        rows.push(rn);
-        rows.push(ro);
+        let ro = row(name, "ompl solve()", to, ompl_checks as f64);
+        let rt = row(name, "ompl via python", trip, ompl_checks as f64);
+        ratios.push((format!("{name}, solve()"), ro.median_ms / rn.median_ms));
+        ratios.push((format!("{name}, via python"), rt.median_ms / rn.median_ms));
+        rows.extend([rn, ro, rt]);
     }
     let report = Report {
         command: std::env::args().collect::<Vec<_>>().join(" "),

@@ -42,7 +42,15 @@ pub fn run(a: DemoArgs) -> Result<()> {
     dp.check_compatible(&dq)?;
     let svg = a.out.join("maze.svg");
     plot_datasets(dp.scene(), &[&dp, &dq], 20, &svg)?;
-    println!("\n{}\n\n{}\n", super::dataset::describe(&dp), super::dataset::describe(&dq));
-    println!("demo: datasets in {}, plot at {}", data.display(), svg.display());
+    println!(
+        "\n{}\n\n{}\n",
+        super::dataset::describe(&dp),
+        super::dataset::describe(&dq)
+    );
+    println!(
+        "demo: datasets in {}, plot at {}",
+        data.display(),
+        svg.display()
+    );
     Ok(())
 }

@@ -91,9 +91,8 @@ pub fn resolve_config(a: &MazeGenArgs) -> Result<MazeDatasetsConfig> {
 
 /// Worker processes are this binary's hidden `bridge-worker` command.
 pub fn runtime(workers: Option<usize>) -> Result<Runtime> {
-    let workers = workers.unwrap_or_else(|| {
-        std::thread::available_parallelism().map_or(2, |n| n.get())
-    });
+    let workers =
+        workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
     if workers == 0 {
         bail!("--workers 0: need at least one worker");
     }

@@ -116,7 +116,10 @@ fn environment(venv: &Path) -> Vec<(String, String)> {
     vec![
         ("VIRTUAL_ENV".into(), venv.display().to_string()),
         ("AMBIENT_VENV".into(), venv.display().to_string()),
-        ("PYO3_PYTHON".into(), bin.join("python").display().to_string()),
+        (
+            "PYO3_PYTHON".into(),
+            bin.join("python").display().to_string(),
+        ),
         // torch-sys (the diffusion planner's engine) finds libtorch in the venv's torch.
         ("LIBTORCH_USE_PYTORCH".into(), "1".into()),
         ("PATH".into(), format!("{}:{path}", bin.display())),

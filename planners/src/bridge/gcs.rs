@@ -97,22 +97,21 @@ impl GcsPlanner {
         horizon: usize,
     ) -> Result<GcsSolution, PlanError> {
         type Out = (bool, String, Vec<Vec<f64>>, f64, Vec<Vec<f64>>, f64);
-        let (ok, message, waypoints, duration, dense, solve_time_s): Out =
-            Python::with_gil(|py| {
-                self.planner
-                    .call_method1(
-                        py,
-                        "solve",
-                        (
-                            start.to_vec(),
-                            goal.to_vec(),
-                            horizon,
-                            self.config.dense_spacing,
-                        ),
-                    )
-                    .and_then(|r| r.extract(py))
-            })
-            .map_err(|e| PlanError::Backend(BridgeError::from(e).to_string()))?;
+        let (ok, message, waypoints, duration, dense, solve_time_s): Out = Python::with_gil(|py| {
+            self.planner
+                .call_method1(
+                    py,
+                    "solve",
+                    (
+                        start.to_vec(),
+                        goal.to_vec(),
+                        horizon,
+                        self.config.dense_spacing,
+                    ),
+                )
+                .and_then(|r| r.extract(py))
+        })
+        .map_err(|e| PlanError::Backend(BridgeError::from(e).to_string()))?;
         if !ok {
             return Err(PlanError::Backend(message));
         }

@@ -50,7 +50,5 @@ pub(crate) fn load_module<'py>(
     let code = CString::new(source).map_err(|e| BridgeError::Python(e.to_string()))?;
     let file = CString::new(format!("{name}.py")).expect("no NUL in module name");
     let module = CString::new(name).expect("no NUL in module name");
-    Ok(pyo3::types::PyModule::from_code(
-        py, &code, &file, &module,
-    )?)
+    Ok(pyo3::types::PyModule::from_code(py, &code, &file, &module)?)
 }

@@ -136,7 +136,9 @@ impl Worker {
             Err(e) => {
                 let why = w.death_note(&e);
                 w.kill();
-                Err(BridgeError::Worker(format!("worker failed to start: {why}")))
+                Err(BridgeError::Worker(format!(
+                    "worker failed to start: {why}"
+                )))
             }
         }
     }

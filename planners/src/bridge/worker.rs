@@ -59,10 +59,16 @@ fn answer(backend: &Backend, req: WorkerRequest) -> WorkerResponse {
             if req.start.len() != 2 || req.goal.len() != 2 || req.horizon < 2 {
                 return failed("GCS needs 2-D start/goal and horizon >= 2".into());
             }
-            match p.solve([req.start[0], req.start[1]], [req.goal[0], req.goal[1]], req.horizon) {
+            match p.solve(
+                [req.start[0], req.start[1]],
+                [req.goal[0], req.goal[1]],
+                req.horizon,
+            ) {
                 Ok(s) => WorkerResponse::Solved {
                     id,
-                    path: (0..s.plan.len()).map(|k| s.plan.waypoint(k).to_vec()).collect(),
+                    path: (0..s.plan.len())
+                        .map(|k| s.plan.waypoint(k).to_vec())
+                        .collect(),
                     times: s.plan.times().to_vec(),
                     dense: s.dense.iter().map(|p| p.to_vec()).collect(),
                     solve_time_s: s.solve_time_s,
