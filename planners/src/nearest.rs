@@ -160,8 +160,8 @@ impl<const D: usize> KdTree<D> {
 }
 
 /// Largest dimension for which [`Nearest`] uses a [`KdTree`]. From
-/// `ambient bench nearest`: the k-d tree is 1.0–33× faster than the linear scan in 2-D,
-/// but 0.2–0.8× in 7-D at the tree sizes RRT reaches (≤ 1,000 points).
+/// `ambient bench nearest`: the k-d tree is 0.8–33× the linear scan's speed in 2-D (faster
+/// from ~1,000 points), but 0.2–0.6× in 7-D at the tree sizes RRT reaches (≤ 1,000).
 pub const KD_TREE_MAX_DIM: usize = 3;
 
 /// The planners' nearest-neighbour index: a [`KdTree`] up to [`KD_TREE_MAX_DIM`]

@@ -12,6 +12,18 @@
 use crate::aabb::Aabb;
 use crate::generator::{Grid, MazeConfig};
 
+/// The box over cells `i0..=i1` × `j0..=j1`, shrunk by the margin `m` on every side;
+/// centre and half-extents are computed directly so scene files stay readable.
+fn cell_span(c: f64, m: f64, (i0, i1): (usize, usize), (j0, j1): (usize, usize)) -> Aabb {
+    Aabb {
+        center: [(i0 + i1 + 1) as f64 * c / 2.0, (j0 + j1 + 1) as f64 * c / 2.0],
+        half_extents: [
+            (i1 + 1 - i0) as f64 * c / 2.0 - m,
+            (j1 + 1 - j0) as f64 * c / 2.0 - m,
+        ],
+    }
+}
+
 /// The overlapping boxes whose union is exactly the padded free space of `grid`.
 pub fn free_space_boxes(grid: &Grid, cfg: &MazeConfig) -> Vec<Aabb> {
     let c = cfg.cell_size;
@@ -26,10 +38,7 @@ pub fn free_space_boxes(grid: &Grid, cfg: &MazeConfig) -> Vec<Aabb> {
                 i += 1;
             }
             if i > i0 {
-                boxes.push(Aabb::from_min_max(
-                    [i0 as f64 * c + m, j as f64 * c + m],
-                    [(i + 1) as f64 * c - m, (j + 1) as f64 * c - m],
-                ));
+                boxes.push(cell_span(c, m, (i0, i), (j, j)));
             }
             i += 1;
         }
@@ -43,10 +52,7 @@ pub fn free_space_boxes(grid: &Grid, cfg: &MazeConfig) -> Vec<Aabb> {
                 j += 1;
             }
             if j > j0 {
-                boxes.push(Aabb::from_min_max(
-                    [i as f64 * c + m, j0 as f64 * c + m],
-                    [(i + 1) as f64 * c - m, (j + 1) as f64 * c - m],
-                ));
+                boxes.push(cell_span(c, m, (i, i), (j0, j)));
             }
             j += 1;
         }
@@ -59,10 +65,7 @@ pub fn free_space_boxes(grid: &Grid, cfg: &MazeConfig) -> Vec<Aabb> {
                 && grid.north_open(i - 1, j - 1)
                 && grid.north_open(i, j - 1);
             if free {
-                boxes.push(Aabb::from_min_max(
-                    [(i - 1) as f64 * c + m, (j - 1) as f64 * c + m],
-                    [(i + 1) as f64 * c - m, (j + 1) as f64 * c - m],
-                ));
+                boxes.push(cell_span(c, m, (i - 1, i), (j - 1, j)));
             }
         }
     }

@@ -193,20 +193,20 @@ impl Grid {
         for j in 0..=self.rows {
             let closed = |i: usize| j == 0 || j == self.rows || !self.north_open(i, j - 1);
             push_runs(self.cols, closed, |i0, i1| {
-                walls.push(Aabb::from_min_max(
-                    [i0 as f64 * c - h, j as f64 * c - h],
-                    [i1 as f64 * c + h, j as f64 * c + h],
-                ))
+                walls.push(Aabb {
+                    center: [(i0 + i1) as f64 * c / 2.0, j as f64 * c],
+                    half_extents: [(i1 - i0) as f64 * c / 2.0 + h, h],
+                })
             });
         }
         // Vertical lines x = i * c; segment j spans y in [j c, (j+1) c].
         for i in 0..=self.cols {
             let closed = |j: usize| i == 0 || i == self.cols || !self.east_open(i - 1, j);
             push_runs(self.rows, closed, |j0, j1| {
-                walls.push(Aabb::from_min_max(
-                    [i as f64 * c - h, j0 as f64 * c - h],
-                    [i as f64 * c + h, j1 as f64 * c + h],
-                ))
+                walls.push(Aabb {
+                    center: [i as f64 * c, (j0 + j1) as f64 * c / 2.0],
+                    half_extents: [h, (j1 - j0) as f64 * c / 2.0 + h],
+                })
             });
         }
         walls

@@ -56,7 +56,8 @@ pub struct Maze {
 }
 
 impl Maze {
-    /// The paper's default maze (generator seed 0).
+    /// The paper's default maze (generator seed 0), also shipped as
+    /// `scenes/assets/maze-seed0.json`.
     pub fn default_maze() -> Self {
         Self::generate(&MazeConfig::default()).expect("default maze config is valid")
     }

@@ -250,3 +250,11 @@ fn scene_file_round_trips_and_bad_files_name_the_problem() {
     let bad = Maze::load(&path).unwrap_err().to_string();
     assert!(bad.contains("walls[3]"), "{bad}");
 }
+
+#[test]
+fn the_shipped_default_maze_is_the_generated_one() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/maze-seed0.json");
+    let shipped = Maze::load(&path).unwrap();
+    assert_eq!(shipped.content_hash(), Maze::default_maze().content_hash());
+    assert_eq!(shipped.spec(), Maze::default_maze().spec());
+}
