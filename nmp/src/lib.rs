@@ -1,0 +1,12 @@
+//! The diffusion planner for ambient: an open-loop, full-plan diffusion model trained
+//! with the paper's three data recipes.
+//!
+//! - [`schedule`]: the variance-preserving `squaredcos_cap_v2` schedule (T = 100), with
+//!   σ_t = sqrt(1 − ᾱ_t) and the one conversion between the paper's σ thresholds and
+//!   diffusion steps.
+//! - [`recipe`]: which sample each batch element trains on, and at which step — data
+//!   filtering, co-training (weight α), Ambient (σ_tmin, σ_tmax, per dataset or per
+//!   sample), and the "D_q only above t_min" ablation.
+
+pub mod recipe;
+pub mod schedule;
