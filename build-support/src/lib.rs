@@ -48,3 +48,20 @@ pub fn emit_python_rpath() {
         _ => println!("cargo:warning=could not run {python} to find libpython's directory"),
     }
 }
+
+/// Emits `-Wl,-rpath,<libtorch lib dir>` for a package that depends on `torch-sys`
+/// directly (torch-sys exports the directory as `DEP_TCH_LIBTORCH_LIB`), so binaries and
+/// test harnesses find `libtorch_cpu.so` in the venv's torch without `LD_LIBRARY_PATH`.
+/// `--no-as-needed` keeps `libtorch_cuda.so` linked on GPU machines.
+pub fn emit_libtorch_rpath() {
+    println!("cargo:rerun-if-env-changed=DEP_TCH_LIBTORCH_LIB");
+    match std::env::var("DEP_TCH_LIBTORCH_LIB") {
+        Ok(dir) => {
+            println!("cargo:rustc-link-arg=-Wl,-rpath,{dir}");
+            println!("cargo:rustc-link-arg=-Wl,--no-as-needed");
+        }
+        Err(_) => {
+            println!("cargo:warning=DEP_TCH_LIBTORCH_LIB unset: depend on torch-sys directly")
+        }
+    }
+}

@@ -8,5 +8,7 @@
 //!   filtering, co-training (weight α), Ambient (σ_tmin, σ_tmax, per dataset or per
 //!   sample), and the "D_q only above t_min" ablation.
 
+pub mod diffusion;
 pub mod recipe;
 pub mod schedule;
+pub mod unet;

@@ -16,7 +16,10 @@ use crate::generator::{Grid, MazeConfig};
 /// centre and half-extents are computed directly so scene files stay readable.
 fn cell_span(c: f64, m: f64, (i0, i1): (usize, usize), (j0, j1): (usize, usize)) -> Aabb {
     Aabb {
-        center: [(i0 + i1 + 1) as f64 * c / 2.0, (j0 + j1 + 1) as f64 * c / 2.0],
+        center: [
+            (i0 + i1 + 1) as f64 * c / 2.0,
+            (j0 + j1 + 1) as f64 * c / 2.0,
+        ],
         half_extents: [
             (i1 + 1 - i0) as f64 * c / 2.0 - m,
             (j1 + 1 - j0) as f64 * c / 2.0 - m,

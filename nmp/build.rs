@@ -1,0 +1,3 @@
+fn main() {
+    ambient_build::emit_libtorch_rpath();
+}

@@ -1,0 +1,144 @@
+//! The forward process and the DDPM / DDIM samplers (as diffusers' `DDPMScheduler`
+//! with fixed-small variance and `DDIMScheduler` with η = 0 and `set_alpha_to_one`).
+
+use serde::{Deserialize, Serialize};
+use tch::{Kind, Tensor};
+
+use crate::schedule::NoiseSchedule;
+
+/// What the network predicts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Prediction {
+    /// The noise ε.
+    Epsilon,
+    /// The clean sample x₀.
+    Sample,
+}
+
+/// Which reverse process to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Sampler {
+    /// Deterministic DDIM over `steps` evenly spaced steps ("leading" spacing).
+    Ddim { steps: usize },
+    /// Ancestral DDPM over all T steps.
+    Ddpm,
+}
+
+/// A denoiser: the network's output (per [`Prediction`]) for `x_t` at steps `t [B]`.
+pub trait Denoiser {
+    fn predict(&self, x_t: &Tensor, t: &Tensor) -> Tensor;
+}
+
+impl<F: Fn(&Tensor, &Tensor) -> Tensor> Denoiser for F {
+    fn predict(&self, x_t: &Tensor, t: &Tensor) -> Tensor {
+        self(x_t, t)
+    }
+}
+
+/// A VP diffusion process with its prediction type and sample clipping.
+#[derive(Debug, Clone)]
+pub struct Diffusion {
+    pub schedule: NoiseSchedule,
+    pub prediction: Prediction,
+    /// Clamp predicted x₀ to [−1, 1] while sampling (data are normalised to it).
+    pub clip_sample: bool,
+}
+
+/// `v[t]` gathered per batch element and shaped to broadcast over `like`.
+fn per_sample(values: &[f64], t: &Tensor, like: &Tensor) -> Tensor {
+    let table = Tensor::from_slice(values)
+        .to_kind(Kind::Float)
+        .to_device(like.device());
+    let mut shape = vec![-1i64];
+    shape.extend(std::iter::repeat(1).take(like.dim() - 1));
+    table
+        .index_select(0, &t.to_kind(Kind::Int64))
+        .reshape(shape)
+}
+
+impl Diffusion {
+    /// sqrt(ᾱ_t) per step.
+    fn sqrt_abar(&self) -> Vec<f64> {
+        (0..self.schedule.steps())
+            .map(|t| self.schedule.alpha_bar(t).sqrt())
+            .collect()
+    }
+
+    /// σ_t per step.
+    fn sigmas(&self) -> Vec<f64> {
+        (0..self.schedule.steps())
+            .map(|t| self.schedule.sigma(t))
+            .collect()
+    }
+
+    /// x_t = sqrt(ᾱ_t) x₀ + σ_t z, per batch element.
+    pub fn add_noise(&self, x0: &Tensor, z: &Tensor, t: &Tensor) -> Tensor {
+        per_sample(&self.sqrt_abar(), t, x0) * x0 + per_sample(&self.sigmas(), t, x0) * z
+    }
+
+    /// (x̂₀, ε̂) from a network output at a single step `t`.
+    fn split(&self, out: &Tensor, x: &Tensor, t: usize) -> (Tensor, Tensor) {
+        let (a, s) = (self.schedule.alpha_bar(t).sqrt(), self.schedule.sigma(t));
+        let (x0, eps) = match self.prediction {
+            Prediction::Epsilon => ((x - out * s) / a, out.shallow_clone()),
+            Prediction::Sample => (out.shallow_clone(), (x - out * a) / s),
+        };
+        let x0 = if self.clip_sample {
+            x0.clamp(-1.0, 1.0)
+        } else {
+            x0
+        };
+        (x0, eps)
+    }
+
+    /// Runs the reverse process from `x_T` (standard normal noise) to samples.
+    pub fn sample(&self, denoiser: &dyn Denoiser, x_t: Tensor, sampler: Sampler) -> Tensor {
+        let _guard = tch::no_grad_guard();
+        let b = x_t.size()[0];
+        let dev = x_t.device();
+        let steps_tensor = |t: usize| Tensor::full([b], t as i64, (Kind::Int64, dev));
+        let big_t = self.schedule.steps();
+        let mut x = x_t;
+        match sampler {
+            Sampler::Ddim { steps } => {
+                let ratio = (big_t / steps.max(1)).max(1);
+                let ts: Vec<usize> = (0..steps.min(big_t)).map(|i| i * ratio).rev().collect();
+                for &t in &ts {
+                    let out = denoiser.predict(&x, &steps_tensor(t));
+                    let (x0, eps) = self.split(&out, &x, t);
+                    let abar_prev = if t >= ratio {
+                        self.schedule.alpha_bar(t - ratio)
+                    } else {
+                        1.0
+                    };
+                    x = x0 * abar_prev.sqrt() + eps * (1.0 - abar_prev).sqrt();
+                }
+            }
+            Sampler::Ddpm => {
+                for t in (0..big_t).rev() {
+                    let out = denoiser.predict(&x, &steps_tensor(t));
+                    let (x0, _) = self.split(&out, &x, t);
+                    let abar = self.schedule.alpha_bar(t);
+                    let abar_prev = if t > 0 {
+                        self.schedule.alpha_bar(t - 1)
+                    } else {
+                        1.0
+                    };
+                    let beta = self.schedule.beta(t);
+                    let c0 = abar_prev.sqrt() * beta / (1.0 - abar);
+                    let ct = (1.0 - beta).sqrt() * (1.0 - abar_prev) / (1.0 - abar);
+                    let mean = x0 * c0 + &x * ct;
+                    x = if t > 0 {
+                        let var = ((1.0 - abar_prev) / (1.0 - abar) * beta).max(1e-20);
+                        mean + x.randn_like() * var.sqrt()
+                    } else {
+                        mean
+                    };
+                }
+            }
+        }
+        x
+    }
+}

@@ -1,0 +1,163 @@
+//! The samplers driven by the analytic optimal denoiser of a Gaussian: DDIM matches its
+//! exact closed-form output law, fine DDIM and DDPM reproduce the Gaussian; the U-Net
+//! has the right shapes and PyTorch's parameter names.
+
+use ambient_nmp::diffusion::{Diffusion, Prediction, Sampler};
+use ambient_nmp::schedule::NoiseSchedule;
+use ambient_nmp::unet::{ConditionalUnet1D, UnetConfig};
+use tch::{Device, Kind, Tensor};
+
+/// X0 ~ N(m, S): E[X0 | Xt = x] = m + S a (a² S + σ² I)⁻¹ (x − a m), a = sqrt(ᾱ_t).
+struct Gaussian {
+    m: Tensor,
+    s: Tensor,
+}
+
+impl Gaussian {
+    fn new() -> Self {
+        let m = Tensor::from_slice(&[0.3f64, -0.2, 0.1]);
+        let l =
+            Tensor::from_slice(&[0.5f64, 0.0, 0.0, 0.2, 0.3, 0.0, -0.1, 0.1, 0.2]).reshape([3, 3]);
+        let s = l.matmul(&l.tr());
+        Self { m, s }
+    }
+
+    fn posterior_mean(&self, x: &Tensor, abar: f64) -> Tensor {
+        let a = abar.sqrt();
+        let k = &self.s * (a * a) + Tensor::eye(3, (Kind::Double, Device::Cpu)) * (1.0 - abar);
+        let gain = (&self.s * a).matmul(&k.inverse());
+        &self.m + (x - &self.m * a).matmul(&gain.tr())
+    }
+
+    fn covariance(x: &Tensor) -> Tensor {
+        let c = x - x.mean_dim(0, true, Kind::Double);
+        c.tr().matmul(&c) / (x.size()[0] - 1) as f64
+    }
+}
+
+fn diffusion(prediction: Prediction) -> Diffusion {
+    Diffusion {
+        schedule: NoiseSchedule::squaredcos_cap_v2(100),
+        prediction,
+        clip_sample: false,
+    }
+}
+
+/// Samples with the analytic denoiser, scaled by `scale` (≠ 1 is deliberately wrong).
+fn run(prediction: Prediction, sampler: Sampler, scale: f64) -> Tensor {
+    tch::manual_seed(0);
+    let g = Gaussian::new();
+    let d = diffusion(prediction);
+    let sched = d.schedule.clone();
+    let denoiser = |x: &Tensor, t: &Tensor| {
+        let step = t.int64_value(&[0]) as usize;
+        let abar = sched.alpha_bar(step);
+        let x0 = g.posterior_mean(x, abar) * scale;
+        match prediction {
+            Prediction::Sample => x0,
+            Prediction::Epsilon => (x - x0 * abar.sqrt()) / (1.0 - abar).sqrt(),
+        }
+    };
+    let x_t = Tensor::randn([40_000, 3], (Kind::Double, Device::Cpu));
+    d.sample(&denoiser, x_t, sampler)
+}
+
+/// Largest mean error and relative covariance error of samples against (m, s).
+fn errors(x: &Tensor, m: &Tensor, s: &Tensor) -> (f64, f64) {
+    let mean_err = (x.mean_dim(0, false, Kind::Double) - m)
+        .abs()
+        .max()
+        .double_value(&[]);
+    let cov_err = ((Gaussian::covariance(x) - s).abs().max() / s.abs().max()).double_value(&[]);
+    (mean_err, cov_err)
+}
+
+/// For Gaussian data every DDIM step is affine in x (x̂₀ = G x + c), so k-step DDIM from
+/// N(0, I) yields exactly N(b, A Aᵀ) with x_out = A x_T + b; computed here in closed form.
+fn ddim_exact_law(k: usize) -> (Tensor, Tensor) {
+    let g = Gaussian::new();
+    let sched = NoiseSchedule::squaredcos_cap_v2(100);
+    let eye = Tensor::eye(3, (Kind::Double, Device::Cpu));
+    let (mut a_map, mut b) = (eye.copy(), Tensor::zeros([3], (Kind::Double, Device::Cpu)));
+    let ratio = 100 / k;
+    for t in (0..k).map(|i| i * ratio).rev() {
+        let abar = sched.alpha_bar(t);
+        let (a, sig) = (abar.sqrt(), (1.0 - abar).sqrt());
+        let kk = &g.s * abar + &eye * (1.0 - abar);
+        let gain = (&g.s * a).matmul(&kk.inverse());
+        let c = &g.m - gain.matmul(&g.m) * a;
+        let prev = if t >= ratio {
+            sched.alpha_bar(t - ratio)
+        } else {
+            1.0
+        };
+        let (ap, sp) = (prev.sqrt(), (1.0 - prev).sqrt());
+        // x_prev = ap (G x + c) + sp ((I − a G) x − a c) / σ
+        let step = &gain * ap + (&eye - &gain * a) * (sp / sig);
+        let shift = &c * ap - &c * (a * sp / sig);
+        b = step.matmul(&b) + shift;
+        a_map = step.matmul(&a_map);
+    }
+    (b, a_map.matmul(&a_map.tr()))
+}
+
+#[test]
+fn ddim_matches_its_closed_form_on_a_gaussian() {
+    for prediction in [Prediction::Epsilon, Prediction::Sample] {
+        for k in [10, 20] {
+            let x = run(prediction, Sampler::Ddim { steps: k }, 1.0);
+            let (m, s) = ddim_exact_law(k);
+            let (me, ce) = errors(&x, &m, &s);
+            assert!(
+                me < 0.01 && ce < 0.03,
+                "{prediction:?} DDIM-{k}: {me}, {ce}"
+            );
+            let wrong = run(prediction, Sampler::Ddim { steps: k }, 0.8);
+            let (me, ce) = errors(&wrong, &m, &s);
+            assert!(me > 0.02 || ce > 0.1, "a wrong denoiser must be detected");
+        }
+    }
+}
+
+#[test]
+fn fine_ddim_and_ddpm_reproduce_the_gaussian() {
+    let g = Gaussian::new();
+    for prediction in [Prediction::Epsilon, Prediction::Sample] {
+        // DDPM's fixed-small posterior variance ignores the uncertainty of x̂₀, which
+        // shrinks the covariance by a few per cent at T = 100 (the bias vanishes as T
+        // grows); DDIM over all 100 steps is tighter.
+        for (sampler, tol) in [(Sampler::Ddim { steps: 100 }, 0.05), (Sampler::Ddpm, 0.1)] {
+            let (me, ce) = errors(&run(prediction, sampler, 1.0), &g.m, &g.s);
+            assert!(
+                me < 0.01 && ce < tol,
+                "{prediction:?} {sampler:?}: {me}, {ce}"
+            );
+            let (me, ce) = errors(&run(prediction, sampler, 0.8), &g.m, &g.s);
+            assert!(
+                me > 0.02 || ce > 2.0 * tol,
+                "a wrong denoiser must be detected"
+            );
+        }
+    }
+}
+
+#[test]
+fn unet_maps_plans_to_plans() {
+    let vs = tch::nn::VarStore::new(Device::Cpu);
+    let cfg = UnetConfig {
+        dof: 7,
+        ..UnetConfig::default()
+    };
+    let net = ConditionalUnet1D::new(&vs.root(), &cfg, 14);
+    let x = Tensor::randn([4, 7, 64], (Kind::Float, Device::Cpu));
+    let t = Tensor::from_slice(&[0i64, 5, 50, 99]);
+    let c = Tensor::randn([4, 14], (Kind::Float, Device::Cpu));
+    let y = net.forward(&x, &t, &c);
+    assert_eq!(y.size(), vec![4, 7, 64]);
+    let names: Vec<String> = vs.variables().into_keys().collect();
+    assert!(
+        names.contains(&"down_modules.0.0.blocks.0.block.0.weight".to_string()),
+        "{names:?}"
+    );
+    assert!(names.contains(&"up_modules.1.2.conv.weight".to_string()));
+}
