@@ -52,7 +52,7 @@ fn per_sample(values: &[f64], t: &Tensor, like: &Tensor) -> Tensor {
         .to_kind(Kind::Float)
         .to_device(like.device());
     let mut shape = vec![-1i64];
-    shape.extend(std::iter::repeat(1).take(like.dim() - 1));
+    shape.extend(std::iter::repeat_n(1, like.dim() - 1));
     table
         .index_select(0, &t.to_kind(Kind::Int64))
         .reshape(shape)

@@ -9,6 +9,9 @@
 //!   sample), and the "D_q only above t_min" ablation.
 
 pub mod diffusion;
+pub mod loss;
 pub mod recipe;
 pub mod schedule;
+pub mod train;
+pub mod trainer;
 pub mod unet;

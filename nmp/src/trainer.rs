@@ -1,0 +1,414 @@
+//! The training loop as one object: build from a config and datasets, step, checkpoint,
+//! resume, and sample plans with the EMA weights.
+//!
+//! Runs are reproducible through libtorch's process-wide generator, reseeded from
+//! (seed, step) at every step: run one trainer per process.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use tch::{nn, Device, Kind, Tensor};
+
+use crate::diffusion::{Diffusion, Prediction, Sampler};
+use crate::loss::{buffered_t_min, LossKind};
+use crate::recipe::{BatchSampler, Recipe, RecipeError, Source, StepAnnotation};
+use crate::schedule::NoiseSchedule;
+use crate::train::{
+    batch_loss, draws_for_step, ema_update, make_batch, read_named, write_named, AdamW, Normalizer,
+    OptimConfig, PlanTensors,
+};
+use crate::unet::{ConditionalUnet1D, UnetConfig};
+
+/// Everything a training run needs besides data; defaults follow the paper.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    pub recipe: Recipe,
+    pub loss: LossKind,
+    pub prediction: Prediction,
+    pub clip_sample: bool,
+    /// Diffusion steps T.
+    pub diffusion_steps: usize,
+    /// Sampler used by [`Trainer::sample`].
+    pub sampler: Sampler,
+    pub model: UnetConfig,
+    pub optim: OptimConfig,
+    pub batch_size: usize,
+    /// Optimiser steps of the whole run (sets the cosine schedule).
+    pub steps: usize,
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            recipe: Recipe::Filter,
+            loss: LossKind::Denoising,
+            prediction: Prediction::Epsilon,
+            clip_sample: true,
+            diffusion_steps: 100,
+            sampler: Sampler::Ddim { steps: 10 },
+            model: UnetConfig::default(),
+            optim: OptimConfig::default(),
+            batch_size: 256,
+            steps: 5000,
+            seed: 0,
+        }
+    }
+}
+
+/// Training failures, each naming what is wrong.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error(transparent)]
+    Recipe(#[from] RecipeError),
+    #[error("{0}")]
+    Data(String),
+    #[error("{}: {message}", path.display())]
+    Checkpoint {
+        path: std::path::PathBuf,
+        message: String,
+    },
+    #[error(transparent)]
+    Torch(#[from] tch::TchError),
+}
+
+/// One dataset for training: its sampler metadata and its plans in data units.
+pub struct TrainSource {
+    pub source: Source,
+    /// Row-major `[N, H, dof]`.
+    pub plans: Vec<f32>,
+    pub horizon: usize,
+    pub dof: usize,
+}
+
+/// What a checkpoint records beside the weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckpointMeta {
+    pub config: TrainConfig,
+    pub normalizer: Normalizer,
+    pub horizon: usize,
+    pub dof: usize,
+    /// Optimiser steps taken.
+    pub step: usize,
+    /// Free-form provenance (dataset manifests, hashes) from the caller.
+    pub provenance: serde_json::Value,
+}
+
+/// A training run.
+pub struct Trainer {
+    pub config: TrainConfig,
+    pub normalizer: Normalizer,
+    pub horizon: usize,
+    pub dof: usize,
+    pub step: usize,
+    device: Device,
+    vs: nn::VarStore,
+    ema_vs: nn::VarStore,
+    net: ConditionalUnet1D,
+    ema_net: ConditionalUnet1D,
+    params: Vec<Tensor>,
+    opt: AdamW,
+    diffusion: Diffusion,
+    sampler: Option<BatchSampler>,
+    data: Vec<PlanTensors>,
+}
+
+fn build_net(vs: &nn::VarStore, cfg: &UnetConfig, dof: usize) -> ConditionalUnet1D {
+    ConditionalUnet1D::new(&vs.root(), cfg, 2 * dof as i64)
+}
+
+impl Trainer {
+    /// A fresh run on `sources` (normaliser fitted over all of them).
+    pub fn new(
+        config: TrainConfig,
+        sources: Vec<TrainSource>,
+        device: Device,
+    ) -> Result<Self, TrainError> {
+        let first = sources
+            .first()
+            .ok_or_else(|| TrainError::Data("no datasets".into()))?;
+        let (horizon, dof) = (first.horizon, first.dof);
+        if let Some(s) = sources
+            .iter()
+            .find(|s| (s.horizon, s.dof) != (horizon, dof))
+        {
+            return Err(TrainError::Data(format!(
+                "dataset `{}` has plans [{}, {}], `{}` has [{horizon}, {dof}]",
+                s.source.name, s.horizon, s.dof, first.source.name
+            )));
+        }
+        let mut lower = vec![f32::INFINITY; dof];
+        let mut upper = vec![f32::NEG_INFINITY; dof];
+        for s in &sources {
+            for w in s.plans.chunks_exact(dof) {
+                for k in 0..dof {
+                    lower[k] = lower[k].min(w[k]);
+                    upper[k] = upper[k].max(w[k]);
+                }
+            }
+        }
+        let normalizer = Normalizer { lower, upper };
+        Self::with_normalizer(config, sources, normalizer, device)
+    }
+
+    fn with_normalizer(
+        config: TrainConfig,
+        sources: Vec<TrainSource>,
+        normalizer: Normalizer,
+        device: Device,
+    ) -> Result<Self, TrainError> {
+        let (horizon, dof) = sources
+            .first()
+            .map(|s| (s.horizon, s.dof))
+            .ok_or_else(|| TrainError::Data("no datasets".into()))?;
+        let schedule = NoiseSchedule::squaredcos_cap_v2(config.diffusion_steps);
+        let mut metas = Vec::new();
+        let mut data = Vec::new();
+        for s in sources {
+            let n = s.source.len;
+            if s.plans.len() != n * horizon * dof {
+                return Err(TrainError::Data(format!(
+                    "dataset `{}`: {} values for {n} plans of [{horizon}, {dof}]",
+                    s.source.name,
+                    s.plans.len()
+                )));
+            }
+            data.push(PlanTensors::new(
+                &s.plans,
+                n,
+                horizon,
+                dof,
+                &normalizer,
+                device,
+            ));
+            let mut meta = s.source;
+            if let (LossKind::Ambient { buffer }, Some(a)) = (config.loss, &mut meta.annotation) {
+                let shift =
+                    |t: &mut usize| *t = buffered_t_min(&schedule, config.prediction, *t, buffer);
+                match a {
+                    StepAnnotation::Dataset { t_min, .. } => shift(t_min),
+                    StepAnnotation::PerSample { t_min, .. } => t_min.iter_mut().for_each(shift),
+                }
+            }
+            metas.push(meta);
+        }
+        let sampler = BatchSampler::new(config.recipe, metas, config.diffusion_steps)?;
+        tch::manual_seed(config.seed as i64);
+        let vs = nn::VarStore::new(device);
+        let net = build_net(&vs, &config.model, dof);
+        let mut ema_vs = nn::VarStore::new(device);
+        let ema_net = build_net(&ema_vs, &config.model, dof);
+        ema_vs.copy(&vs)?;
+        ema_vs.freeze();
+        let params = vs.trainable_variables();
+        let opt = AdamW::new(&params);
+        Ok(Self {
+            diffusion: Diffusion {
+                schedule,
+                prediction: config.prediction,
+                clip_sample: config.clip_sample,
+            },
+            config,
+            normalizer,
+            horizon,
+            dof,
+            step: 0,
+            device,
+            vs,
+            ema_vs,
+            net,
+            ema_net,
+            params,
+            opt,
+            sampler: Some(sampler),
+            data,
+        })
+    }
+
+    /// One optimiser step; returns the batch loss.
+    pub fn train_step(&mut self) -> f64 {
+        let sampler = self.sampler.as_ref().expect("training needs data");
+        let draws = draws_for_step(sampler, self.config.seed, self.step, self.config.batch_size);
+        tch::manual_seed((self.config.seed as i64) ^ (self.step as i64).wrapping_mul(1_000_003));
+        let batch = make_batch(
+            &draws,
+            &self.data,
+            &self.diffusion,
+            self.config.loss,
+            self.device,
+        );
+        for p in &self.params {
+            let mut g = p.grad();
+            if g.defined() {
+                let _ = g.zero_();
+            }
+        }
+        let loss = batch_loss(&self.net, &batch);
+        loss.backward();
+        let lr = self.config.optim.lr_at(self.step, self.config.steps);
+        self.opt.step(&self.params, lr, &self.config.optim);
+        self.step += 1;
+        ema_update(
+            &self.ema_vs,
+            &self.vs,
+            self.config.optim.ema_decay(self.step),
+        );
+        loss.double_value(&[])
+    }
+
+    /// Writes the checkpoint into `dir` (weights, EMA weights, optimiser state, JSON
+    /// metadata), each file atomically, the metadata last.
+    pub fn save(&self, dir: &Path, provenance: serde_json::Value) -> Result<(), TrainError> {
+        std::fs::create_dir_all(dir).map_err(|e| ck(dir, e))?;
+        let put = |name: &str, named: Vec<(String, Tensor)>| -> Result<(), TrainError> {
+            let tmp = dir.join(format!(".{name}.tmp"));
+            write_named(&tmp, &named)?;
+            std::fs::rename(&tmp, dir.join(name)).map_err(|e| ck(dir, e))
+        };
+        let vars = |vs: &nn::VarStore| -> Vec<(String, Tensor)> {
+            let mut v: Vec<_> = vs.variables().into_iter().collect();
+            v.sort_by(|a, b| a.0.cmp(&b.0));
+            v
+        };
+        put("model.safetensors", vars(&self.vs))?;
+        put("ema.safetensors", vars(&self.ema_vs))?;
+        put("optimizer.safetensors", self.opt.named())?;
+        let meta = CheckpointMeta {
+            config: self.config.clone(),
+            normalizer: self.normalizer.clone(),
+            horizon: self.horizon,
+            dof: self.dof,
+            step: self.step,
+            provenance,
+        };
+        let tmp = dir.join(".checkpoint.json.tmp");
+        std::fs::write(
+            &tmp,
+            serde_json::to_string_pretty(&meta).expect("serialisable"),
+        )
+        .map_err(|e| ck(dir, e))?;
+        std::fs::rename(&tmp, dir.join("checkpoint.json")).map_err(|e| ck(dir, e))
+    }
+
+    /// Reads a checkpoint's metadata.
+    pub fn read_meta(dir: &Path) -> Result<CheckpointMeta, TrainError> {
+        let path = dir.join("checkpoint.json");
+        let text = std::fs::read_to_string(&path).map_err(|e| ck(&path, e))?;
+        serde_json::from_str(&text).map_err(|e| TrainError::Checkpoint {
+            path,
+            message: format!("not a valid checkpoint: {e}"),
+        })
+    }
+
+    /// Continues the run saved in `dir` on the same `sources`.
+    pub fn resume(
+        dir: &Path,
+        sources: Vec<TrainSource>,
+        device: Device,
+    ) -> Result<Self, TrainError> {
+        let meta = Self::read_meta(dir)?;
+        let mut t = Self::with_normalizer(
+            meta.config.clone(),
+            sources,
+            meta.normalizer.clone(),
+            device,
+        )?;
+        t.load_weights(dir)?;
+        let opt = read_named(&dir.join("optimizer.safetensors"))?;
+        t.opt
+            .load_named(&opt)
+            .map_err(|message| TrainError::Checkpoint {
+                path: dir.join("optimizer.safetensors"),
+                message,
+            })?;
+        t.step = meta.step;
+        Ok(t)
+    }
+
+    /// A sampling-only planner from a checkpoint (EMA weights).
+    pub fn load_for_sampling(dir: &Path, device: Device) -> Result<Self, TrainError> {
+        let meta = Self::read_meta(dir)?;
+        let schedule = NoiseSchedule::squaredcos_cap_v2(meta.config.diffusion_steps);
+        let vs = nn::VarStore::new(device);
+        let net = build_net(&vs, &meta.config.model, meta.dof);
+        let ema_vs = nn::VarStore::new(device);
+        let ema_net = build_net(&ema_vs, &meta.config.model, meta.dof);
+        let params = vs.trainable_variables();
+        let mut t = Self {
+            diffusion: Diffusion {
+                schedule,
+                prediction: meta.config.prediction,
+                clip_sample: meta.config.clip_sample,
+            },
+            config: meta.config,
+            normalizer: meta.normalizer,
+            horizon: meta.horizon,
+            dof: meta.dof,
+            step: meta.step,
+            device,
+            opt: AdamW::new(&params),
+            params,
+            vs,
+            ema_vs,
+            net,
+            ema_net,
+            sampler: None,
+            data: Vec::new(),
+        };
+        t.load_weights(dir)?;
+        Ok(t)
+    }
+
+    fn load_weights(&mut self, dir: &Path) -> Result<(), TrainError> {
+        for (file, vs) in [
+            ("model.safetensors", &mut self.vs),
+            ("ema.safetensors", &mut self.ema_vs),
+        ] {
+            let path = dir.join(file);
+            vs.load(&path).map_err(|e| TrainError::Checkpoint {
+                path: path.clone(),
+                message: format!("cannot load weights: {e}"),
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Samples `n` plans per query with the EMA weights: `starts`/`goals` are `[Q, dof]`
+    /// in data units; returns `[Q, n, H, dof]` in data units.
+    pub fn sample(&self, starts: &[f32], goals: &[f32], n: usize, seed: u64) -> Tensor {
+        let d = self.dof as i64;
+        let q = (starts.len() / self.dof) as i64;
+        let norm = |v: &[f32]| {
+            self.normalizer
+                .normalize(&Tensor::from_slice(v).reshape([q, d]))
+        };
+        let cond = Tensor::cat(&[norm(starts), norm(goals)], 1)
+            .to_device(self.device)
+            .repeat_interleave_self_int(n as i64, 0, None);
+        tch::manual_seed(seed as i64);
+        let x_t = Tensor::randn(
+            [q * n as i64, d, self.horizon as i64],
+            (Kind::Float, self.device),
+        );
+        let net = &self.ema_net;
+        let denoiser = |x: &Tensor, t: &Tensor| net.forward(x, t, &cond);
+        let x0 = self.diffusion.sample(&denoiser, x_t, self.config.sampler);
+        let plans = x0.permute([0, 2, 1]);
+        self.normalizer
+            .denormalize(&plans)
+            .reshape([q, n as i64, self.horizon as i64, d])
+    }
+
+    /// Loss of the EMA network on a fixed batch (for comparisons across runs).
+    pub fn ema_loss_on(&self, batch: &(Tensor, Tensor, Tensor, Tensor)) -> f64 {
+        let _g = tch::no_grad_guard();
+        batch_loss(&self.ema_net, batch).double_value(&[])
+    }
+}
+
+fn ck(path: &Path, e: std::io::Error) -> TrainError {
+    TrainError::Checkpoint {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}

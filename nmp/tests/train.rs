@@ -1,0 +1,164 @@
+//! Training end to end on a toy dataset: the loss falls and samples land on the data;
+//! checkpoints reload to identical outputs; a resumed run repeats the losses of an
+//! uninterrupted one.
+
+use ambient_nmp::recipe::{Quality, Recipe, Source};
+use ambient_nmp::train::OptimConfig;
+use ambient_nmp::trainer::{TrainConfig, TrainSource, Trainer};
+use ambient_nmp::unet::UnetConfig;
+use rand::{Rng, SeedableRng};
+use tch::Device;
+
+const H: usize = 16;
+
+/// libtorch's generator and thread count are process-wide: tests that depend on them
+/// take turns.
+static TORCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Straight-line plans between random starts and goals in [0, 1]².
+fn lines(n: usize, seed: u64) -> (Vec<f32>, Vec<[f32; 4]>) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut plans = Vec::new();
+    let mut ends = Vec::new();
+    for _ in 0..n {
+        let e: [f32; 4] = std::array::from_fn(|_| rng.gen_range(0.0..1.0));
+        for k in 0..H {
+            let s = k as f32 / (H - 1) as f32;
+            plans.push(e[0] + s * (e[2] - e[0]));
+            plans.push(e[1] + s * (e[3] - e[1]));
+        }
+        ends.push(e);
+    }
+    (plans, ends)
+}
+
+fn config(steps: usize) -> TrainConfig {
+    TrainConfig {
+        recipe: Recipe::Filter,
+        model: UnetConfig {
+            dof: 2,
+            down_dims: vec![32, 64],
+            step_embed_dim: 32,
+            ..UnetConfig::default()
+        },
+        optim: OptimConfig {
+            lr: 2e-3,
+            warmup_steps: 20,
+            ..OptimConfig::default()
+        },
+        batch_size: 64,
+        steps,
+        seed: 3,
+        ..TrainConfig::default()
+    }
+}
+
+fn sources(n: usize) -> Vec<TrainSource> {
+    let (plans, _) = lines(n, 1);
+    vec![TrainSource {
+        source: Source {
+            name: "toy".into(),
+            len: n,
+            quality: Quality::P,
+            weight: 1.0,
+            annotation: None,
+        },
+        plans,
+        horizon: H,
+        dof: 2,
+    }]
+}
+
+#[test]
+fn training_lowers_the_loss_and_samples_land_on_the_data() {
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    tch::set_num_threads(2);
+    let steps = 600;
+    let mut t = Trainer::new(config(steps), sources(256), Device::Cpu).unwrap();
+    let losses: Vec<f64> = (0..steps).map(|_| t.train_step()).collect();
+    let head: f64 = losses[..30].iter().sum::<f64>() / 30.0;
+    let tail: f64 = losses[steps - 30..].iter().sum::<f64>() / 30.0;
+    assert!(tail < 0.4 * head, "loss {head:.4} -> {tail:.4}");
+
+    // Plans sampled for training queries follow the straight line between the ends.
+    let (_, ends) = lines(256, 1);
+    let q = &ends[..8];
+    let starts: Vec<f32> = q.iter().flat_map(|e| [e[0], e[1]]).collect();
+    let goals: Vec<f32> = q.iter().flat_map(|e| [e[2], e[3]]).collect();
+    let plans = t.sample(&starts, &goals, 4, 7);
+    assert_eq!(plans.size(), vec![8, 4, H as i64, 2]);
+    let mut err = 0.0;
+    for (i, e) in q.iter().enumerate() {
+        for j in 0..4 {
+            for k in 0..H {
+                let s = k as f64 / (H - 1) as f64;
+                let want = [
+                    e[0] as f64 + s * (e[2] - e[0]) as f64,
+                    e[1] as f64 + s * (e[3] - e[1]) as f64,
+                ];
+                for d in 0..2 {
+                    let got = plans.double_value(&[i as i64, j, k as i64, d as i64]);
+                    err += (got - want[d]).abs();
+                }
+            }
+        }
+    }
+    let mean_err = err / (8 * 4 * H * 2) as f64;
+    assert!(
+        mean_err < 0.08,
+        "mean deviation from the data {mean_err:.4} (data span 1.0)"
+    );
+}
+
+#[test]
+fn checkpoints_reload_to_identical_outputs_and_resume_repeats_the_losses() {
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    tch::set_num_threads(1);
+    let dir = tempfile::tempdir().unwrap();
+    let steps = 24;
+    let mut full = Trainer::new(config(steps), sources(64), Device::Cpu).unwrap();
+    let expected: Vec<f64> = (0..steps).map(|_| full.train_step()).collect();
+
+    let mut first = Trainer::new(config(steps), sources(64), Device::Cpu).unwrap();
+    let head: Vec<f64> = (0..steps / 2).map(|_| first.train_step()).collect();
+    assert_eq!(head, expected[..steps / 2]);
+    first
+        .save(dir.path(), serde_json::json!({ "test": true }))
+        .unwrap();
+
+    let starts = [0.1f32, 0.2, 0.7, 0.3];
+    let goals = [0.9f32, 0.8, 0.1, 0.6];
+    let a = first.sample(&starts, &goals, 3, 11);
+    let loaded = Trainer::load_for_sampling(dir.path(), Device::Cpu).unwrap();
+    let b = loaded.sample(&starts, &goals, 3, 11);
+    assert_eq!(a.size(), b.size());
+    assert_eq!(
+        (&a - &b).abs().max().double_value(&[]),
+        0.0,
+        "identical outputs after reload"
+    );
+
+    let mut resumed = Trainer::resume(dir.path(), sources(64), Device::Cpu).unwrap();
+    assert_eq!(resumed.step, steps / 2);
+    let tail: Vec<f64> = (steps / 2..steps).map(|_| resumed.train_step()).collect();
+    assert_eq!(
+        tail,
+        expected[steps / 2..],
+        "resumed run continues the same loss sequence"
+    );
+
+    let meta = Trainer::read_meta(dir.path()).unwrap();
+    assert_eq!(meta.step, steps / 2);
+    assert_eq!(meta.provenance["test"], true);
+}
+
+#[test]
+fn a_missing_checkpoint_is_a_clear_error() {
+    let e = Trainer::load_for_sampling("/nonexistent/ckpt".as_ref(), Device::Cpu)
+        .err()
+        .unwrap();
+    assert!(
+        e.to_string().contains("/nonexistent/ckpt/checkpoint.json"),
+        "{e}"
+    );
+}
