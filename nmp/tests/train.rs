@@ -96,9 +96,9 @@ fn training_lowers_the_loss_and_samples_land_on_the_data() {
                     e[0] as f64 + s * (e[2] - e[0]) as f64,
                     e[1] as f64 + s * (e[3] - e[1]) as f64,
                 ];
-                for d in 0..2 {
+                for (d, w) in want.iter().enumerate() {
                     let got = plans.double_value(&[i as i64, j, k as i64, d as i64]);
-                    err += (got - want[d]).abs();
+                    err += (got - w).abs();
                 }
             }
         }
