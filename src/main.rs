@@ -32,6 +32,10 @@ enum Command {
     /// Benchmarks recorded in docs/BENCHMARKS.md.
     #[command(subcommand)]
     Bench(cmd::bench::BenchCommand),
+    /// Train a diffusion planner (filtering, co-training or Ambient).
+    Train(cmd::train::TrainArgs),
+    /// Sample plans from a trained checkpoint.
+    Plan(cmd::plan::PlanArgs),
     /// The main job on small defaults: generate, summarise and plot a maze dataset.
     Demo(cmd::demo::DemoArgs),
     /// Serve OMPL/GCS queries on stdin/stdout (started by the dataset generator).
@@ -64,6 +68,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Dataset(c) => cmd::dataset::run(c),
         Command::Bench(c) => cmd::bench::run(c),
         Command::Demo(a) => cmd::demo::run(a),
+        Command::Train(a) => cmd::train::run(a),
+        Command::Plan(a) => cmd::plan::run(a),
         Command::BridgeWorker => unreachable!("handled before argument parsing"),
     }
 }

@@ -367,3 +367,150 @@ fn bad_input_gives_one_clear_error_line_and_no_output() {
         &["nowhere", "manifest.json"],
     );
 }
+
+#[test]
+fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    run_ok(&[
+        "generate",
+        "maze",
+        "--out",
+        s(&data),
+        "--dp",
+        "4",
+        "--dq",
+        "40",
+        "--dq-planner",
+        "native-rrt",
+    ]);
+    let write = |name: &str, body: &str| {
+        let p = tmp.path().join(name);
+        std::fs::write(&p, body).unwrap();
+        p
+    };
+    let cfg = write(
+        "ambient.toml",
+        &format!(
+            "out = \"{}\"\ncheckpoint_every = 3\n[data]\ndp = [\"{}\"]\ndq = [{{ dir = \"{}\", sigma_tmin = 0.1 }}]\n\
+             [train]\nrecipe = {{ kind = \"ambient\", weighting = \"uniform\" }}\nsteps = 6\nbatch_size = 8\n\
+             [train.model]\ndown_dims = [16, 32]\nstep_embed_dim = 16\n",
+            s(&tmp.path().join("run")),
+            s(&data.join("dp")),
+            s(&data.join("dq"))
+        ),
+    );
+    run_ok(&["train", "--config", s(&cfg)]);
+    let ckpt = tmp.path().join("run/checkpoint");
+    let csv = std::fs::read_to_string(tmp.path().join("run/loss.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 7, "header and one row per step: {csv}");
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ckpt.join("checkpoint.json")).unwrap())
+            .unwrap();
+    assert_eq!(meta["step"], 6);
+    assert_eq!(meta["provenance"]["datasets"].as_array().unwrap().len(), 2);
+    // --resume with more steps continues from the checkpoint.
+    run_ok(&["train", "--config", s(&cfg), "--resume", "--steps", "8"]);
+    let csv = std::fs::read_to_string(tmp.path().join("run/loss.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 9);
+
+    let out = tmp.path().join("plans.safetensors");
+    run_ok(&[
+        "plan",
+        "--checkpoint",
+        s(&ckpt),
+        "--start",
+        "0.5,0.5",
+        "--goal",
+        "4.5,4.5",
+        "--n",
+        "3",
+        "--out",
+        s(&out),
+    ]);
+    let t = tch::Tensor::read_safetensors(&out).unwrap();
+    assert_eq!(t[0].1.size(), vec![1, 3, 64, 2]);
+    run_err(
+        &[
+            "plan",
+            "--checkpoint",
+            s(&ckpt),
+            "--start",
+            "0.5",
+            "--goal",
+            "4.5,4.5",
+        ],
+        &["--start", "dof 2"],
+    );
+    run_err(
+        &[
+            "plan",
+            "--checkpoint",
+            s(&tmp.path().join("none")),
+            "--start",
+            "1,1",
+            "--goal",
+            "2,2",
+        ],
+        &["checkpoint.json"],
+    );
+
+    let base = format!("out = \"x\"\n[data]\ndp = [\"{}\"]\n", s(&data.join("dp")));
+    let dq = format!("dq = [{{ dir = \"{}\" }}]\n", s(&data.join("dq")));
+    let bad = write(
+        "recipe.toml",
+        &format!("{base}[train]\nrecipe = {{ kind = \"magic\" }}\n"),
+    );
+    let out = ambient(&["train", "--config", s(&bad)]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && err.contains("recipe.toml")
+            && err.contains("unknown variant `magic`"),
+        "{err}"
+    );
+    let bad = write(
+        "alpha.toml",
+        &format!("{base}{dq}[train]\nrecipe = {{ kind = \"cotrain\", alpha = 1.5 }}\n"),
+    );
+    run_err(&["train", "--config", s(&bad)], &["alpha = 1.5"]);
+    let sig = format!(
+        "dq = [{{ dir = \"{}\", sigma_tmin = -0.2 }}]\n",
+        s(&data.join("dq"))
+    );
+    let bad = write(
+        "sigma.toml",
+        &format!(
+            "{base}{sig}[train]\nrecipe = {{ kind = \"ambient\", weighting = \"uniform\" }}\n"
+        ),
+    );
+    run_err(&["train", "--config", s(&bad)], &["sigma_tmin = -0.2"]);
+    let other_scene = tmp.path().join("other");
+    let scene = tmp.path().join("s.json");
+    run_ok(&["scene", "maze", "--seed", "4", "--out", s(&scene)]);
+    run_ok(&[
+        "generate",
+        "maze",
+        "--out",
+        s(&other_scene),
+        "--scene",
+        s(&scene),
+        "--dp",
+        "2",
+        "--dq",
+        "4",
+        "--dq-planner",
+        "native-rrt",
+    ]);
+    let mixed = format!(
+        "dq = [{{ dir = \"{}\", sigma_tmin = 0.1 }}]\n",
+        s(&other_scene.join("dq"))
+    );
+    let bad = write(
+        "scene.toml",
+        &format!(
+            "{base}{mixed}[train]\nrecipe = {{ kind = \"ambient\", weighting = \"uniform\" }}\n"
+        ),
+    );
+    run_err(&["train", "--config", s(&bad)], &["manifest is for scene"]);
+}

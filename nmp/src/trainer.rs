@@ -397,6 +397,7 @@ impl Trainer {
         self.normalizer
             .denormalize(&plans)
             .reshape([q, n as i64, self.horizon as i64, d])
+            .contiguous()
     }
 
     /// Loss of the EMA network on a fixed batch (for comparisons across runs).

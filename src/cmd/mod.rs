@@ -4,7 +4,9 @@ pub mod bench;
 pub mod dataset;
 pub mod demo;
 pub mod generate;
+pub mod plan;
 pub mod scene;
+pub mod train;
 
 use anyhow::{Context, Result};
 use std::path::Path;

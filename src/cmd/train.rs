@@ -1,0 +1,235 @@
+//! `ambient train`: one diffusion planner from a TOML config (flags override it).
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Deserialize;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use ambient_datasets::Dataset;
+use ambient_nmp::recipe::{Quality, Source, StepAnnotation};
+use ambient_nmp::schedule::NoiseSchedule;
+use ambient_nmp::trainer::{TrainConfig, TrainSource, Trainer};
+
+#[derive(Args)]
+pub struct TrainArgs {
+    /// TOML run file: `out`, `checkpoint_every`, `[data]` and `[train]`.
+    #[arg(long)]
+    config: PathBuf,
+    /// Replace the config's D_p datasets.
+    #[arg(long)]
+    dp: Vec<PathBuf>,
+    /// Replace the config's D_q datasets (weight 1, the first config entry's sigmas).
+    #[arg(long)]
+    dq: Vec<PathBuf>,
+    #[arg(long)]
+    steps: Option<usize>,
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Continue the run checkpointed in OUT/checkpoint.
+    #[arg(long)]
+    resume: bool,
+    /// `cpu` or `cuda`.
+    #[arg(long, default_value = "cpu")]
+    device: String,
+}
+
+/// A D_q dataset and its annotation.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DqEntry {
+    pub dir: PathBuf,
+    #[serde(default = "one")]
+    pub weight: f64,
+    /// σ above which the dataset is used (Ambient); 1.0 never.
+    #[serde(default = "one")]
+    pub sigma_tmin: f64,
+    /// σ below which the dataset is used; 0.0 never.
+    #[serde(default)]
+    pub sigma_tmax: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataConfig {
+    pub dp: Vec<PathBuf>,
+    #[serde(default)]
+    pub dq: Vec<DqEntry>,
+}
+
+/// The run file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    pub out: PathBuf,
+    #[serde(default = "default_every")]
+    pub checkpoint_every: usize,
+    pub data: DataConfig,
+    #[serde(default)]
+    pub train: TrainConfig,
+}
+
+fn default_every() -> usize {
+    500
+}
+
+pub fn device(name: &str) -> Result<tch::Device> {
+    match name {
+        "cpu" => Ok(tch::Device::Cpu),
+        "cuda" if tch::Cuda::is_available() => Ok(tch::Device::Cuda(0)),
+        "cuda" => bail!("--device cuda: no CUDA device is available"),
+        other => bail!("--device {other:?}: expected cpu or cuda"),
+    }
+}
+
+fn load_sources(
+    run: &RunConfig,
+    schedule: &NoiseSchedule,
+) -> Result<(Vec<TrainSource>, serde_json::Value)> {
+    let mut datasets: Vec<(Dataset, Quality, f64, Option<StepAnnotation>)> = Vec::new();
+    for d in &run.data.dp {
+        datasets.push((Dataset::open(d)?, Quality::P, 1.0, None));
+    }
+    for e in &run.data.dq {
+        let ann = StepAnnotation::from_sigmas(schedule, e.sigma_tmin, e.sigma_tmax)
+            .with_context(|| format!("D_q dataset {}", e.dir.display()))?;
+        datasets.push((Dataset::open(&e.dir)?, Quality::Q, e.weight, Some(ann)));
+    }
+    let Some(first) = datasets.first().map(|d| d.0.clone()) else {
+        bail!("no datasets: [data] needs at least one dp entry");
+    };
+    let mut provenance = Vec::new();
+    let mut sources = Vec::new();
+    for (ds, quality, weight, annotation) in datasets {
+        first.check_compatible(&ds)?;
+        let m = ds.manifest();
+        provenance.push(serde_json::json!({
+            "dir": ds.dir(), "name": m.name, "scene_hash": m.scene.hash,
+            "shards": m.shards.iter().map(|s| &s.sha256).collect::<Vec<_>>(),
+        }));
+        sources.push(TrainSource {
+            source: Source {
+                name: ds.dir().display().to_string(),
+                len: ds.len(),
+                quality,
+                weight,
+                annotation,
+            },
+            plans: ds.plans().to_vec(),
+            horizon: ds.horizon(),
+            dof: ds.dof(),
+        });
+    }
+    Ok((sources, serde_json::json!({ "datasets": provenance })))
+}
+
+pub fn run(a: TrainArgs) -> Result<()> {
+    let text = std::fs::read_to_string(&a.config)
+        .with_context(|| format!("{}: cannot read config", a.config.display()))?;
+    let mut run: RunConfig =
+        toml::from_str(&text).with_context(|| format!("{}: invalid config", a.config.display()))?;
+    if !a.dp.is_empty() {
+        run.data.dp = a.dp.clone();
+    }
+    if !a.dq.is_empty() {
+        let template = run.data.dq.first().cloned();
+        run.data.dq =
+            a.dq.iter()
+                .map(|d| DqEntry {
+                    dir: d.clone(),
+                    ..template.clone().unwrap_or(DqEntry {
+                        dir: d.clone(),
+                        weight: 1.0,
+                        sigma_tmin: 1.0,
+                        sigma_tmax: 0.0,
+                    })
+                })
+                .collect();
+    }
+    if let Some(s) = a.steps {
+        run.train.steps = s;
+    }
+    if let Some(s) = a.seed {
+        run.train.seed = s;
+    }
+    if let Some(o) = &a.out {
+        run.out = o.clone();
+    }
+    let dev = device(&a.device)?;
+    let schedule = NoiseSchedule::squaredcos_cap_v2(run.train.diffusion_steps);
+    let (sources, provenance) = load_sources(&run, &schedule)?;
+    let ckpt = run.out.join("checkpoint");
+    let mut trainer = if a.resume && ckpt.join("checkpoint.json").exists() {
+        let mut t = Trainer::resume(&ckpt, sources, dev)?;
+        // The checkpoint's config wins, except for an explicit --steps.
+        if let Some(s) = a.steps {
+            t.config.steps = s;
+        }
+        tracing::info!("resuming at step {} of {}", t.step, t.config.steps);
+        t
+    } else {
+        Trainer::new(run.train.clone(), sources, dev)?
+    };
+    std::fs::create_dir_all(&run.out)
+        .with_context(|| format!("{}: cannot create", run.out.display()))?;
+    let csv = run.out.join("loss.csv");
+    keep_rows_before(&csv, trainer.step)?;
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&csv)
+        .with_context(|| format!("{}: cannot open", csv.display()))?;
+    if trainer.step == 0 {
+        writeln!(log, "step,loss,lr")?;
+    }
+    let total = trainer.config.steps;
+    let bar = ProgressBar::new(total as u64);
+    bar.set_style(ProgressStyle::with_template(
+        "train {bar:40} {pos}/{len} [{elapsed_precise} < {eta}] {msg}",
+    )?);
+    bar.set_position(trainer.step as u64);
+    while trainer.step < total {
+        let lr = trainer.config.optim.lr_at(trainer.step, total);
+        let loss = trainer.train_step();
+        writeln!(log, "{},{loss},{lr}", trainer.step)?;
+        bar.set_position(trainer.step as u64);
+        bar.set_message(format!("loss {loss:.4}"));
+        if trainer.step % run.checkpoint_every.max(1) == 0 || trainer.step == total {
+            log.flush()?;
+            trainer.save(&ckpt, provenance.clone())?;
+        }
+    }
+    bar.finish_and_clear();
+    println!(
+        "{}: {} steps, loss curve {}",
+        ckpt.display(),
+        trainer.step,
+        csv.display()
+    );
+    Ok(())
+}
+
+/// Drops loss rows at or after `step` (a resumed run rewrites them identically).
+fn keep_rows_before(csv: &Path, step: usize) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(csv) else {
+        return Ok(());
+    };
+    let kept: Vec<&str> = text
+        .lines()
+        .filter(|l| {
+            l.split(',')
+                .next()
+                .and_then(|s| s.parse::<usize>().ok())
+                .is_none_or(|s| s <= step)
+        })
+        .collect();
+    std::fs::write(csv, kept.join("\n") + "\n")
+        .with_context(|| format!("{}: cannot rewrite", csv.display()))
+}
