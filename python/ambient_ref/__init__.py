@@ -1,0 +1,1 @@
+"""Test-only PyTorch references for ambient's Rust diffusion planner."""
