@@ -21,6 +21,28 @@ pub enum BenchCommand {
     Rrt(RrtBenchArgs),
     /// Nearest-neighbour search: k-d tree vs linear scan, as RRT uses it.
     Nearest(NearestBenchArgs),
+    /// The diffusion planner: training step and DDIM sampling, Rust vs PyTorch.
+    Nmp(NmpBenchArgs),
+}
+
+#[derive(Args)]
+pub struct NmpBenchArgs {
+    /// Run file whose `[train.model]` is benchmarked.
+    #[arg(long, default_value = "configs/maze_ambient.toml")]
+    config: PathBuf,
+    /// Waypoints per plan.
+    #[arg(long, default_value_t = 64)]
+    horizon: i64,
+    #[arg(long, default_value_t = 256)]
+    batch: i64,
+    /// Plans sampled per DDIM run.
+    #[arg(long, default_value_t = 100)]
+    samples: i64,
+    #[arg(long, default_value_t = 10)]
+    ddim_steps: usize,
+    /// Timed repetitions (median reported).
+    #[arg(long, default_value_t = 10)]
+    repeats: usize,
 }
 
 #[derive(Args)]
@@ -113,6 +135,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
     match c {
         BenchCommand::Rrt(a) => rrt(a),
         BenchCommand::Nearest(a) => nearest(a),
+        BenchCommand::Nmp(a) => nmp(a),
     }
 }
 
@@ -159,6 +182,106 @@ fn nearest(a: NearestBenchArgs) -> Result<()> {
     println!("|---|---|---|---|---|---|");
     run_dim::<2>(a.queries);
     run_dim::<7>(a.queries);
+    Ok(())
+}
+
+fn median_time(repeats: usize, mut f: impl FnMut()) -> f64 {
+    f(); // warm-up
+    let mut t: Vec<f64> = (0..repeats)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    percentile(&mut t, 0.5)
+}
+
+/// The same U-Net, batch and optimiser in Rust (tch) and in the PyTorch reference,
+/// 2 threads each, run back to back.
+fn nmp(a: NmpBenchArgs) -> Result<()> {
+    use ambient_nmp::diffusion::{Diffusion, Prediction, Sampler};
+    use ambient_nmp::schedule::NoiseSchedule;
+    use ambient_nmp::train::{AdamW, OptimConfig};
+    use ambient_nmp::unet::ConditionalUnet1D;
+    use tch::{nn, Device, Kind, Tensor};
+
+    let text = std::fs::read_to_string(&a.config)
+        .with_context(|| format!("{}: cannot read", a.config.display()))?;
+    let run: super::train::RunConfig =
+        toml::from_str(&text).with_context(|| format!("{}: invalid config", a.config.display()))?;
+    let cfg = run.train.model;
+    tch::set_num_threads(2);
+    tch::manual_seed(0);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let dof = cfg.dof;
+    let net = ConditionalUnet1D::new(&vs.root(), &cfg, 2 * dof);
+    let params = vs.trainable_variables();
+    let n_params: i64 = params.iter().map(|p| p.numel() as i64).sum();
+    let mut opt = AdamW::new(&params);
+    let oc = OptimConfig::default();
+    let x = Tensor::randn([a.batch, dof, a.horizon], (Kind::Float, Device::Cpu));
+    let t = Tensor::randint(100, [a.batch], (Kind::Int64, Device::Cpu));
+    let c = Tensor::randn([a.batch, 2 * dof], (Kind::Float, Device::Cpu));
+    let target = Tensor::randn([a.batch, dof, a.horizon], (Kind::Float, Device::Cpu));
+    let rust_train = median_time(a.repeats, || {
+        for p in &params {
+            let mut g = p.grad();
+            if g.defined() {
+                let _ = g.zero_();
+            }
+        }
+        let loss = net.forward(&x, &t, &c).mse_loss(&target, tch::Reduction::Mean);
+        loss.backward();
+        opt.step(&params, 1e-4, &oc);
+    });
+    let diffusion = Diffusion {
+        schedule: NoiseSchedule::squaredcos_cap_v2(100),
+        prediction: Prediction::Epsilon,
+        clip_sample: true,
+    };
+    let cs = Tensor::randn([a.samples, 2 * dof], (Kind::Float, Device::Cpu));
+    let denoiser = |xt: &Tensor, tt: &Tensor| net.forward(xt, tt, &cs);
+    let rust_ddim = median_time(a.repeats, || {
+        let x_t = Tensor::randn([a.samples, dof, a.horizon], (Kind::Float, Device::Cpu));
+        let _ = diffusion.sample(&denoiser, x_t, Sampler::Ddim { steps: a.ddim_steps });
+    });
+
+    let dir = std::env::temp_dir().join(format!("ambient-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let cfg_path = dir.join("unet.json");
+    std::fs::write(&cfg_path, serde_json::to_string(&cfg)?)?;
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/ambient_ref/bench_unet.py");
+    let out = std::process::Command::new(ambient_planners::python_env::venv_python())
+        .arg(&script)
+        .arg(&cfg_path)
+        .args([a.horizon, a.batch, a.samples].map(|v| v.to_string()))
+        .args([a.ddim_steps, a.repeats].map(|v| v.to_string()))
+        .output()
+        .context("cannot run the PyTorch reference benchmark")?;
+    std::fs::remove_dir_all(&dir).ok();
+    if !out.status.success() {
+        anyhow::bail!("PyTorch benchmark failed: {}", String::from_utf8_lossy(&out.stderr));
+    }
+    let py: serde_json::Value = serde_json::from_slice(&out.stdout)?;
+    let (py_train, py_ddim) = (
+        py["train_step_s"].as_f64().unwrap_or(f64::NAN),
+        py["ddim_s"].as_f64().unwrap_or(f64::NAN),
+    );
+    println!(
+        "model {:?}, {n_params} parameters, plans [{}, {dof}, {}], 2 threads, median of {}",
+        cfg.down_dims, a.batch, a.horizon, a.repeats
+    );
+    println!("| measure | Rust (tch) | PyTorch | Rust / PyTorch |");
+    println!("|---|---|---|---|");
+    println!(
+        "| training step, batch {} | {:.3} s | {:.3} s | {:.2}x |",
+        a.batch, rust_train, py_train, rust_train / py_train
+    );
+    println!(
+        "| DDIM, {} plans x {} steps | {:.3} s | {:.3} s | {:.2}x |",
+        a.samples, a.ddim_steps, rust_ddim, py_ddim, rust_ddim / py_ddim
+    );
     Ok(())
 }
 
