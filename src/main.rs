@@ -34,6 +34,8 @@ enum Command {
     Bench(cmd::bench::BenchCommand),
     /// Train a diffusion planner (filtering, co-training or Ambient).
     Train(cmd::train::TrainArgs),
+    /// Train the t_min classifier and annotate a D_q dataset with sigma_tmin.
+    Annotate(cmd::annotate::AnnotateArgs),
     /// Sample plans from a trained checkpoint.
     Plan(cmd::plan::PlanArgs),
     /// The main job on small defaults: generate, summarise and plot a maze dataset.
@@ -70,6 +72,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Demo(a) => cmd::demo::run(a),
         Command::Train(a) => cmd::train::run(a),
         Command::Plan(a) => cmd::plan::run(a),
+        Command::Annotate(a) => cmd::annotate::run(a),
         Command::BridgeWorker => unreachable!("handled before argument parsing"),
     }
 }

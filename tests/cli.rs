@@ -455,6 +455,44 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
         &["checkpoint.json"],
     );
 
+    // annotate, then train on its per-sample sigmas.
+    let ann = tmp.path().join("ann");
+    run_ok(&[
+        "annotate",
+        "--dp",
+        s(&data.join("dp")),
+        "--dq",
+        s(&data.join("dq")),
+        "--steps",
+        "20",
+        "--out",
+        s(&ann),
+    ]);
+    let sig = tch::Tensor::read_safetensors(ann.join("sigma.safetensors")).unwrap();
+    assert!(sig.iter().all(|(_, t)| t.size() == vec![40]));
+    let curve = std::fs::read_to_string(ann.join("curve.csv")).unwrap();
+    assert_eq!(curve.lines().count(), 101, "header and one row per step");
+    assert!(std::fs::read_to_string(ann.join("curve.svg"))
+        .unwrap()
+        .starts_with("<svg"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ann.join("annotation.json")).unwrap())
+            .unwrap();
+    assert!((0.0..=1.0).contains(&summary["sigma_tmin"].as_f64().unwrap()));
+    let per_sample = write(
+        "per_sample.toml",
+        &format!(
+            "out = \"{}\"\n[data]\ndp = [\"{}\"]\ndq = [{{ dir = \"{}\", annotations = \"{}\" }}]\n\
+             [train]\nrecipe = {{ kind = \"ambient\", weighting = \"uniform\" }}\nsteps = 2\nbatch_size = 8\n\
+             [train.model]\ndown_dims = [16, 32]\nstep_embed_dim = 16\n",
+            s(&tmp.path().join("run2")),
+            s(&data.join("dp")),
+            s(&data.join("dq")),
+            s(&ann.join("sigma.safetensors"))
+        ),
+    );
+    run_ok(&["train", "--config", s(&per_sample)]);
+
     let base = format!("out = \"x\"\n[data]\ndp = [\"{}\"]\n", s(&data.join("dp")));
     let dq = format!("dq = [{{ dir = \"{}\" }}]\n", s(&data.join("dq")));
     let bad = write(

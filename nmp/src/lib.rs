@@ -8,6 +8,7 @@
 //!   filtering, co-training (weight α), Ambient (σ_tmin, σ_tmax, per dataset or per
 //!   sample), and the "D_q only above t_min" ablation.
 
+pub mod classifier;
 pub mod diffusion;
 pub mod loss;
 pub mod recipe;

@@ -17,11 +17,35 @@ fn venv_python() -> PathBuf {
 #[test]
 fn rust_unet_matches_the_pytorch_reference() {
     let dir = tempfile::tempdir().unwrap();
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../python/ambient_ref/check_unet.py");
+    let script =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../python/ambient_ref/check_unet.py");
     for (cfg, h) in [
-        (UnetConfig { dof: 2, down_dims: vec![32, 64, 128], step_embed_dim: 64, ..UnetConfig::default() }, 64),
-        (UnetConfig { dof: 7, ..UnetConfig::default() }, 32),
-        (UnetConfig { dof: 3, down_dims: vec![16, 32], step_embed_dim: 16, cond_predict_scale: false, ..UnetConfig::default() }, 16),
+        (
+            UnetConfig {
+                dof: 2,
+                down_dims: vec![32, 64, 128],
+                step_embed_dim: 64,
+                ..UnetConfig::default()
+            },
+            64,
+        ),
+        (
+            UnetConfig {
+                dof: 7,
+                ..UnetConfig::default()
+            },
+            32,
+        ),
+        (
+            UnetConfig {
+                dof: 3,
+                down_dims: vec![16, 32],
+                step_embed_dim: 16,
+                cond_predict_scale: false,
+                ..UnetConfig::default()
+            },
+            16,
+        ),
     ] {
         tch::manual_seed(5);
         let vs = nn::VarStore::new(Device::Cpu);
@@ -44,11 +68,24 @@ fn rust_unet_matches_the_pytorch_reference() {
         Tensor::write_safetensors(&[("x", x), ("t", t), ("cond", c), ("y", y)], &io).unwrap();
         let cfg_path = dir.path().join("cfg.json");
         std::fs::write(&cfg_path, serde_json::to_string(&cfg).unwrap()).unwrap();
-        let out = Command::new(venv_python()).arg(&script).arg(&cfg_path).arg(&w).arg(&io).output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let out = Command::new(venv_python())
+            .arg(&script)
+            .arg(&cfg_path)
+            .arg(&w)
+            .arg(&io)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         let diff = r["max_abs_diff"].as_f64().unwrap();
-        assert!(r["max_abs"].as_f64().unwrap() > 0.1, "outputs are not trivially zero");
+        assert!(
+            r["max_abs"].as_f64().unwrap() > 0.1,
+            "outputs are not trivially zero"
+        );
         assert!(diff < 1e-5, "{cfg:?}: Rust and PyTorch differ by {diff}");
     }
 }

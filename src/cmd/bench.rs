@@ -231,7 +231,9 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
                 let _ = g.zero_();
             }
         }
-        let loss = net.forward(&x, &t, &c).mse_loss(&target, tch::Reduction::Mean);
+        let loss = net
+            .forward(&x, &t, &c)
+            .mse_loss(&target, tch::Reduction::Mean);
         loss.backward();
         opt.step(&params, 1e-4, &oc);
     });
@@ -244,14 +246,21 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
     let denoiser = |xt: &Tensor, tt: &Tensor| net.forward(xt, tt, &cs);
     let rust_ddim = median_time(a.repeats, || {
         let x_t = Tensor::randn([a.samples, dof, a.horizon], (Kind::Float, Device::Cpu));
-        let _ = diffusion.sample(&denoiser, x_t, Sampler::Ddim { steps: a.ddim_steps });
+        let _ = diffusion.sample(
+            &denoiser,
+            x_t,
+            Sampler::Ddim {
+                steps: a.ddim_steps,
+            },
+        );
     });
 
     let dir = std::env::temp_dir().join(format!("ambient-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let cfg_path = dir.join("unet.json");
     std::fs::write(&cfg_path, serde_json::to_string(&cfg)?)?;
-    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/ambient_ref/bench_unet.py");
+    let script =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/ambient_ref/bench_unet.py");
     let out = std::process::Command::new(ambient_planners::python_env::venv_python())
         .arg(&script)
         .arg(&cfg_path)
@@ -261,7 +270,10 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
         .context("cannot run the PyTorch reference benchmark")?;
     std::fs::remove_dir_all(&dir).ok();
     if !out.status.success() {
-        anyhow::bail!("PyTorch benchmark failed: {}", String::from_utf8_lossy(&out.stderr));
+        anyhow::bail!(
+            "PyTorch benchmark failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
     let py: serde_json::Value = serde_json::from_slice(&out.stdout)?;
     let (py_train, py_ddim) = (
@@ -276,11 +288,18 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
     println!("|---|---|---|---|");
     println!(
         "| training step, batch {} | {:.3} s | {:.3} s | {:.2}x |",
-        a.batch, rust_train, py_train, rust_train / py_train
+        a.batch,
+        rust_train,
+        py_train,
+        rust_train / py_train
     );
     println!(
         "| DDIM, {} plans x {} steps | {:.3} s | {:.3} s | {:.2}x |",
-        a.samples, a.ddim_steps, rust_ddim, py_ddim, rust_ddim / py_ddim
+        a.samples,
+        a.ddim_steps,
+        rust_ddim,
+        py_ddim,
+        rust_ddim / py_ddim
     );
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! One module per top-level command.
 
+pub mod annotate;
 pub mod bench;
 pub mod dataset;
 pub mod demo;

@@ -50,6 +50,10 @@ pub struct DqEntry {
     /// σ below which the dataset is used; 0.0 never.
     #[serde(default)]
     pub sigma_tmax: f64,
+    /// Per-sample annotations (`sigma_tmin [N]`, `sigma_tmax [N]`, e.g. from
+    /// `ambient annotate`), replacing the dataset-level sigmas.
+    #[serde(default)]
+    pub annotations: Option<PathBuf>,
 }
 
 fn one() -> f64 {
@@ -98,9 +102,16 @@ fn load_sources(
         datasets.push((Dataset::open(d)?, Quality::P, 1.0, None));
     }
     for e in &run.data.dq {
-        let ann = StepAnnotation::from_sigmas(schedule, e.sigma_tmin, e.sigma_tmax)
-            .with_context(|| format!("D_q dataset {}", e.dir.display()))?;
-        datasets.push((Dataset::open(&e.dir)?, Quality::Q, e.weight, Some(ann)));
+        let ds = Dataset::open(&e.dir)?;
+        let ann = match &e.annotations {
+            None => StepAnnotation::from_sigmas(schedule, e.sigma_tmin, e.sigma_tmax),
+            Some(path) => {
+                let (tmin, tmax) = read_sample_sigmas(path, ds.len())?;
+                StepAnnotation::from_sample_sigmas(schedule, &tmin, &tmax)
+            }
+        }
+        .with_context(|| format!("D_q dataset {}", e.dir.display()))?;
+        datasets.push((ds, Quality::Q, e.weight, Some(ann)));
     }
     let Some(first) = datasets.first().map(|d| d.0.clone()) else {
         bail!("no datasets: [data] needs at least one dp entry");
@@ -130,6 +141,28 @@ fn load_sources(
     Ok((sources, serde_json::json!({ "datasets": provenance })))
 }
 
+/// Reads `sigma_tmin [N]` and `sigma_tmax [N]` from a safetensors file.
+fn read_sample_sigmas(path: &Path, n: usize) -> Result<(Vec<f64>, Vec<f64>)> {
+    let named = tch::Tensor::read_safetensors(path)
+        .with_context(|| format!("{}: cannot read annotations", path.display()))?;
+    let get = |name: &str| -> Result<Vec<f64>> {
+        let t = named
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, t)| t)
+            .with_context(|| format!("{}: no tensor `{name}`", path.display()))?;
+        if t.size() != [n as i64] {
+            bail!(
+                "{}: tensor `{name}` has shape {:?}, the dataset has {n} samples",
+                path.display(),
+                t.size()
+            );
+        }
+        Ok(Vec::<f64>::try_from(t.to_kind(tch::Kind::Double))?)
+    };
+    Ok((get("sigma_tmin")?, get("sigma_tmax")?))
+}
+
 pub fn run(a: TrainArgs) -> Result<()> {
     let text = std::fs::read_to_string(&a.config)
         .with_context(|| format!("{}: cannot read config", a.config.display()))?;
@@ -139,17 +172,21 @@ pub fn run(a: TrainArgs) -> Result<()> {
         run.data.dp = a.dp.clone();
     }
     if !a.dq.is_empty() {
-        let template = run.data.dq.first().cloned();
+        // Flag datasets take the first config entry's weight and sigmas; per-sample
+        // annotation files belong to one dataset and are not carried over.
+        let (weight, sigma_tmin, sigma_tmax) = run
+            .data
+            .dq
+            .first()
+            .map_or((1.0, 1.0, 0.0), |e| (e.weight, e.sigma_tmin, e.sigma_tmax));
         run.data.dq =
             a.dq.iter()
                 .map(|d| DqEntry {
                     dir: d.clone(),
-                    ..template.clone().unwrap_or(DqEntry {
-                        dir: d.clone(),
-                        weight: 1.0,
-                        sigma_tmin: 1.0,
-                        sigma_tmax: 0.0,
-                    })
+                    weight,
+                    sigma_tmin,
+                    sigma_tmax,
+                    annotations: None,
                 })
                 .collect();
     }
