@@ -186,59 +186,103 @@ impl AdamW {
     }
 }
 
+/// All datasets' plans in one pair of tensors, with each dataset's first row, so a
+/// batch is one `index_select` whatever its mix of sources.
+pub struct PlanBank {
+    pub all: PlanTensors,
+    offsets: Vec<i64>,
+}
+
+impl PlanBank {
+    pub fn new(parts: Vec<PlanTensors>) -> Self {
+        let mut offsets = Vec::with_capacity(parts.len());
+        let mut next = 0;
+        for p in &parts {
+            offsets.push(next);
+            next += p.plans.size()[0];
+        }
+        let plans: Vec<&Tensor> = parts.iter().map(|p| &p.plans).collect();
+        let cond: Vec<&Tensor> = parts.iter().map(|p| &p.cond).collect();
+        Self {
+            all: PlanTensors {
+                plans: Tensor::cat(&plans, 0),
+                cond: Tensor::cat(&cond, 0),
+            },
+            offsets,
+        }
+    }
+
+    /// Row of sample `index` of dataset `dataset`.
+    pub fn row(&self, dataset: usize, index: usize) -> i64 {
+        self.offsets[dataset] + index as i64
+    }
+}
+
 /// Builds the batch for `draws` and returns (x_t, t, cond, target).
+///
+/// With the Ambient loss, elements whose draw carries a t_min follow Algorithm
+/// "ComputeLoss (VP)": x₀ → x_tmin → x_t, regressed onto c_t x_t + c_m x_tmin; the rest
+/// use the plain denoising target.
 pub fn make_batch(
     draws: &[Draw],
-    data: &[PlanTensors],
+    bank: &PlanBank,
     diffusion: &Diffusion,
     loss: LossKind,
     device: Device,
 ) -> (Tensor, Tensor, Tensor, Tensor) {
-    let pick = |f: &dyn Fn(&PlanTensors) -> &Tensor| {
-        let rows: Vec<Tensor> = draws
-            .iter()
-            .map(|d| f(&data[d.dataset]).get(d.index as i64))
-            .collect();
-        Tensor::stack(&rows, 0)
-    };
-    let x0 = pick(&|p| &p.plans);
-    let cond = pick(&|p| &p.cond);
+    let rows: Vec<i64> = draws.iter().map(|d| bank.row(d.dataset, d.index)).collect();
+    let rows = Tensor::from_slice(&rows).to_device(device);
+    let x0 = bank.all.plans.index_select(0, &rows);
+    let cond = bank.all.cond.index_select(0, &rows);
     let t =
         Tensor::from_slice(&draws.iter().map(|d| d.t as i64).collect::<Vec<_>>()).to_device(device);
     let z = x0.randn_like();
     let x_t = diffusion.add_noise(&x0, &z, &t);
-    let mut target = match diffusion.prediction {
-        Prediction::Epsilon => z.shallow_clone(),
+    let target = match diffusion.prediction {
+        Prediction::Epsilon => z,
         Prediction::Sample => x0.shallow_clone(),
     };
-    if let LossKind::Ambient { .. } = loss {
-        let s = &diffusion.schedule;
-        let mut rows = Vec::with_capacity(draws.len());
-        let mut x_rows = Vec::with_capacity(draws.len());
-        for (i, d) in draws.iter().enumerate() {
-            let i = i as i64;
-            match d.t_min {
-                Some(tm) => {
-                    // Algorithm "ComputeLoss (VP)": x0 → x_tmin → x_t.
-                    let (st, sm) = (s.sigma(d.t), s.sigma(tm));
-                    let x0i = x0.get(i);
-                    let x_m = &x0i * (1.0 - sm * sm).sqrt() + x0i.randn_like() * sm;
-                    let xt = &x_m * ((1.0 - st * st) / (1.0 - sm * sm)).sqrt()
-                        + x0i.randn_like() * ((st * st - sm * sm) / (1.0 - sm * sm)).sqrt();
-                    let (ct, cm) = ambient_target_coefficients(diffusion.prediction, st, sm);
-                    rows.push(&xt * ct + &x_m * cm);
-                    x_rows.push(xt);
-                }
-                None => {
-                    rows.push(target.get(i));
-                    x_rows.push(x_t.get(i));
-                }
-            }
-        }
-        target = Tensor::stack(&rows, 0);
-        return (Tensor::stack(&x_rows, 0), t, cond, target);
+    if !matches!(loss, LossKind::Ambient { .. }) || draws.iter().all(|d| d.t_min.is_none()) {
+        return (x_t, t, cond, target);
     }
-    (x_t, t, cond, target)
+    let s = &diffusion.schedule;
+    let col = |v: Vec<f64>| {
+        let v: Vec<f32> = v.into_iter().map(|x| x as f32).collect();
+        Tensor::from_slice(&v).to_device(device).view([-1, 1, 1])
+    };
+    // For elements without a t_min the values are placeholders, masked out below.
+    let sm_of = |d: &Draw| d.t_min.map_or(0.0, |tm| s.sigma(tm));
+    let mask = col(draws
+        .iter()
+        .map(|d| d.t_min.is_some() as u8 as f64)
+        .collect())
+    .gt(0.5);
+    let sm = col(draws.iter().map(sm_of).collect());
+    let st = col(draws.iter().map(|d| s.sigma(d.t)).collect());
+    let one_minus_sm2: Tensor = 1.0f64 - &sm * &sm;
+    let a_m = one_minus_sm2.sqrt();
+    let x_m = &x0 * &a_m + x0.randn_like() * &sm;
+    let one_minus_st2: Tensor = 1.0f64 - &st * &st;
+    let a_t = (one_minus_st2 / &one_minus_sm2).sqrt();
+    let b_t = ((&st * &st - &sm * &sm) / &one_minus_sm2)
+        .clamp_min(0.0)
+        .sqrt();
+    let xt_amb = &x_m * a_t + x0.randn_like() * b_t;
+    let (ct, cm): (Vec<f64>, Vec<f64>) = draws
+        .iter()
+        .map(|d| match d.t_min {
+            Some(_) => ambient_target_coefficients(diffusion.prediction, s.sigma(d.t), sm_of(d)),
+            None => (0.0, 0.0),
+        })
+        .unzip();
+    let (ct, cm) = (col(ct), col(cm));
+    let target_amb = &xt_amb * ct + &x_m * cm;
+    (
+        xt_amb.where_self(&mask, &x_t),
+        t,
+        cond,
+        target_amb.where_self(&mask, &target),
+    )
 }
 
 /// Mean squared error of the network on one batch.

@@ -14,7 +14,7 @@ use crate::recipe::{BatchSampler, Recipe, RecipeError, Source, StepAnnotation};
 use crate::schedule::NoiseSchedule;
 use crate::train::{
     batch_loss, draws_for_step, ema_update, make_batch, read_named, write_named, AdamW, Normalizer,
-    OptimConfig, PlanTensors,
+    OptimConfig, PlanBank, PlanTensors,
 };
 use crate::unet::{ConditionalUnet1D, UnetConfig};
 
@@ -110,7 +110,7 @@ pub struct Trainer {
     opt: AdamW,
     diffusion: Diffusion,
     sampler: Option<BatchSampler>,
-    data: Vec<PlanTensors>,
+    data: Option<PlanBank>,
 }
 
 fn build_net(vs: &nn::VarStore, cfg: &UnetConfig, dof: usize) -> ConditionalUnet1D {
@@ -221,7 +221,7 @@ impl Trainer {
             params,
             opt,
             sampler: Some(sampler),
-            data,
+            data: Some(PlanBank::new(data)),
         })
     }
 
@@ -230,13 +230,8 @@ impl Trainer {
         let sampler = self.sampler.as_ref().expect("training needs data");
         let draws = draws_for_step(sampler, self.config.seed, self.step, self.config.batch_size);
         tch::manual_seed((self.config.seed as i64) ^ (self.step as i64).wrapping_mul(1_000_003));
-        let batch = make_batch(
-            &draws,
-            &self.data,
-            &self.diffusion,
-            self.config.loss,
-            self.device,
-        );
+        let bank = self.data.as_ref().expect("training needs data");
+        let batch = make_batch(&draws, bank, &self.diffusion, self.config.loss, self.device);
         for p in &self.params {
             let mut g = p.grad();
             if g.defined() {
@@ -353,7 +348,7 @@ impl Trainer {
             net,
             ema_net,
             sampler: None,
-            data: Vec::new(),
+            data: None,
         };
         t.load_weights(dir)?;
         Ok(t)

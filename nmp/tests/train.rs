@@ -162,3 +162,60 @@ fn a_missing_checkpoint_is_a_clear_error() {
         "{e}"
     );
 }
+
+#[test]
+fn ambient_batches_regress_to_the_posterior_mean_of_a_point_mass() {
+    use ambient_nmp::diffusion::{Diffusion, Prediction};
+    use ambient_nmp::loss::LossKind;
+    use ambient_nmp::recipe::Draw;
+    use ambient_nmp::schedule::NoiseSchedule;
+    use ambient_nmp::train::{make_batch, PlanBank, PlanTensors};
+    use tch::{Kind, Tensor};
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    // One plan x0 (a point mass): E[X0 | x_t] = x0 and E[Z | x_t] = (x_t − a x0) / σ_t.
+    let x0 = Tensor::from_slice(&[0.3f32, -0.5, 0.8, 0.1]).view([1, 1, 4]);
+    let bank = PlanBank::new(vec![PlanTensors {
+        plans: x0.shallow_clone(),
+        cond: Tensor::zeros([1, 2], (Kind::Float, Device::Cpu)),
+    }]);
+    let (t, t_min) = (40usize, 15usize);
+    let draws: Vec<Draw> = (0..20_000)
+        .map(|_| Draw {
+            dataset: 0,
+            index: 0,
+            t,
+            t_min: Some(t_min),
+        })
+        .collect();
+    for prediction in [Prediction::Sample, Prediction::Epsilon] {
+        let d = Diffusion {
+            schedule: NoiseSchedule::squaredcos_cap_v2(100),
+            prediction,
+            clip_sample: false,
+        };
+        let (x_t, _, _, target) = make_batch(
+            &draws,
+            &bank,
+            &d,
+            LossKind::Ambient { buffer: 1e9 },
+            Device::Cpu,
+        );
+        let (a, s) = (d.schedule.alpha_bar(t).sqrt(), d.schedule.sigma(t));
+        let expect = match prediction {
+            Prediction::Sample => x0.expand_as(&x_t),
+            Prediction::Epsilon => (&x_t - &x0 * a) / s,
+        };
+        // The residual target − E[target | x_t] has mean zero and no correlation with x_t.
+        let r = &target - &expect;
+        let mean = r.mean(Kind::Double).abs().double_value(&[]);
+        let xc = &x_t - x_t.mean_dim(0, true, Kind::Float);
+        let corr = (&r * &xc).mean(Kind::Double).double_value(&[])
+            / (xc.square().mean(Kind::Double).double_value(&[])
+                * r.square().mean(Kind::Double).double_value(&[]))
+            .sqrt();
+        assert!(
+            mean < 0.05 && corr.abs() < 0.02,
+            "{prediction:?}: residual mean {mean}, corr {corr}"
+        );
+    }
+}
