@@ -252,22 +252,24 @@ impl Trainer {
     }
 
     /// Writes the checkpoint into `dir` (weights, EMA weights, optimiser state, JSON
-    /// metadata), each file atomically, the metadata last.
+    /// metadata) as one unit: everything goes into `dir.tmp`, which then replaces `dir`
+    /// (the previous checkpoint is kept as `dir.old` until the swap is done), so a kill
+    /// at any point leaves a complete checkpoint behind.
     pub fn save(&self, dir: &Path, provenance: serde_json::Value) -> Result<(), TrainError> {
-        std::fs::create_dir_all(dir).map_err(|e| ck(dir, e))?;
-        let put = |name: &str, named: Vec<(String, Tensor)>| -> Result<(), TrainError> {
-            let tmp = dir.join(format!(".{name}.tmp"));
-            write_named(&tmp, &named)?;
-            std::fs::rename(&tmp, dir.join(name)).map_err(|e| ck(dir, e))
-        };
+        let tmp = dir.with_extension("tmp");
+        let old = dir.with_extension("old");
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).map_err(|e| ck(&tmp, e))?;
+        }
+        std::fs::create_dir_all(&tmp).map_err(|e| ck(&tmp, e))?;
         let vars = |vs: &nn::VarStore| -> Vec<(String, Tensor)> {
             let mut v: Vec<_> = vs.variables().into_iter().collect();
             v.sort_by(|a, b| a.0.cmp(&b.0));
             v
         };
-        put("model.safetensors", vars(&self.vs))?;
-        put("ema.safetensors", vars(&self.ema_vs))?;
-        put("optimizer.safetensors", self.opt.named())?;
+        write_named(&tmp.join("model.safetensors"), &vars(&self.vs))?;
+        write_named(&tmp.join("ema.safetensors"), &vars(&self.ema_vs))?;
+        write_named(&tmp.join("optimizer.safetensors"), &self.opt.named())?;
         let meta = CheckpointMeta {
             config: self.config.clone(),
             normalizer: self.normalizer.clone(),
@@ -276,18 +278,38 @@ impl Trainer {
             step: self.step,
             provenance,
         };
-        let tmp = dir.join(".checkpoint.json.tmp");
         std::fs::write(
-            &tmp,
+            tmp.join("checkpoint.json"),
             serde_json::to_string_pretty(&meta).expect("serialisable"),
         )
-        .map_err(|e| ck(dir, e))?;
-        std::fs::rename(&tmp, dir.join("checkpoint.json")).map_err(|e| ck(dir, e))
+        .map_err(|e| ck(&tmp, e))?;
+        if dir.exists() {
+            if old.exists() {
+                std::fs::remove_dir_all(&old).map_err(|e| ck(&old, e))?;
+            }
+            std::fs::rename(dir, &old).map_err(|e| ck(dir, e))?;
+        }
+        std::fs::rename(&tmp, dir).map_err(|e| ck(dir, e))?;
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(|e| ck(&old, e))?;
+        }
+        Ok(())
+    }
+
+    /// The complete checkpoint at `dir`, or the previous one a kill mid-swap left at
+    /// `dir.old`.
+    pub fn locate(dir: &Path) -> std::path::PathBuf {
+        let old = dir.with_extension("old");
+        if !dir.join("checkpoint.json").exists() && old.join("checkpoint.json").exists() {
+            old
+        } else {
+            dir.to_path_buf()
+        }
     }
 
     /// Reads a checkpoint's metadata.
     pub fn read_meta(dir: &Path) -> Result<CheckpointMeta, TrainError> {
-        let path = dir.join("checkpoint.json");
+        let path = Self::locate(dir).join("checkpoint.json");
         let text = std::fs::read_to_string(&path).map_err(|e| ck(&path, e))?;
         serde_json::from_str(&text).map_err(|e| TrainError::Checkpoint {
             path,
@@ -301,6 +323,7 @@ impl Trainer {
         sources: Vec<TrainSource>,
         device: Device,
     ) -> Result<Self, TrainError> {
+        let dir = &Self::locate(dir);
         let meta = Self::read_meta(dir)?;
         let mut t = Self::with_normalizer(
             meta.config.clone(),
@@ -322,6 +345,7 @@ impl Trainer {
 
     /// A sampling-only planner from a checkpoint (EMA weights).
     pub fn load_for_sampling(dir: &Path, device: Device) -> Result<Self, TrainError> {
+        let dir = &Self::locate(dir);
         let meta = Self::read_meta(dir)?;
         let schedule = NoiseSchedule::squaredcos_cap_v2(meta.config.diffusion_steps);
         let vs = nn::VarStore::new(device);

@@ -219,3 +219,25 @@ fn ambient_batches_regress_to_the_posterior_mean_of_a_point_mass() {
         );
     }
 }
+
+#[test]
+fn a_kill_during_the_checkpoint_swap_leaves_the_previous_checkpoint() {
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("checkpoint");
+    let mut t = Trainer::new(config(4), sources(16), Device::Cpu).unwrap();
+    t.train_step();
+    t.save(&dir, serde_json::Value::Null).unwrap();
+    t.train_step();
+    t.save(&dir, serde_json::Value::Null).unwrap();
+    assert!(
+        !tmp.path().join("checkpoint.old").exists() && !tmp.path().join("checkpoint.tmp").exists()
+    );
+    // The state a kill leaves after `save` moved the current checkpoint aside but
+    // before the new one took its place.
+    std::fs::rename(&dir, tmp.path().join("checkpoint.old")).unwrap();
+    std::fs::create_dir_all(tmp.path().join("checkpoint.tmp")).unwrap();
+    let back = Trainer::resume(&dir, sources(16), Device::Cpu).unwrap();
+    assert_eq!(back.step, 2);
+    assert_eq!(Trainer::read_meta(&dir).unwrap().step, 2);
+}

@@ -203,7 +203,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
     let schedule = NoiseSchedule::squaredcos_cap_v2(run.train.diffusion_steps);
     let (sources, provenance) = load_sources(&run, &schedule)?;
     let ckpt = run.out.join("checkpoint");
-    let mut trainer = if a.resume && ckpt.join("checkpoint.json").exists() {
+    let mut trainer = if a.resume && Trainer::locate(&ckpt).join("checkpoint.json").exists() {
         let mut t = Trainer::resume(&ckpt, sources, dev)?;
         // The checkpoint's config wins, except for an explicit --steps.
         if let Some(s) = a.steps {
