@@ -26,6 +26,28 @@ pub struct Termination {
     pub time_limit_s: f64,
 }
 
+impl Termination {
+    /// `Err(Timeout)` once the wall-clock limit has passed; the clock is read every 256
+    /// iterations to keep it off the planners' hot path.
+    pub fn check(&self, iteration: usize, started: std::time::Instant) -> Result<(), PlanError> {
+        if iteration % 256 == 255 && started.elapsed().as_secs_f64() > self.time_limit_s {
+            return Err(PlanError::Timeout {
+                iterations: iteration,
+                elapsed_s: started.elapsed().as_secs_f64(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The error for a search that used all `max_iterations`.
+    pub fn exhausted(&self, started: std::time::Instant) -> PlanError {
+        PlanError::Timeout {
+            iterations: self.max_iterations,
+            elapsed_s: started.elapsed().as_secs_f64(),
+        }
+    }
+}
+
 impl Default for Termination {
     fn default() -> Self {
         Self {

@@ -33,11 +33,7 @@ impl Default for RrtConfig {
 impl RrtConfig {
     /// The range actually used in `si`'s space.
     pub fn effective_range<const D: usize>(&self, si: &SpaceInformation<'_, D>) -> f64 {
-        if self.range > 0.0 {
-            self.range
-        } else {
-            0.2 * si.space.max_extent()
-        }
+        si.space.range_or_default(self.range)
     }
 }
 
@@ -74,12 +70,7 @@ impl<const D: usize> Planner<D> for Rrt {
         tree.push(start);
         parent.push(usize::MAX);
         for iteration in 0..termination.max_iterations {
-            if iteration % 256 == 255 && t0.elapsed().as_secs_f64() > termination.time_limit_s {
-                return Err(PlanError::Timeout {
-                    iterations: iteration,
-                    elapsed_s: t0.elapsed().as_secs_f64(),
-                });
-            }
+            termination.check(iteration, t0)?;
             let target = if rng.gen::<f64>() < self.config.goal_bias {
                 goal
             } else {
@@ -101,10 +92,7 @@ impl<const D: usize> Planner<D> for Rrt {
                 return Ok(trace(&tree, &parent, tree.len() - 1));
             }
         }
-        Err(PlanError::Timeout {
-            iterations: termination.max_iterations,
-            elapsed_s: t0.elapsed().as_secs_f64(),
-        })
+        Err(termination.exhausted(t0))
     }
 }
 

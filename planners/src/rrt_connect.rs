@@ -93,22 +93,13 @@ impl<const D: usize> Planner<D> for RrtConnect {
         rng: &mut ChaCha8Rng,
     ) -> Result<Path<D>, PlanError> {
         check_endpoints(si, &start, &goal)?;
-        let range = if self.config.range > 0.0 {
-            self.config.range
-        } else {
-            0.2 * si.space.max_extent()
-        };
+        let range = si.space.range_or_default(self.config.range);
         let t0 = Instant::now();
         let mut trees = [Tree::rooted(start), Tree::rooted(goal)];
         // `a` is the tree that grows towards the sample this iteration.
         let mut a = 0;
         for iteration in 0..termination.max_iterations {
-            if iteration % 256 == 255 && t0.elapsed().as_secs_f64() > termination.time_limit_s {
-                return Err(PlanError::Timeout {
-                    iterations: iteration,
-                    elapsed_s: t0.elapsed().as_secs_f64(),
-                });
-            }
+            termination.check(iteration, t0)?;
             let sample = si.space.sample_uniform(rng);
             let b = 1 - a;
             if trees[a].grow(si, &sample, range) != Grow::Trapped {
@@ -123,10 +114,7 @@ impl<const D: usize> Planner<D> for RrtConnect {
             }
             a = b;
         }
-        Err(PlanError::Timeout {
-            iterations: termination.max_iterations,
-            elapsed_s: t0.elapsed().as_secs_f64(),
-        })
+        Err(termination.exhausted(t0))
     }
 }
 

@@ -44,6 +44,15 @@ impl<const D: usize> BoxSpace<D> {
     pub fn max_extent(&self) -> f64 {
         distance(&self.lower, &self.upper)
     }
+
+    /// `range` if positive, else OMPL's default extension range: 0.2 × maximum extent.
+    pub fn range_or_default(&self, range: f64) -> f64 {
+        if range > 0.0 {
+            range
+        } else {
+            0.2 * self.max_extent()
+        }
+    }
 }
 
 /// Euclidean distance in R^D.
