@@ -418,12 +418,6 @@ impl Trainer {
             .reshape([q, n as i64, self.horizon as i64, d])
             .contiguous()
     }
-
-    /// Loss of the EMA network on a fixed batch (for comparisons across runs).
-    pub fn ema_loss_on(&self, batch: &(Tensor, Tensor, Tensor, Tensor)) -> f64 {
-        let _g = tch::no_grad_guard();
-        batch_loss(&self.ema_net, batch).double_value(&[])
-    }
 }
 
 fn ck(path: &Path, e: std::io::Error) -> TrainError {
