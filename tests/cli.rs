@@ -552,3 +552,76 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
     );
     run_err(&["train", "--config", s(&bad)], &["manifest is for scene"]);
 }
+
+#[test]
+fn a_killed_training_run_resumes_to_the_same_losses() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    run_ok(&[
+        "generate",
+        "maze",
+        "--out",
+        s(&data),
+        "--dp",
+        "4",
+        "--dq",
+        "40",
+        "--dq-planner",
+        "native-rrt",
+    ]);
+    let cfg = |out: &Path| {
+        let p = tmp.path().join(format!(
+            "{}.toml",
+            out.file_name().unwrap().to_string_lossy()
+        ));
+        std::fs::write(
+            &p,
+            format!(
+                "out = \"{}\"\ncheckpoint_every = 25\n[data]\ndp = [\"{}\"]\ndq = [{{ dir = \"{}\", sigma_tmin = 0.1 }}]\n\
+                 [train]\nrecipe = {{ kind = \"ambient\", weighting = \"uniform\" }}\nsteps = 300\nbatch_size = 16\n\
+                 [train.model]\ndown_dims = [16, 32]\nstep_embed_dim = 16\n",
+                s(out),
+                s(&data.join("dp")),
+                s(&data.join("dq"))
+            ),
+        )
+        .unwrap();
+        p
+    };
+    let (killed, reference) = (tmp.path().join("killed"), tmp.path().join("reference"));
+    let killed_cfg = cfg(&killed);
+    let mut child = ambient(&["train", "--config", s(&killed_cfg)])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let meta = killed.join("checkpoint/checkpoint.json");
+    let t0 = Instant::now();
+    loop {
+        let step = std::fs::read_to_string(&meta)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["step"].as_u64());
+        if step.is_some_and(|s| s >= 50) {
+            break;
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("training exited before it could be killed: {status}");
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    run_ok(&["train", "--config", s(&killed_cfg), "--resume"]);
+    run_ok(&["train", "--config", s(&cfg(&reference))]);
+    let (a, b) = (
+        std::fs::read_to_string(killed.join("loss.csv")).unwrap(),
+        std::fs::read_to_string(reference.join("loss.csv")).unwrap(),
+    );
+    assert_eq!(a.lines().count(), 301);
+    assert_eq!(
+        a, b,
+        "the resumed run's loss curve equals the uninterrupted one"
+    );
+}
