@@ -20,7 +20,7 @@ use std::time::{Duration, Instant, SystemTime};
 
 use ambient_planners::bridge::gcs::GcsConfig;
 use ambient_planners::bridge::ompl::{MotionCheck, OmplConfig, OmplPlannerKind};
-use ambient_planners::bridge::pool::{PoolConfig, WorkerCommand, WorkerPool};
+use ambient_planners::bridge::pool::{PoolConfig, Solved, WorkerCommand, WorkerPool};
 use ambient_planners::bridge::protocol::{WorkerInit, WorkerRequest};
 use ambient_planners::plan::Plan;
 use ambient_planners::prelude::*;
@@ -327,6 +327,22 @@ fn requests(jobs: &[SlotJob], horizon: usize) -> Vec<WorkerRequest> {
         .collect()
 }
 
+/// Runs `jobs` on `pool` and turns each solved job into a plan with `convert`.
+fn solve_on_pool(
+    pool: &WorkerPool,
+    jobs: &[SlotJob],
+    horizon: usize,
+    done: &(dyn Fn() + Sync),
+    convert: impl Fn(&SlotJob, Solved) -> Result<Plan, String>,
+) -> Result<Vec<Result<Plan, String>>, DatasetError> {
+    let out = pool.run(&requests(jobs, horizon), done)?;
+    Ok(jobs
+        .iter()
+        .zip(out)
+        .map(|(job, r)| r.and_then(|s| convert(job, s)))
+        .collect())
+}
+
 /// D_q from OMPL in worker processes.
 pub struct OmplSolver<'a> {
     pub maze: &'a Maze,
@@ -341,17 +357,10 @@ impl SlotSolver for OmplSolver<'_> {
         jobs: &[SlotJob],
         done: &(dyn Fn() + Sync),
     ) -> Result<Vec<Result<Plan, String>>, DatasetError> {
-        let out = self.pool.run(&requests(jobs, self.horizon), done)?;
-        Ok(jobs
-            .iter()
-            .zip(out)
-            .map(|(job, r)| {
-                r.and_then(|s| {
-                    let states: Vec<[f64; 2]> = s.path.iter().map(|v| [v[0], v[1]]).collect();
-                    raw_path_to_plan(self.maze, &job.query, &states, &self.v_max, self.horizon)
-                })
-            })
-            .collect())
+        solve_on_pool(&self.pool, jobs, self.horizon, done, |job, s| {
+            let states: Vec<[f64; 2]> = s.path.iter().map(|v| [v[0], v[1]]).collect();
+            raw_path_to_plan(self.maze, &job.query, &states, &self.v_max, self.horizon)
+        })
     }
 }
 
@@ -417,12 +426,9 @@ impl SlotSolver for GcsSolver<'_> {
         jobs: &[SlotJob],
         done: &(dyn Fn() + Sync),
     ) -> Result<Vec<Result<Plan, String>>, DatasetError> {
-        let out = self.pool.run(&requests(jobs, self.horizon), done)?;
-        Ok(jobs
-            .iter()
-            .zip(out)
-            .map(|(job, r)| r.and_then(|s| self.check(job, &s.path, &s.times, &s.dense)))
-            .collect())
+        solve_on_pool(&self.pool, jobs, self.horizon, done, |job, s| {
+            self.check(job, &s.path, &s.times, &s.dense)
+        })
     }
 }
 
