@@ -564,7 +564,8 @@ pub fn generate_dataset(
         ))
         .expect("valid template"),
     );
-    bar.set_position(manifest.shards.iter().map(|s| s.count as u64).sum());
+    // The bar counts finished attempts: one per slot, plus one per retry.
+    bar.set_position(((manifest.shards.len() * c.shard_size).min(spec.count)) as u64);
     let started = Instant::now();
     for k in manifest.shards.len()..manifest.total_shards {
         let slots = (k * c.shard_size) as u64..(((k + 1) * c.shard_size).min(spec.count)) as u64;
@@ -585,14 +586,11 @@ pub fn generate_dataset(
                     seed: derive_seed(c.seed, &[PLANNER_STREAM, slot, attempt]),
                 })
                 .collect();
-            let results = solver.solve(&jobs, &|| {})?;
+            let results = solver.solve(&jobs, &|| bar.inc(1))?;
             let mut retry = Vec::new();
             for (job, r) in jobs.iter().zip(results) {
                 match r {
-                    Ok(plan) => {
-                        plans[(job.slot - slots.start) as usize] = Some(plan);
-                        bar.inc(1);
-                    }
+                    Ok(plan) => plans[(job.slot - slots.start) as usize] = Some(plan),
                     Err(reason) => {
                         tracing::debug!("slot {} attempt {}: {reason}", job.slot, job.attempt);
                         failures.push(Failure {
@@ -602,6 +600,9 @@ pub fn generate_dataset(
                             goal: job.query.goal.to_vec(),
                             reason,
                         });
+                        if job.attempt + 1 < c.max_attempts as u64 {
+                            bar.inc_length(1);
+                        }
                         retry.push(job.slot);
                     }
                 }

@@ -6,7 +6,6 @@
 //! uninterrupted one would have produced.
 
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 use tch::{nn, Device, Tensor};
 
 use crate::diffusion::{Diffusion, Prediction};
@@ -301,16 +300,6 @@ pub fn ema_update(ema: &nn::VarStore, model: &nn::VarStore, decay: f64) {
             let _ = e.g_mul_scalar_(decay).g_add_(&(p * (1.0 - decay)));
         }
     }
-}
-
-/// Reads named tensors from a safetensors file.
-pub fn read_named(path: &Path) -> Result<Vec<(String, Tensor)>, tch::TchError> {
-    Tensor::read_safetensors(path)
-}
-
-/// Writes named tensors to a safetensors file.
-pub fn write_named(path: &Path, named: &[(String, Tensor)]) -> Result<(), tch::TchError> {
-    Tensor::write_safetensors(named, path)
 }
 
 /// The sampler's draws for one step, from a generator seeded by (seed, step).

@@ -13,8 +13,8 @@ use crate::loss::{buffered_t_min, LossKind};
 use crate::recipe::{BatchSampler, Recipe, RecipeError, Source, StepAnnotation};
 use crate::schedule::NoiseSchedule;
 use crate::train::{
-    batch_loss, draws_for_step, ema_update, make_batch, read_named, write_named, AdamW, Normalizer,
-    OptimConfig, PlanBank, PlanTensors,
+    batch_loss, draws_for_step, ema_update, make_batch, AdamW, Normalizer, OptimConfig, PlanBank,
+    PlanTensors,
 };
 use crate::unet::{ConditionalUnet1D, UnetConfig};
 
@@ -267,9 +267,9 @@ impl Trainer {
             v.sort_by(|a, b| a.0.cmp(&b.0));
             v
         };
-        write_named(&tmp.join("model.safetensors"), &vars(&self.vs))?;
-        write_named(&tmp.join("ema.safetensors"), &vars(&self.ema_vs))?;
-        write_named(&tmp.join("optimizer.safetensors"), &self.opt.named())?;
+        Tensor::write_safetensors(&vars(&self.vs), tmp.join("model.safetensors"))?;
+        Tensor::write_safetensors(&vars(&self.ema_vs), tmp.join("ema.safetensors"))?;
+        Tensor::write_safetensors(&self.opt.named(), tmp.join("optimizer.safetensors"))?;
         let meta = CheckpointMeta {
             config: self.config.clone(),
             normalizer: self.normalizer.clone(),
@@ -332,7 +332,7 @@ impl Trainer {
             device,
         )?;
         t.load_weights(dir)?;
-        let opt = read_named(&dir.join("optimizer.safetensors"))?;
+        let opt = Tensor::read_safetensors(dir.join("optimizer.safetensors"))?;
         t.opt
             .load_named(&opt)
             .map_err(|message| TrainError::Checkpoint {
