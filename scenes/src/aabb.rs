@@ -113,6 +113,51 @@ impl Aabb {
         t_enter < t_exit && t_enter < 1.0 && t_exit > 0.0
     }
 
+    /// The largest penetration depth (m) of any point of the closed segment `a`–`b`:
+    /// 0 when the segment stays outside the open interior.
+    ///
+    /// Exact: inside the box the depth is the minimum of four affine functions of the
+    /// segment parameter, a concave function whose maximum lies at an end or where two
+    /// of them cross, so only those few parameters are evaluated.
+    ///
+    /// ```
+    /// use ambient_scenes::Aabb;
+    /// let b = Aabb::from_min_max([0.0, 0.0], [2.0, 1.0]);
+    /// assert_eq!(b.segment_max_depth([-1.0, 0.5], [3.0, 0.5]), 0.5);
+    /// assert_eq!(b.segment_max_depth([-1.0, 2.0], [3.0, 2.0]), 0.0);
+    /// ```
+    pub fn segment_max_depth(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+        let (lo, hi) = (self.min(), self.max());
+        let d = [b[0] - a[0], b[1] - a[1]];
+        // depth(s) = min_k (c_k + m_k s): distances to the four faces along the segment.
+        let lines = [
+            (a[0] - lo[0], d[0]),
+            (hi[0] - a[0], -d[0]),
+            (a[1] - lo[1], d[1]),
+            (hi[1] - a[1], -d[1]),
+        ];
+        let depth = |s: f64| {
+            lines
+                .iter()
+                .map(|&(c, m)| c + m * s)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut best = depth(0.0).max(depth(1.0));
+        for i in 0..4 {
+            for j in i + 1..4 {
+                let (ci, mi) = lines[i];
+                let (cj, mj) = lines[j];
+                if mi != mj {
+                    let s = (cj - ci) / (mi - mj);
+                    if (0.0..=1.0).contains(&s) {
+                        best = best.max(depth(s));
+                    }
+                }
+            }
+        }
+        best.max(0.0)
+    }
+
     /// Area (m²).
     pub fn area(&self) -> f64 {
         4.0 * self.half_extents[0] * self.half_extents[1]

@@ -256,6 +256,34 @@ impl Maze {
             .any(|w| w.segment_hits_interior(a, b))
     }
 
+    /// Euclidean distance (m) from `p` to the bounds; 0 inside them.
+    pub fn out_of_bounds_distance(&self, p: [f64; 2]) -> f64 {
+        let b = &self.spec.bounds;
+        let dx = (b.lower[0] - p[0]).max(p[0] - b.upper[0]).max(0.0);
+        let dy = (b.lower[1] - p[1]).max(p[1] - b.upper[1]).max(0.0);
+        (dx * dx + dy * dy).sqrt()
+    }
+
+    /// How far (m) `p` is inside an unpadded wall or outside the bounds; 0 when it is
+    /// in free space. This is the penetration evaluation thresholds.
+    pub fn violation(&self, p: [f64; 2]) -> f64 {
+        self.penetration(p).max(self.out_of_bounds_distance(p))
+    }
+
+    /// The largest [`Maze::violation`] (m) of any point of the segment `a`–`b`, exactly.
+    ///
+    /// Per wall the depth along a segment is concave ([`Aabb::segment_max_depth`]); the
+    /// distance outside the (convex) bounds is convex, so its maximum is at an end.
+    pub fn segment_max_violation(&self, a: [f64; 2], b: [f64; 2]) -> f64 {
+        self.spec
+            .walls
+            .iter()
+            .map(|w| w.segment_max_depth(a, b))
+            .fold(0.0, f64::max)
+            .max(self.out_of_bounds_distance(a))
+            .max(self.out_of_bounds_distance(b))
+    }
+
     /// Area of the padded free space (m²), from a fine grid count; used to sanity-check
     /// decompositions.
     pub fn free_area_estimate(&self, n: usize) -> f64 {

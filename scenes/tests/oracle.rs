@@ -258,3 +258,61 @@ fn the_shipped_default_maze_is_the_generated_one() {
     assert_eq!(shipped.content_hash(), Maze::default_maze().content_hash());
     assert_eq!(shipped.spec(), Maze::default_maze().spec());
 }
+
+/// Parry's penetration depth (projection onto the boundary from inside) of `p` into the
+/// deepest box, or 0 outside all of them.
+fn parry_depth(boxes: &[(Isometry<f64>, Cuboid)], p: [f64; 2]) -> f64 {
+    let pt = Point::new(p[0], p[1]);
+    boxes
+        .iter()
+        .map(|(iso, c)| {
+            let proj = c.project_point(iso, &pt, false);
+            if proj.is_inside {
+                (proj.point - pt).norm()
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn segment_max_violation_bounds_parry_depths_along_the_segment() {
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let mut deep = 0;
+    for maze in mazes() {
+        let walls = parry_boxes(maze.walls());
+        for _ in 0..5_000 {
+            let a = [rng.gen_range(-0.3..5.3), rng.gen_range(-0.3..5.3)];
+            let b = [
+                a[0] + rng.gen_range(-1.0..1.0),
+                a[1] + rng.gen_range(-1.0..1.0),
+            ];
+            let exact = maze.segment_max_violation(a, b);
+            let n = 2000;
+            let sampled = (0..=n)
+                .map(|k| {
+                    let t = k as f64 / n as f64;
+                    let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+                    parry_depth(&walls, p).max(maze.out_of_bounds_distance(p))
+                })
+                .fold(0.0, f64::max);
+            // Samples can only miss the maximum, by at most the sample spacing.
+            let spacing = ((b[0] - a[0]).hypot(b[1] - a[1])) / n as f64;
+            assert!(
+                exact >= sampled - 1e-12,
+                "{a:?}->{b:?}: {exact} < {sampled}"
+            );
+            assert!(
+                exact <= sampled + spacing + 1e-12,
+                "{a:?}->{b:?}: {exact} vs {sampled}"
+            );
+            // Zero violation is exactly the unpadded segment test (in bounds).
+            if maze.in_bounds(a) && maze.in_bounds(b) {
+                assert_eq!(exact == 0.0, maze.segment_is_free_unpadded(a, b));
+            }
+            deep += (exact > 0.02) as usize;
+        }
+    }
+    assert!(deep > 1_000, "test segments should often go deep ({deep})");
+}

@@ -1,0 +1,116 @@
+//! Smoothness (the paper's Eq. smoothness): the mean squared acceleration of the
+//! not-a-knot cubic spline through a plan's waypoints.
+//!
+//! The waypoints sit at times t_k = k / (H − 1), a normalised duration T = 1 s, so plans
+//! of different durations compare by shape alone. The spline's acceleration is
+//! piecewise linear, so (1/T) ∫₀ᵀ ‖a(t)‖² dt is computed exactly: on an interval of
+//! length h with end accelerations m₀, m₁ it is h (m₀² + m₀ m₁ + m₁²) / 3.
+//!
+//! For a fixed H the knot accelerations are a fixed linear map of the waypoints' second
+//! differences; [`Smoothness::new`] solves the spline system for that map once, and each
+//! plan then costs about H² multiply-adds per dimension.
+
+use nalgebra::DMatrix;
+
+/// The smoothness functional for plans of one horizon.
+///
+/// ```
+/// use ambient_eval::Smoothness;
+/// let s = Smoothness::new(5);
+/// // x(t) = t² has a(t) = 2 everywhere, so the mean squared acceleration is 4.
+/// let plan: Vec<f64> = (0..5).map(|k| (k as f64 / 4.0).powi(2)).collect();
+/// assert!((s.of_plan(&plan, 1) - 4.0).abs() < 1e-12);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Smoothness {
+    horizon: usize,
+    /// m = solve · d: knot accelerations from the second differences d of the waypoints.
+    solve: DMatrix<f64>,
+}
+
+impl Smoothness {
+    /// The functional for `horizon` waypoints (H ≥ 2; H = 2 is a straight line).
+    pub fn new(horizon: usize) -> Self {
+        assert!(horizon >= 2, "a plan needs at least two waypoints");
+        Self {
+            horizon,
+            solve: second_difference_to_acceleration(horizon),
+        }
+    }
+
+    /// The horizon H this functional was built for.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// Mean squared acceleration (units²/s⁴ at T = 1 s) of a row-major `[H, dof]` plan,
+    /// summed over its dimensions.
+    pub fn of_plan<T: Copy + Into<f64>>(&self, plan: &[T], dof: usize) -> f64 {
+        let n = self.horizon;
+        assert_eq!(plan.len(), n * dof, "plan is not [H, dof]");
+        if n == 2 {
+            return 0.0;
+        }
+        let h = 1.0 / (n - 1) as f64;
+        let y = |k: usize, d: usize| -> f64 { plan[k * dof + d].into() };
+        let mut total = 0.0;
+        let mut diff = vec![0.0; n - 2];
+        let mut m = vec![0.0; n];
+        for d in 0..dof {
+            // Second differences first: the cancellation happens once, in data units.
+            for (i, v) in diff.iter_mut().enumerate() {
+                *v = (y(i + 2, d) - 2.0 * y(i + 1, d) + y(i, d)) / (h * h);
+            }
+            for (i, mi) in m.iter_mut().enumerate() {
+                *mi = self
+                    .solve
+                    .row(i)
+                    .iter()
+                    .zip(&diff)
+                    .map(|(a, b)| a * b)
+                    .sum();
+            }
+            total += m
+                .windows(2)
+                .map(|w| h * (w[0] * w[0] + w[0] * w[1] + w[1] * w[1]) / 3.0)
+                .sum::<f64>();
+        }
+        total
+    }
+}
+
+/// The `[H, H − 2]` matrix taking the waypoints' second differences (y_{i+2} − 2y_{i+1}
+/// + y_i) / h² to the not-a-knot spline's second derivatives at the knots, for uniform
+/// knots on [0, 1].
+///
+/// As SciPy's `CubicSpline(bc_type="not-a-knot")`: for H = 3 the spline is the parabola
+/// through the points (its second derivative is the one second difference).
+fn second_difference_to_acceleration(horizon: usize) -> DMatrix<f64> {
+    let n = horizon;
+    if n == 2 {
+        return DMatrix::zeros(2, 0);
+    }
+    if n == 3 {
+        return DMatrix::from_element(3, 1, 1.0);
+    }
+    // A m = R d: first-derivative continuity at each interior knot i reads
+    // (m_{i−1} + 4 m_i + m_{i+1}) / 6 = d_{i−1}, and a continuous third derivative at the
+    // second and second-to-last knots (not-a-knot) m_0 − 2m_1 + m_2 = 0 (likewise at the end).
+    let mut a = DMatrix::zeros(n, n);
+    let mut r = DMatrix::zeros(n, n - 2);
+    a[(0, 0)] = 1.0;
+    a[(0, 1)] = -2.0;
+    a[(0, 2)] = 1.0;
+    a[(n - 1, n - 3)] = 1.0;
+    a[(n - 1, n - 2)] = -2.0;
+    a[(n - 1, n - 1)] = 1.0;
+    for i in 1..n - 1 {
+        a[(i, i - 1)] = 1.0 / 6.0;
+        a[(i, i)] = 4.0 / 6.0;
+        a[(i, i + 1)] = 1.0 / 6.0;
+        r[(i, i - 1)] = 1.0;
+    }
+    a.lu()
+        .solve(&r)
+        .expect("the not-a-knot system is non-singular for H >= 4")
+}

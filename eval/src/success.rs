@@ -1,0 +1,96 @@
+//! Success of one predicted plan: collision-free up to a penetration threshold, and
+//! starting and ending where the query asks.
+
+use ambient_scenes::Maze;
+use serde::{Deserialize, Serialize};
+
+/// When a plan counts as a success; defaults are the paper's maze values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SuccessCriteria {
+    /// Largest allowed penetration (m) into the unpadded walls (or outside the bounds):
+    /// 0 for the maze, 0.02 for the arm.
+    pub penetration_threshold: f64,
+    /// Largest allowed distance (m) of the first waypoint from the query's start.
+    pub start_tolerance: f64,
+    /// Largest allowed distance (m) of the last waypoint from the goal (the goal ball).
+    pub goal_tolerance: f64,
+}
+
+impl Default for SuccessCriteria {
+    fn default() -> Self {
+        Self {
+            penetration_threshold: 0.0,
+            start_tolerance: 0.15,
+            goal_tolerance: 0.15,
+        }
+    }
+}
+
+/// What checking one plan found.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlanCheck {
+    /// Waypoints plus segments whose penetration exceeds the threshold (of 2H − 1).
+    pub colliding_checks: usize,
+    /// The largest penetration (m) of any point of the plan (waypoints and segments).
+    pub max_penetration: f64,
+    /// Distance (m) of the first waypoint from the start.
+    pub start_error: f64,
+    /// Distance (m) of the last waypoint from the goal.
+    pub goal_error: f64,
+    /// Collision-free and both ends within tolerance.
+    pub success: bool,
+}
+
+/// Checks a row-major `[H, 2]` maze plan for the query (`start`, `goal`).
+///
+/// Every waypoint and every straight segment between consecutive waypoints is tested
+/// exactly ([`Maze::segment_max_violation`]); nothing is sampled.
+///
+/// ```
+/// use ambient_eval::{check_maze_plan, SuccessCriteria};
+/// use ambient_scenes::Maze;
+/// let maze = Maze::default_maze();
+/// let plan = [0.5, 0.5, 0.5, 0.6]; // a short move inside the first cell
+/// let c = check_maze_plan(&maze, &plan, [0.5, 0.5], [0.5, 0.6], &SuccessCriteria::default());
+/// assert!(c.success && c.colliding_checks == 0);
+/// ```
+pub fn check_maze_plan<T: Copy + Into<f64>>(
+    maze: &Maze,
+    plan: &[T],
+    start: [f64; 2],
+    goal: [f64; 2],
+    criteria: &SuccessCriteria,
+) -> PlanCheck {
+    assert!(
+        plan.len() >= 2 && plan.len() % 2 == 0,
+        "a maze plan is [H, 2]"
+    );
+    let point = |k: usize| [plan[2 * k].into(), plan[2 * k + 1].into()];
+    let h = plan.len() / 2;
+    let threshold = criteria.penetration_threshold;
+    let mut colliding = 0;
+    let mut max_pen: f64 = 0.0;
+    for k in 0..h {
+        let v = maze.violation(point(k));
+        colliding += (v > threshold) as usize;
+        max_pen = max_pen.max(v);
+        if k + 1 < h {
+            let v = maze.segment_max_violation(point(k), point(k + 1));
+            colliding += (v > threshold) as usize;
+            max_pen = max_pen.max(v);
+        }
+    }
+    let dist = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
+    let start_error = dist(point(0), start);
+    let goal_error = dist(point(h - 1), goal);
+    PlanCheck {
+        colliding_checks: colliding,
+        max_penetration: max_pen,
+        start_error,
+        goal_error,
+        success: colliding == 0
+            && start_error <= criteria.start_tolerance
+            && goal_error <= criteria.goal_tolerance,
+    }
+}
