@@ -38,6 +38,12 @@ enum Command {
     Annotate(cmd::annotate::AnnotateArgs),
     /// Sample plans from a trained checkpoint.
     Plan(cmd::plan::PlanArgs),
+    /// Train and evaluate a grid of recipes; write the table and the Pareto plot.
+    Sweep(cmd::sweep::SweepArgs),
+    /// Power spectral density of datasets' plans and its power-law slope.
+    Psd(cmd::psd::PsdArgs),
+    /// Success, smoothness and best-of-N of a checkpoint (or a dataset's own plans).
+    Eval(cmd::eval::EvalArgs),
     /// The main job on small defaults: generate, summarise and plot a maze dataset.
     Demo(cmd::demo::DemoArgs),
     /// Serve OMPL/GCS queries on stdin/stdout (started by the dataset generator).
@@ -72,6 +78,9 @@ fn run(cli: Cli) -> Result<()> {
         Command::Demo(a) => cmd::demo::run(a),
         Command::Train(a) => cmd::train::run(a),
         Command::Plan(a) => cmd::plan::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
+        Command::Psd(a) => cmd::psd::run(a),
+        Command::Sweep(a) => cmd::sweep::run(a),
         Command::Annotate(a) => cmd::annotate::run(a),
         Command::BridgeWorker => unreachable!("handled before argument parsing"),
     }

@@ -23,6 +23,7 @@ pub mod generate;
 pub mod loader;
 pub mod manifest;
 pub mod plot;
+pub mod psd;
 pub mod shard;
 
 pub use error::DatasetError;

@@ -11,11 +11,41 @@ use crate::loader::Dataset;
 
 const PANEL: u32 = 520;
 
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// Registers the embedded DejaVu Sans as plotters' `sans-serif`, so text is measured and
+/// rasterised the same way on every machine, without system fonts. Call before drawing;
+/// repeating it is harmless.
+pub fn register_fonts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // Fails only for bytes that are not a font, which `FONT` is not.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
 fn plot_err(path: &Path) -> impl Fn(String) -> DatasetError + '_ {
     move |message| DatasetError::Invalid {
         context: path.display().to_string(),
         message: format!("cannot draw the plot: {message}"),
     }
+}
+
+/// One plan to draw: its waypoints (m), query, and whether it succeeded (drawn thin and
+/// grey when it did not); `None` colours it by index.
+#[derive(Debug, Clone)]
+pub struct PanelPlan {
+    pub points: Vec<(f64, f64)>,
+    pub start: (f64, f64),
+    pub goal: (f64, f64),
+    pub success: Option<bool>,
+}
+
+/// One panel: a title and the plans drawn over the maze.
+#[derive(Debug, Clone)]
+pub struct Panel {
+    pub title: String,
+    pub plans: Vec<PanelPlan>,
 }
 
 /// Draws `maze` once per dataset, with the first `n` plans of each, into an SVG at
@@ -26,24 +56,53 @@ pub fn plot_datasets(
     n: usize,
     out: &Path,
 ) -> Result<(), DatasetError> {
+    let panels: Vec<Panel> = datasets
+        .iter()
+        .map(|ds| {
+            let m = ds.manifest();
+            let d = ds.dof();
+            Panel {
+                title: format!(
+                    "{} — {} ({}), {} of {}",
+                    m.name,
+                    m.generator.name,
+                    m.generator.backend,
+                    n.min(ds.len()),
+                    ds.len()
+                ),
+                plans: ds
+                    .iter()
+                    .take(n)
+                    .map(|s| PanelPlan {
+                        points: s
+                            .plan
+                            .chunks_exact(d)
+                            .map(|w| (w[0] as f64, w[1] as f64))
+                            .collect(),
+                        start: (s.start[0] as f64, s.start[1] as f64),
+                        goal: (s.goal[0] as f64, s.goal[1] as f64),
+                        success: None,
+                    })
+                    .collect(),
+            }
+        })
+        .collect();
+    plot_panels(maze, &panels, out)
+}
+
+/// Draws `maze` once per panel, side by side, with the panel's plans, into an SVG at
+/// `out` (written atomically).
+pub fn plot_panels(maze: &Maze, panels: &[Panel], out: &Path) -> Result<(), DatasetError> {
+    register_fonts();
     let err = plot_err(out);
-    let panels = datasets.len().max(1) as u32;
+    let count = panels.len().max(1) as u32;
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (PANEL * panels, PANEL)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (PANEL * count, PANEL)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-        let areas = root.split_evenly((1, panels as usize));
-        for (area, ds) in areas.iter().zip(datasets) {
-            let m = ds.manifest();
-            let title = format!(
-                "{} — {} ({}), {} of {}",
-                m.name,
-                m.generator.name,
-                m.generator.backend,
-                n.min(ds.len()),
-                ds.len()
-            );
-            draw_panel(area, maze, ds, n, &title).map_err(&err)?;
+        let areas = root.split_evenly((1, count as usize));
+        for (area, panel) in areas.iter().zip(panels) {
+            draw_panel(area, maze, panel).map_err(&err)?;
         }
         root.present().map_err(|e| err(e.to_string()))?;
     }
@@ -53,13 +112,11 @@ pub fn plot_datasets(
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     maze: &Maze,
-    ds: &Dataset,
-    n: usize,
-    title: &str,
+    panel: &Panel,
 ) -> Result<(), String> {
     let b = maze.bounds();
     let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 16))
+        .caption(&panel.title, ("sans-serif", 16))
         .margin(12)
         .x_label_area_size(28)
         .y_label_area_size(36)
@@ -91,25 +148,18 @@ fn draw_panel<DB: DrawingBackend>(
                 .map(|w| Rectangle::new(rect(w), BLACK.filled())),
         )
         .map_err(|e| e.to_string())?;
-    let d = ds.dof();
-    for s in ds.iter().take(n) {
-        let color = Palette99::pick(s.index).to_rgba();
-        let pts: Vec<(f64, f64)> = s
-            .plan
-            .chunks_exact(d)
-            .map(|w| (w[0] as f64, w[1] as f64))
-            .collect();
+    for (i, p) in panel.plans.iter().enumerate() {
+        let style = match p.success {
+            Some(false) => RGBColor(150, 150, 150).stroke_width(1),
+            _ => Palette99::pick(i).to_rgba().stroke_width(2),
+        };
         chart
-            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .draw_series(LineSeries::new(p.points.clone(), style))
             .map_err(|e| e.to_string())?;
-        let (s0, g0) = (
-            (s.start[0] as f64, s.start[1] as f64),
-            (s.goal[0] as f64, s.goal[1] as f64),
-        );
         chart
             .draw_series([
-                Circle::new(s0, 4, GREEN.filled()),
-                Circle::new(g0, 4, RED.filled()),
+                Circle::new(p.start, 4, GREEN.filled()),
+                Circle::new(p.goal, 4, RED.filled()),
             ])
             .map_err(|e| e.to_string())?;
     }

@@ -56,7 +56,6 @@ pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
     front
 }
 
-const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 const SIZE: (u32, u32) = (800, 560);
 
 /// Draws `series` (x: success rate %, y: smoothness) with horizontal lines for the
@@ -76,9 +75,7 @@ pub fn plot_pareto(
             message,
         }
     };
-    // Text is measured with the embedded font for both backends; registering the same
-    // bytes again is harmless (plotters keeps one font per name).
-    let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    ambient_datasets::plot::register_fonts();
     let mut text = String::new();
     {
         let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();

@@ -95,7 +95,32 @@ impl Diffusion {
 
     /// Runs the reverse process from `x_T` (standard normal noise) to samples.
     pub fn sample(&self, denoiser: &dyn Denoiser, x_t: Tensor, sampler: Sampler) -> Tensor {
+        self.sample_pinned(denoiser, x_t, sampler, None)
+    }
+
+    /// [`Diffusion::sample`] with the first and last entries along the last axis pinned
+    /// to `ends = (first [B, C], last [B, C])` (in normalised units): after every
+    /// denoiser call the estimate x̂₀ gets the known endpoints before the next step is
+    /// formed from it — Diffuser's conditioning by inpainting. The returned samples
+    /// start and end exactly there.
+    pub fn sample_pinned(
+        &self,
+        denoiser: &dyn Denoiser,
+        x_t: Tensor,
+        sampler: Sampler,
+        ends: Option<(&Tensor, &Tensor)>,
+    ) -> Tensor {
         let _guard = tch::no_grad_guard();
+        let pin = |x0: Tensor| -> Tensor {
+            let Some((first, last)) = ends else {
+                return x0;
+            };
+            let h = x0.size()[2];
+            let x0 = x0.copy();
+            x0.narrow(2, 0, 1).copy_(&first.unsqueeze(2));
+            x0.narrow(2, h - 1, 1).copy_(&last.unsqueeze(2));
+            x0
+        };
         let b = x_t.size()[0];
         let dev = x_t.device();
         let steps_tensor = |t: usize| Tensor::full([b], t as i64, (Kind::Int64, dev));
@@ -108,6 +133,7 @@ impl Diffusion {
                 for &t in &ts {
                     let out = denoiser.predict(&x, &steps_tensor(t));
                     let (x0, eps) = self.split(&out, &x, t);
+                    let x0 = pin(x0);
                     let abar_prev = if t >= ratio {
                         self.schedule.alpha_bar(t - ratio)
                     } else {
@@ -120,6 +146,7 @@ impl Diffusion {
                 for t in (0..big_t).rev() {
                     let out = denoiser.predict(&x, &steps_tensor(t));
                     let (x0, _) = self.split(&out, &x, t);
+                    let x0 = pin(x0);
                     let abar = self.schedule.alpha_bar(t);
                     let abar_prev = if t > 0 {
                         self.schedule.alpha_bar(t - 1)

@@ -30,6 +30,10 @@ pub struct TrainConfig {
     pub diffusion_steps: usize,
     /// Sampler used by [`Trainer::sample`].
     pub sampler: Sampler,
+    /// Pin each sampled plan's first and last waypoints to the query's start and goal
+    /// while denoising (inpainting; see [`Diffusion::sample_pinned`]). Off: the
+    /// endpoints come from the start/goal condition alone, as in the paper.
+    pub inpaint_endpoints: bool,
     pub model: UnetConfig,
     pub optim: OptimConfig,
     pub batch_size: usize,
@@ -47,6 +51,7 @@ impl Default for TrainConfig {
             clip_sample: true,
             diffusion_steps: 100,
             sampler: Sampler::Ddim { steps: 10 },
+            inpaint_endpoints: false,
             model: UnetConfig::default(),
             optim: OptimConfig::default(),
             batch_size: 256,
@@ -401,9 +406,12 @@ impl Trainer {
             self.normalizer
                 .normalize(&Tensor::from_slice(v).reshape([q, d]))
         };
-        let cond = Tensor::cat(&[norm(starts), norm(goals)], 1)
-            .to_device(self.device)
-            .repeat_interleave_self_int(n as i64, 0, None);
+        let rep = |t: Tensor| {
+            t.to_device(self.device)
+                .repeat_interleave_self_int(n as i64, 0, None)
+        };
+        let (first, last) = (rep(norm(starts)), rep(norm(goals)));
+        let cond = Tensor::cat(&[&first, &last], 1);
         tch::manual_seed(seed as i64);
         let x_t = Tensor::randn(
             [q * n as i64, d, self.horizon as i64],
@@ -411,7 +419,10 @@ impl Trainer {
         );
         let net = &self.ema_net;
         let denoiser = |x: &Tensor, t: &Tensor| net.forward(x, t, &cond);
-        let x0 = self.diffusion.sample(&denoiser, x_t, self.config.sampler);
+        let ends = self.config.inpaint_endpoints.then_some((&first, &last));
+        let x0 = self
+            .diffusion
+            .sample_pinned(&denoiser, x_t, self.config.sampler, ends);
         let plans = x0.permute([0, 2, 1]);
         self.normalizer
             .denormalize(&plans)

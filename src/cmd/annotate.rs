@@ -119,6 +119,7 @@ fn write_outputs(
 }
 
 fn plot_curve(path: &Path, ann: &Annotation) -> Result<()> {
+    ambient_datasets::plot::register_fonts();
     let root = SVGBackend::new(path, (640, 420)).into_drawing_area();
     root.fill(&WHITE)?;
     let steps = ann.mean_q.len() as f64;

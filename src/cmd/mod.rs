@@ -4,9 +4,12 @@ pub mod annotate;
 pub mod bench;
 pub mod dataset;
 pub mod demo;
+pub mod eval;
 pub mod generate;
 pub mod plan;
+pub mod psd;
 pub mod scene;
+pub mod sweep;
 pub mod train;
 
 use anyhow::{Context, Result};

@@ -3,7 +3,7 @@
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -38,7 +38,7 @@ pub struct TrainArgs {
 }
 
 /// A D_q dataset and its annotation.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DqEntry {
     pub dir: PathBuf,
@@ -60,7 +60,7 @@ fn one() -> f64 {
     1.0
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DataConfig {
     pub dp: Vec<PathBuf>,
@@ -69,7 +69,7 @@ pub struct DataConfig {
 }
 
 /// The run file.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunConfig {
     pub out: PathBuf,
@@ -199,14 +199,32 @@ pub fn run(a: TrainArgs) -> Result<()> {
     if let Some(o) = &a.out {
         run.out = o.clone();
     }
-    let dev = device(&a.device)?;
+    let ckpt = train_run(&run, a.resume, a.steps, device(&a.device)?)?;
+    println!(
+        "{}: {} steps, loss curve {}",
+        ckpt.display(),
+        Trainer::read_meta(&ckpt)?.step,
+        run.out.join("loss.csv").display()
+    );
+    Ok(())
+}
+
+/// Trains `run` to its step count (resuming OUT/checkpoint when `resume` and one
+/// exists; an explicit `steps` then overrides the checkpoint's) and returns the
+/// checkpoint folder.
+pub fn train_run(
+    run: &RunConfig,
+    resume: bool,
+    steps: Option<usize>,
+    dev: tch::Device,
+) -> Result<PathBuf> {
     let schedule = NoiseSchedule::squaredcos_cap_v2(run.train.diffusion_steps);
-    let (sources, provenance) = load_sources(&run, &schedule)?;
+    let (sources, provenance) = load_sources(run, &schedule)?;
     let ckpt = run.out.join("checkpoint");
-    let mut trainer = if a.resume && Trainer::locate(&ckpt).join("checkpoint.json").exists() {
+    let mut trainer = if resume && Trainer::locate(&ckpt).join("checkpoint.json").exists() {
         let mut t = Trainer::resume(&ckpt, sources, dev)?;
         // The checkpoint's config wins, except for an explicit --steps.
-        if let Some(s) = a.steps {
+        if let Some(s) = steps {
             t.config.steps = s;
         }
         tracing::info!("resuming at step {} of {}", t.step, t.config.steps);
@@ -244,13 +262,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
         }
     }
     bar.finish_and_clear();
-    println!(
-        "{}: {} steps, loss curve {}",
-        ckpt.display(),
-        trainer.step,
-        csv.display()
-    );
-    Ok(())
+    Ok(ckpt)
 }
 
 /// Drops loss rows at or after `step` (a resumed run rewrites them identically).

@@ -1,0 +1,43 @@
+"""Rechecks an `ambient eval` output folder with SciPy (independent of the Rust code).
+
+usage: python recheck_eval.py EVAL_DIR
+Reads EVAL_DIR/plans.safetensors and prints JSON with, for the selected plan of each
+query: the number of successes (from the stored per-candidate flags), the mean smoothness
+over successful plans recomputed with scipy.interpolate.CubicSpline, and the largest
+distance of a selected plan's first/last waypoint from its query.
+"""
+
+import json
+import os
+import sys
+
+import numpy as np
+from safetensors.numpy import load_file
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from check_metrics import smoothness  # noqa: E402
+
+
+def main():
+    d = load_file(os.path.join(sys.argv[1], "plans.safetensors"))
+    plans, sel, ok = d["plans"], d["selected"], d["success"]
+    q, n, h, dof = plans.shape
+    chosen = plans[np.arange(q), sel]
+    chosen_ok = ok[np.arange(q), sel].astype(bool)
+    values = np.array([smoothness(p.reshape(-1), h, dof) for p in chosen])
+    stored = d["smoothness"][np.arange(q), sel]
+    out = {
+        "queries": int(q),
+        "candidates": int(n),
+        "successes": int(chosen_ok.sum()),
+        "smoothness_successful": float(values[chosen_ok].mean()) if chosen_ok.any() else None,
+        "max_rel_diff_stored_smoothness": float(np.max(np.abs(values - stored) / np.maximum(np.abs(values), 1e-12))),
+        "max_start_error": float(np.linalg.norm(chosen[:, 0] - d["starts"], axis=1).max()),
+        "max_goal_error": float(np.linalg.norm(chosen[:, -1] - d["goals"], axis=1).max()),
+        "selected_in_range": bool(((sel >= 0) & (sel < n)).all()),
+    }
+    json.dump(out, sys.stdout)
+
+
+if __name__ == "__main__":
+    main()

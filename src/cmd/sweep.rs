@@ -1,0 +1,660 @@
+//! `ambient sweep`: train and evaluate a grid of recipes (data filtering, co-training
+//! over α, Ambient over σ_tmin, the "D_q only above t_min" ablation) on one pair of
+//! datasets, resumably, and write the paper-style table, the Pareto plot and
+//! `results.json`.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use ambient_datasets::atomic::write_atomic;
+use ambient_eval::{plot_pareto, Metrics, ParetoPoint, ParetoSeries, SuccessCriteria};
+use ambient_nmp::recipe::{Recipe, Weighting};
+use ambient_nmp::trainer::{TrainConfig, Trainer};
+use ambient_scenes::SamplerConfig;
+
+use super::eval::{evaluate_checkpoint, evaluate_dataset, EvalConfig, EvalReport};
+use super::generate::{generate, MazeGenArgs};
+use super::train::{train_run, DataConfig, DqEntry, RunConfig};
+
+#[derive(Args)]
+pub struct SweepArgs {
+    /// TOML sweep file (see configs/maze_sweep.toml).
+    #[arg(long)]
+    config: PathBuf,
+    /// Replace the config's output folder.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace the training steps of every run.
+    #[arg(long)]
+    steps: Option<usize>,
+    /// Replace the number of evaluation queries.
+    #[arg(long)]
+    queries: Option<usize>,
+    /// Only these runs (comma-separated names such as `filter,cotrain-alpha-0.019,
+    /// ambient-sigma-0.074`); the reports then cover just them.
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<String>,
+    #[arg(long, default_value = "cpu")]
+    device: String,
+}
+
+/// The datasets of a sweep: generated into OUT/data unless `dir` names existing ones.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SweepData {
+    /// A folder holding `dp/` and `dq/` to use as they are.
+    pub dir: Option<PathBuf>,
+    /// Scene file for generation (default: the paper's maze).
+    pub scene: Option<PathBuf>,
+    /// D_p (GCS) plans to generate.
+    pub dp: usize,
+    /// D_q (RRT) plans to generate.
+    pub dq: usize,
+    /// D_q planner: ompl-rrt (default), native-rrt, ompl-rrt-connect, native-rrt-connect.
+    pub dq_planner: Option<String>,
+    pub seed: u64,
+}
+
+impl Default for SweepData {
+    fn default() -> Self {
+        Self {
+            dir: None,
+            scene: None,
+            dp: 50,
+            dq: 5000,
+            dq_planner: None,
+            seed: 0,
+        }
+    }
+}
+
+/// How every run is evaluated.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SweepEval {
+    pub queries: usize,
+    pub best_of: usize,
+    /// Seed of the held-out queries and of sampling (disjoint from the data's streams).
+    pub seed: u64,
+    pub criteria: SuccessCriteria,
+}
+
+impl Default for SweepEval {
+    fn default() -> Self {
+        Self {
+            queries: 1000,
+            best_of: 1,
+            seed: 1,
+            criteria: SuccessCriteria::default(),
+        }
+    }
+}
+
+/// The grid; defaults are the paper's sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Grid {
+    pub filter: bool,
+    pub cotrain_alpha: Vec<f64>,
+    pub ambient_sigma_tmin: Vec<f64>,
+    /// σ_tmin values of the ablation "D_q only above t_min, D_p only at or below".
+    pub ablation_sigma_tmin: Vec<f64>,
+}
+
+impl Default for Grid {
+    fn default() -> Self {
+        Self {
+            filter: true,
+            cotrain_alpha: vec![0.005, 0.01, 0.019, 0.05, 0.1, 0.3],
+            ambient_sigma_tmin: vec![0.025, 0.05, 0.074, 0.1, 0.2, 0.4],
+            ablation_sigma_tmin: vec![0.074],
+        }
+    }
+}
+
+/// The sweep file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepConfig {
+    pub out: PathBuf,
+    #[serde(default)]
+    pub data: SweepData,
+    /// Settings shared by every run; each run replaces the recipe.
+    #[serde(default)]
+    pub train: TrainConfig,
+    #[serde(default = "default_every")]
+    pub checkpoint_every: usize,
+    #[serde(default)]
+    pub eval: SweepEval,
+    #[serde(default)]
+    pub grid: Grid,
+}
+
+fn default_every() -> usize {
+    500
+}
+
+/// A training method of the sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    Filter,
+    Cotrain,
+    Ambient,
+    Ablation,
+}
+
+impl Method {
+    pub fn title(self) -> &'static str {
+        match self {
+            Method::Filter => "Data filtering",
+            Method::Cotrain => "Co-training",
+            Method::Ambient => "Ambient",
+            Method::Ablation => "Ablation: D_q only above t_min",
+        }
+    }
+
+    fn parameter(self) -> &'static str {
+        match self {
+            Method::Filter => "",
+            Method::Cotrain => "α",
+            Method::Ambient | Method::Ablation => "σ_tmin",
+        }
+    }
+}
+
+/// One run of the grid.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    pub name: String,
+    pub method: Method,
+    pub value: Option<f64>,
+    pub run: RunConfig,
+}
+
+/// A finished run's figures, as `results.json` lists them.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunResult {
+    pub name: String,
+    pub method: Method,
+    pub parameter: Option<f64>,
+    pub metrics: Metrics,
+    pub checkpoint: PathBuf,
+    pub eval: PathBuf,
+    /// Training wall time (s) of the session that finished the run.
+    pub train_wall_time_s: Option<f64>,
+    pub eval_wall_time_s: f64,
+}
+
+/// `results.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SweepResults {
+    pub format: String,
+    pub format_version: u32,
+    pub config: SweepConfig,
+    /// The datasets' own figures (every plan against its own query).
+    pub datasets: Vec<DatasetResult>,
+    pub runs: Vec<RunResult>,
+    /// Per method, the run the table reports (see [`best_runs`]).
+    pub best: Vec<(Method, String)>,
+    pub wall_time_s: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DatasetResult {
+    pub name: String,
+    pub dir: PathBuf,
+    pub metrics: Metrics,
+    pub psd_slope: f64,
+}
+
+/// Expands the grid into runs over the datasets in `dp` and `dq`.
+pub fn runs(cfg: &SweepConfig, dp: &Path, dq: &Path) -> Vec<RunSpec> {
+    let mut out = Vec::new();
+    let mk = |name: String, method, value: Option<f64>, recipe, dq_sigma: Option<f64>| {
+        let run = RunConfig {
+            out: cfg.out.join("runs").join(&name),
+            checkpoint_every: cfg.checkpoint_every,
+            data: DataConfig {
+                dp: vec![dp.to_path_buf()],
+                dq: if method == Method::Filter {
+                    Vec::new()
+                } else {
+                    vec![DqEntry {
+                        dir: dq.to_path_buf(),
+                        weight: 1.0,
+                        sigma_tmin: dq_sigma.unwrap_or(1.0),
+                        sigma_tmax: 0.0,
+                        annotations: None,
+                    }]
+                },
+            },
+            train: TrainConfig {
+                recipe,
+                ..cfg.train.clone()
+            },
+        };
+        RunSpec {
+            name,
+            method,
+            value,
+            run,
+        }
+    };
+    if cfg.grid.filter {
+        out.push(mk(
+            "filter".into(),
+            Method::Filter,
+            None,
+            Recipe::Filter,
+            None,
+        ));
+    }
+    for &alpha in &cfg.grid.cotrain_alpha {
+        out.push(mk(
+            format!("cotrain-alpha-{alpha}"),
+            Method::Cotrain,
+            Some(alpha),
+            Recipe::Cotrain { alpha },
+            None,
+        ));
+    }
+    let weighting = match cfg.train.recipe {
+        Recipe::Ambient { weighting } => weighting,
+        _ => Weighting::Uniform,
+    };
+    for &s in &cfg.grid.ambient_sigma_tmin {
+        out.push(mk(
+            format!("ambient-sigma-{s}"),
+            Method::Ambient,
+            Some(s),
+            Recipe::Ambient { weighting },
+            Some(s),
+        ));
+    }
+    for &s in &cfg.grid.ablation_sigma_tmin {
+        out.push(mk(
+            format!("ablation-sigma-{s}"),
+            Method::Ablation,
+            Some(s),
+            Recipe::AblationAboveTmin,
+            Some(s),
+        ));
+    }
+    out
+}
+
+/// Per method, the run with the highest success rate; among runs within one percentage
+/// point of it, the smoothest (mean over successful plans).
+pub fn best_runs(results: &[RunResult]) -> Vec<(Method, String)> {
+    let mut best = Vec::new();
+    for method in [
+        Method::Filter,
+        Method::Cotrain,
+        Method::Ambient,
+        Method::Ablation,
+    ] {
+        let of: Vec<&RunResult> = results.iter().filter(|r| r.method == method).collect();
+        let Some(top) = of
+            .iter()
+            .map(|r| r.metrics.success_rate)
+            .max_by(f64::total_cmp)
+        else {
+            continue;
+        };
+        let smooth = |r: &RunResult| r.metrics.smoothness.map_or(f64::INFINITY, |s| s.mean);
+        if let Some(r) = of
+            .iter()
+            .filter(|r| r.metrics.success_rate >= top - 0.01)
+            .min_by(|a, b| smooth(a).total_cmp(&smooth(b)))
+        {
+            best.push((method, r.name.clone()));
+        }
+    }
+    best
+}
+
+pub fn run(a: SweepArgs) -> Result<()> {
+    let text = std::fs::read_to_string(&a.config)
+        .with_context(|| format!("{}: cannot read config", a.config.display()))?;
+    let mut cfg: SweepConfig =
+        toml::from_str(&text).with_context(|| format!("{}: invalid config", a.config.display()))?;
+    if let Some(o) = a.out {
+        cfg.out = o;
+    }
+    if let Some(s) = a.steps {
+        cfg.train.steps = s;
+    }
+    if let Some(q) = a.queries {
+        cfg.eval.queries = q;
+    }
+    let mut command = format!("ambient sweep --config {}", a.config.display());
+    if !a.only.is_empty() {
+        command.push_str(&format!(" --only {}", a.only.join(",")));
+    }
+    let results = sweep(&cfg, &a.only, super::train::device(&a.device)?, &command)?;
+    println!(
+        "sweep: {} runs in {:.0} s; table {}, plot {}",
+        results.runs.len(),
+        results.wall_time_s,
+        cfg.out.join("results.md").display(),
+        cfg.out.join("pareto.svg").display()
+    );
+    Ok(())
+}
+
+/// Runs the whole sweep (resuming whatever a previous call finished) and writes the
+/// reports into `cfg.out`. `command` is quoted in `results.md`.
+pub fn sweep(
+    cfg: &SweepConfig,
+    only: &[String],
+    device: tch::Device,
+    command: &str,
+) -> Result<SweepResults> {
+    validate(cfg)?;
+    let started = Instant::now();
+    std::fs::create_dir_all(&cfg.out)
+        .with_context(|| format!("{}: cannot create", cfg.out.display()))?;
+    let data = match &cfg.data.dir {
+        Some(d) => d.clone(),
+        None => {
+            let out = cfg.out.join("data");
+            generate(&MazeGenArgs {
+                out: out.clone(),
+                scene: cfg.data.scene.clone(),
+                config: None,
+                dp: Some(cfg.data.dp),
+                dq: Some(cfg.data.dq),
+                dq_planner: cfg.data.dq_planner.clone(),
+                seed: Some(cfg.data.seed),
+                horizon: None,
+                rrt_range: None,
+                shard_size: None,
+                workers: None,
+            })?;
+            out
+        }
+    };
+    let (dp, dq) = (data.join("dp"), data.join("dq"));
+    let mut datasets = Vec::new();
+    for (name, dir) in [("D_p", &dp), ("D_q", &dq)] {
+        let report = evaluate_dataset(dir, &cfg.eval.criteria)?;
+        datasets.push(DatasetResult {
+            name: format!("{name} ({})", dataset_generator(dir)?),
+            dir: dir.clone(),
+            metrics: report.metrics,
+            psd_slope: super::psd::dataset_psd(dir)?.slope,
+        });
+    }
+    let maze = ambient_datasets::Dataset::open(&dp)?.scene().clone();
+    let mut specs = runs(cfg, &dp, &dq);
+    if !only.is_empty() {
+        if let Some(bad) = only.iter().find(|n| !specs.iter().any(|s| &s.name == *n)) {
+            let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+            bail!(
+                "--only {bad}: no such run; the grid has {}",
+                names.join(", ")
+            );
+        }
+        specs.retain(|s| only.contains(&s.name));
+    }
+    let mut results = Vec::new();
+    for (k, spec) in specs.iter().enumerate() {
+        tracing::info!("run {}/{}: {}", k + 1, specs.len(), spec.name);
+        results.push(run_one(cfg, spec, &maze, device)?);
+    }
+    let best = best_runs(&results);
+    let out = SweepResults {
+        format: "ambient-sweep".into(),
+        format_version: 1,
+        config: cfg.clone(),
+        datasets,
+        runs: results,
+        best,
+        wall_time_s: started.elapsed().as_secs_f64(),
+    };
+    write_reports(cfg, &out, command)?;
+    Ok(out)
+}
+
+fn validate(cfg: &SweepConfig) -> Result<()> {
+    let in_unit = |field: &str, v: &[f64]| -> Result<()> {
+        match v.iter().find(|x| !(0.0..=1.0).contains(*x)) {
+            Some(bad) => bail!("grid.{field} = {bad}: must lie in [0, 1]"),
+            None => Ok(()),
+        }
+    };
+    in_unit("cotrain_alpha", &cfg.grid.cotrain_alpha)?;
+    in_unit("ambient_sigma_tmin", &cfg.grid.ambient_sigma_tmin)?;
+    in_unit("ablation_sigma_tmin", &cfg.grid.ablation_sigma_tmin)?;
+    if cfg.eval.queries == 0 || cfg.eval.best_of == 0 {
+        bail!("eval.queries and eval.best_of must be at least 1");
+    }
+    Ok(())
+}
+
+fn dataset_generator(dir: &Path) -> Result<String> {
+    let ds = ambient_datasets::Dataset::open(dir)?;
+    let g = &ds.manifest().generator;
+    Ok(format!("{} {}, {} plans", g.backend, g.name, ds.len()))
+}
+
+/// What a run folder records about the run it holds, so a changed config is noticed.
+const RUN_FILE: &str = "run.json";
+
+/// Trains (or resumes) and evaluates one run; a run whose `eval/eval.json` exists for
+/// the same config is read back instead of redone.
+fn run_one(
+    cfg: &SweepConfig,
+    spec: &RunSpec,
+    maze: &ambient_scenes::Maze,
+    device: tch::Device,
+) -> Result<RunResult> {
+    let dir = &spec.run.out;
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let record = serde_json::to_value(&spec.run)?;
+    let run_file = dir.join(RUN_FILE);
+    if let Ok(text) = std::fs::read_to_string(&run_file) {
+        let old: serde_json::Value = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a run record", run_file.display()))?;
+        if old != record {
+            bail!(
+                "{}: this run folder was trained with another config; remove it or choose another `out`",
+                dir.display()
+            );
+        }
+    } else {
+        write_atomic(&run_file, serde_json::to_string_pretty(&record)?.as_bytes())
+            .with_context(|| format!("{}: cannot write", run_file.display()))?;
+    }
+    let eval_dir = dir.join("eval");
+    let eval_json = eval_dir.join("eval.json");
+    let ckpt = dir.join("checkpoint");
+    let timing = dir.join("train-time.json");
+    let config = EvalConfig {
+        queries: cfg.eval.queries,
+        best_of: cfg.eval.best_of,
+        seed: cfg.eval.seed,
+        query_seed: ambient_scenes::seed::derive_seed(
+            cfg.eval.seed,
+            &[super::eval::EVAL_QUERY_STREAM],
+        ),
+        sampler: SamplerConfig::default(),
+        queries_from: None,
+        inpaint_endpoints: None,
+        criteria: cfg.eval.criteria,
+    };
+    let done = Trainer::locate(&ckpt).join("checkpoint.json").exists()
+        && Trainer::read_meta(&ckpt)?.step >= spec.run.train.steps;
+    let report: EvalReport = match std::fs::read_to_string(&eval_json) {
+        Ok(text) if done => {
+            let r: EvalReport = serde_json::from_str(&text)
+                .with_context(|| format!("{}: not an eval report", eval_json.display()))?;
+            if serde_json::to_value(&r.config)? == serde_json::to_value(&config)? {
+                r
+            } else {
+                evaluate_checkpoint(&ckpt, maze, &config, device, &eval_dir)?
+            }
+        }
+        _ => {
+            if !done {
+                let t0 = Instant::now();
+                train_run(&spec.run, true, None, device)?;
+                let secs = t0.elapsed().as_secs_f64();
+                write_atomic(
+                    &timing,
+                    serde_json::json!({ "wall_time_s": secs })
+                        .to_string()
+                        .as_bytes(),
+                )?;
+            }
+            evaluate_checkpoint(&ckpt, maze, &config, device, &eval_dir)?
+        }
+    };
+    println!("{}", super::eval::one_line(&report));
+    let train_wall_time_s = std::fs::read_to_string(&timing)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["wall_time_s"].as_f64());
+    Ok(RunResult {
+        name: spec.name.clone(),
+        method: spec.method,
+        parameter: spec.value,
+        metrics: report.metrics,
+        checkpoint: ckpt,
+        eval: eval_json,
+        train_wall_time_s,
+        eval_wall_time_s: report.wall_time_s,
+    })
+}
+
+fn pct(m: &Metrics) -> String {
+    format!(
+        "{:.1} % [{:.1}, {:.1}]",
+        100.0 * m.success_rate,
+        100.0 * m.success_ci.lower,
+        100.0 * m.success_ci.upper
+    )
+}
+
+fn smooth(m: &Option<ambient_eval::MeanSe>) -> String {
+    m.map_or("n/a".into(), |s| {
+        format!("{:.0} ± {:.0}", s.mean, s.standard_error)
+    })
+}
+
+fn param(r: &RunResult) -> String {
+    match r.parameter {
+        Some(v) => format!("{} = {v}", r.method.parameter()),
+        None => "—".into(),
+    }
+}
+
+fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result<()> {
+    let path = cfg.out.join("results.json");
+    write_atomic(&path, serde_json::to_string_pretty(res)?.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+
+    let mut series = Vec::new();
+    for method in [
+        Method::Filter,
+        Method::Cotrain,
+        Method::Ambient,
+        Method::Ablation,
+    ] {
+        let points: Vec<ParetoPoint> = res
+            .runs
+            .iter()
+            .filter(|r| r.method == method)
+            .filter_map(|r| {
+                let s = r.metrics.smoothness?;
+                Some(ParetoPoint {
+                    label: r.parameter.map_or(String::new(), |v| format!("{v}")),
+                    success: r.metrics.success_rate,
+                    success_ci: r.metrics.success_ci,
+                    smoothness: s.mean,
+                    smoothness_se: s.standard_error,
+                })
+            })
+            .collect();
+        if !points.is_empty() {
+            series.push(ParetoSeries {
+                name: method.title().into(),
+                points,
+            });
+        }
+    }
+    let references: Vec<(String, f64)> = res
+        .datasets
+        .iter()
+        .filter_map(|d| Some((d.name.clone(), d.metrics.smoothness?.mean)))
+        .collect();
+    plot_pareto(
+        &series,
+        &references,
+        "smoothness vs success (maze)",
+        &cfg.out.join("pareto.svg"),
+        &cfg.out.join("pareto.png"),
+    )?;
+
+    let mut md = String::new();
+    md.push_str("# Maze sweep: smoothness vs success\n\n");
+    md.push_str(&format!(
+        "Produced by `{command}` in {:.0} s (this invocation; finished runs are read back). \
+         {} held-out queries, best of {}, success = collision-free against the unpadded walls \
+         (exact segment checks) with both ends within {} m; smoothness = mean squared \
+         acceleration of the not-a-knot cubic spline at normalised duration T = 1 s, over \
+         successful plans. Intervals: 95 % Clopper–Pearson; ± is one standard error.\n\n",
+        res.wall_time_s, cfg.eval.queries, cfg.eval.best_of, cfg.eval.criteria.goal_tolerance
+    ));
+    md.push_str("| Training algo. | best hyper-parameter | success rate | smoothness ↓ |\n");
+    md.push_str("|---|---|---|---|\n");
+    for (method, name) in &res.best {
+        if let Some(r) = res.runs.iter().find(|r| &r.name == name) {
+            md.push_str(&format!(
+                "| {} | {} | {} | {} |\n",
+                method.title(),
+                param(r),
+                pct(&r.metrics),
+                smooth(&r.metrics.smoothness)
+            ));
+        }
+    }
+    md.push_str(
+        "\nBest hyper-parameter: the highest success rate; among runs within one \
+         percentage point of it, the smoothest.\n\n## Every run\n\n",
+    );
+    md.push_str("| run | method | parameter | success rate | smoothness (successful) | smoothness (all) | collision-free | train s |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|\n");
+    for r in &res.runs {
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {:.1} % | {} |\n",
+            r.name,
+            r.method.title(),
+            param(r),
+            pct(&r.metrics),
+            smooth(&r.metrics.smoothness),
+            smooth(&r.metrics.smoothness_all),
+            100.0 * r.metrics.collision_free_rate,
+            r.train_wall_time_s
+                .map_or("—".into(), |s| format!("{s:.0}"))
+        ));
+    }
+    md.push_str("\n## The datasets themselves\n\n| dataset | plans | success rate | smoothness | PSD slope |\n|---|---|---|---|---|\n");
+    for d in &res.datasets {
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {:.2} |\n",
+            d.name,
+            d.metrics.count,
+            pct(&d.metrics),
+            smooth(&d.metrics.smoothness),
+            d.psd_slope
+        ));
+    }
+    md.push_str("\n![smoothness vs success](pareto.png)\n");
+    let path = cfg.out.join("results.md");
+    write_atomic(&path, md.as_bytes()).with_context(|| format!("{}: cannot write", path.display()))
+}

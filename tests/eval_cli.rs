@@ -1,0 +1,273 @@
+//! End-to-end tests of `ambient eval`, `sweep`, `psd` and `demo` on tiny settings.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_ambient");
+
+fn ambient(args: &[&str]) -> Command {
+    let mut c = Command::new(BIN);
+    c.args(args)
+        .env_remove("AMBIENT_VENV")
+        .env_remove("VIRTUAL_ENV")
+        .env_remove("PYO3_PYTHON")
+        .env_remove("LD_LIBRARY_PATH")
+        .env_remove("PYTHONPATH")
+        .env("PATH", "/usr/bin:/bin");
+    c
+}
+
+fn run_ok(args: &[&str]) -> Output {
+    let out = ambient(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "ambient {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn run_err(args: &[&str], needles: &[&str]) {
+    let out = ambient(args).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "ambient {args:?} should fail");
+    assert!(!stderr.contains("panicked"), "panic: {stderr}");
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "one error line expected: {stderr}");
+    for n in needles {
+        assert!(errors[0].contains(n), "{n:?} missing from {:?}", errors[0]);
+    }
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn venv_python() -> PathBuf {
+    ambient_planners::python_env::default_venv_dir()
+        .join("bin")
+        .join("python")
+}
+
+fn tiny_sweep(out: &Path, steps: usize) -> String {
+    format!(
+        "out = \"{}\"\ncheckpoint_every = 5\n\
+         [data]\ndp = 6\ndq = 30\ndq_planner = \"native-rrt\"\n\
+         [eval]\nqueries = 12\nbest_of = 3\n\
+         [grid]\ncotrain_alpha = [0.1]\nambient_sigma_tmin = [0.1]\nablation_sigma_tmin = []\n\
+         [train]\ninpaint_endpoints = true\nsteps = {steps}\nbatch_size = 8\n\
+         [train.model]\ndown_dims = [16, 32]\nstep_embed_dim = 16\n",
+        s(out)
+    )
+}
+
+#[test]
+fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sweep");
+    let cfg = tmp.path().join("sweep.toml");
+    std::fs::write(&cfg, tiny_sweep(&out, 12)).unwrap();
+    run_ok(&["sweep", "--config", s(&cfg)]);
+    let res = json(&out.join("results.json"));
+    let runs = res["runs"].as_array().unwrap();
+    let names: Vec<&str> = runs.iter().map(|r| r["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["filter", "cotrain-alpha-0.1", "ambient-sigma-0.1"]);
+    assert_eq!(res["datasets"].as_array().unwrap().len(), 2);
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    for needle in [
+        "Data filtering",
+        "Co-training",
+        "Ambient",
+        "α = 0.1",
+        "PSD slope",
+    ] {
+        assert!(md.contains(needle), "{needle} missing from results.md");
+    }
+    assert!(std::fs::read(out.join("pareto.png"))
+        .unwrap()
+        .starts_with(b"\x89PNG"));
+    assert!(std::fs::read_to_string(out.join("pareto.svg"))
+        .unwrap()
+        .contains("<svg"));
+
+    // A second call reads every finished run back: no checkpoint is rewritten.
+    let stamp = |name: &str| {
+        std::fs::metadata(
+            out.join("runs")
+                .join(name)
+                .join("checkpoint/checkpoint.json"),
+        )
+        .unwrap()
+        .modified()
+        .unwrap()
+    };
+    let before: Vec<_> = names.iter().map(|n| stamp(n)).collect();
+    run_ok(&["sweep", "--config", s(&cfg)]);
+    let after: Vec<_> = names.iter().map(|n| stamp(n)).collect();
+    assert_eq!(before, after, "a finished run was retrained");
+    // A changed config for the same folders is refused, not mixed in.
+    std::fs::write(&cfg, tiny_sweep(&out, 13)).unwrap();
+    run_err(&["sweep", "--config", s(&cfg)], &["another config"]);
+
+    // The eval files recheck with SciPy: selected plans, success count, smoothness.
+    let eval_dir = out.join("runs/cotrain-alpha-0.1/eval");
+    let report = json(&eval_dir.join("eval.json"));
+    let script =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("python/ambient_ref/recheck_eval.py");
+    let py = Command::new(venv_python())
+        .arg(&script)
+        .arg(&eval_dir)
+        .output()
+        .unwrap();
+    assert!(
+        py.status.success(),
+        "{}",
+        String::from_utf8_lossy(&py.stderr)
+    );
+    let re: serde_json::Value = serde_json::from_slice(&py.stdout).unwrap();
+    assert_eq!(re["queries"], 12);
+    assert_eq!(re["candidates"], 3);
+    assert_eq!(re["selected_in_range"], true);
+    assert_eq!(re["successes"], report["metrics"]["successes"]);
+    assert!(re["max_rel_diff_stored_smoothness"].as_f64().unwrap() < 1e-6);
+    // Endpoint inpainting: every selected plan starts and ends on its query.
+    assert!(re["max_start_error"].as_f64().unwrap() < 1e-5);
+    assert!(re["max_goal_error"].as_f64().unwrap() < 1e-5);
+    if let Some(m) = report["metrics"]["smoothness"]["mean"].as_f64() {
+        let r = re["smoothness_successful"].as_f64().unwrap();
+        assert!((m - r).abs() / r < 1e-6, "{m} vs SciPy {r}");
+    }
+}
+
+#[test]
+fn eval_checks_its_checkpoint_and_scores_datasets() {
+    let tmp = tempfile::tempdir().unwrap();
+    run_err(
+        &["eval", "--checkpoint", s(&tmp.path().join("missing"))],
+        &["missing", "no checkpoint"],
+    );
+    // Datasets on another maze (generator seed 3).
+    let scene = tmp.path().join("maze3.json");
+    run_ok(&["scene", "maze", "--seed", "3", "--out", s(&scene)]);
+    let data = tmp.path().join("data");
+    run_ok(&[
+        "generate",
+        "maze",
+        "--out",
+        s(&data),
+        "--scene",
+        s(&scene),
+        "--dp",
+        "3",
+        "--dq",
+        "10",
+        "--dq-planner",
+        "native-rrt",
+    ]);
+    let out = run_ok(&["eval", "--dataset", s(&data.join("dq"))]);
+    let line = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        line.contains("success 100.0 %"),
+        "RRT plans are collision-free: {line}"
+    );
+    let cfg = tmp.path().join("train.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "out = \"{}\"\n[data]\ndp = [\"{}\"]\n[train]\nsteps = 2\nbatch_size = 4\n\
+             [train.model]\ndown_dims = [16, 32]\nstep_embed_dim = 16\n",
+            s(&tmp.path().join("run")),
+            s(&data.join("dp"))
+        ),
+    )
+    .unwrap();
+    run_ok(&["train", "--config", s(&cfg)]);
+    let ckpt = tmp.path().join("run/checkpoint");
+    // Evaluated on the default maze: refused, naming both scenes.
+    run_err(
+        &["eval", "--checkpoint", s(&ckpt), "--queries", "2"],
+        &["trained on scene", "sha256:"],
+    );
+    // On its own scene it runs.
+    let eval_out = tmp.path().join("eval");
+    run_ok(&[
+        "eval",
+        "--checkpoint",
+        s(&ckpt),
+        "--scene",
+        s(&scene),
+        "--queries",
+        "3",
+        "--out",
+        s(&eval_out),
+    ]);
+    let r = json(&eval_out.join("eval.json"));
+    assert_eq!(r["metrics"]["count"], 3);
+    assert!(eval_out.join("plans.svg").exists());
+    // A checkpoint for another dof is refused.
+    let meta_path = ckpt.join("checkpoint.json");
+    let mut meta = json(&meta_path);
+    meta["dof"] = 7.into();
+    std::fs::write(&meta_path, meta.to_string()).unwrap();
+    run_err(
+        &["eval", "--checkpoint", s(&ckpt), "--scene", s(&scene)],
+        &["dof 7"],
+    );
+}
+
+#[test]
+fn psd_and_demo_run_end_to_end_on_tiny_settings() {
+    let tmp = tempfile::tempdir().unwrap();
+    let demo = tmp.path().join("demo");
+    let out = run_ok(&[
+        "demo",
+        "--out",
+        s(&demo),
+        "--dp",
+        "5",
+        "--dq",
+        "20",
+        "--steps",
+        "4",
+        "--queries",
+        "4",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("results.md"), "{stdout}");
+    for f in [
+        "results.md",
+        "results.json",
+        "pareto.svg",
+        "pareto.png",
+        "datasets.svg",
+    ] {
+        assert!(demo.join(f).exists(), "{f} missing");
+    }
+    assert_eq!(
+        json(&demo.join("results.json"))["runs"]
+            .as_array()
+            .unwrap()
+            .len(),
+        3
+    );
+    let svg = tmp.path().join("psd.svg");
+    let out = run_ok(&[
+        "psd",
+        s(&demo.join("data/dp")),
+        s(&demo.join("data/dq")),
+        "--out",
+        s(&svg),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(stdout.matches("PSD slope").count(), 2, "{stdout}");
+    let figures = json(&svg.with_extension("json"));
+    let slope = figures[s(&demo.join("data/dp"))]["slope"].as_f64().unwrap();
+    assert!(
+        slope < -1.0,
+        "smooth GCS plans have a red spectrum: {slope}"
+    );
+}
