@@ -161,3 +161,49 @@ fn unet_maps_plans_to_plans() {
     );
     assert!(names.contains(&"up_modules.1.2.conv.weight".to_string()));
 }
+
+#[test]
+fn pinned_sampling_hits_the_endpoints_and_leaves_independent_coordinates_alone() {
+    // Independent coordinates (diagonal S): the analytic denoiser acts coordinate-wise, so
+    // pinning the ends must leave the middle coordinate's trajectory exactly as it is
+    // without pinning (same noise), and the ends must come out exactly as pinned.
+    let m = Tensor::from_slice(&[0.3f64, -0.2, 0.1]);
+    let s = Tensor::from_slice(&[0.04f64, 0.09, 0.01]);
+    for sampler in [Sampler::Ddim { steps: 10 }, Sampler::Ddpm] {
+        let d = diffusion(Prediction::Epsilon);
+        let sched = d.schedule.clone();
+        let denoiser = |x: &Tensor, t: &Tensor| {
+            let abar = sched.alpha_bar(t.int64_value(&[0]) as usize);
+            let a = abar.sqrt();
+            let x0 = &m + (x - &m * a) * (&s * a) / (&s * abar + (1.0 - abar));
+            (x - x0 * a) / (1.0 - abar).sqrt()
+        };
+        let n = 20_000;
+        let first = Tensor::full([n, 1], 0.7, (Kind::Double, Device::Cpu));
+        let last = Tensor::full([n, 1], -0.4, (Kind::Double, Device::Cpu));
+        let draw = |ends: Option<(&Tensor, &Tensor)>| {
+            tch::manual_seed(3);
+            let x_t = Tensor::randn([n, 1, 3], (Kind::Double, Device::Cpu));
+            d.sample_pinned(&denoiser, x_t, sampler, ends)
+                .reshape([n, 3])
+        };
+        let free = draw(None);
+        let pinned = draw(Some((&first, &last)));
+        let col = |x: &Tensor, j: i64| x.select(1, j);
+        assert_eq!((col(&pinned, 0) - 0.7).abs().max().double_value(&[]), 0.0);
+        assert_eq!((col(&pinned, 2) + 0.4).abs().max().double_value(&[]), 0.0);
+        let gap = (col(&pinned, 1) - col(&free, 1))
+            .abs()
+            .max()
+            .double_value(&[]);
+        assert!(gap < 1e-12, "{sampler:?}: the middle moved by {gap}");
+        // The free run's ends are not at the pinned values (the test has teeth).
+        assert!(
+            (col(&free, 0) - 0.7)
+                .abs()
+                .mean(Kind::Double)
+                .double_value(&[])
+                > 0.1
+        );
+    }
+}
