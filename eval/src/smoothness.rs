@@ -79,9 +79,9 @@ impl Smoothness {
     }
 }
 
-/// The `[H, H − 2]` matrix taking the waypoints' second differences (y_{i+2} − 2y_{i+1}
-/// + y_i) / h² to the not-a-knot spline's second derivatives at the knots, for uniform
-/// knots on [0, 1].
+/// The `[H, H − 2]` matrix taking the waypoints' second differences
+/// (y_{i+2} − 2 y_{i+1} + y_i) / h² to the not-a-knot spline's second derivatives at the
+/// knots, for uniform knots on [0, 1].
 ///
 /// As SciPy's `CubicSpline(bc_type="not-a-knot")`: for H = 3 the spline is the parabola
 /// through the points (its second derivative is the one second difference).

@@ -63,7 +63,7 @@ pub fn check_maze_plan<T: Copy + Into<f64>>(
     criteria: &SuccessCriteria,
 ) -> PlanCheck {
     assert!(
-        plan.len() >= 2 && plan.len() % 2 == 0,
+        plan.len() >= 2 && plan.len().is_multiple_of(2),
         "a maze plan is [H, 2]"
     );
     let point = |k: usize| [plan[2 * k].into(), plan[2 * k + 1].into()];
