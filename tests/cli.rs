@@ -2,52 +2,15 @@
 //! Drake worker processes, determinism, resumption after SIGKILL, reading shards from
 //! Python, and clear errors on bad input. Needs the venv (`cargo xtask test`).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use ambient_datasets::manifest::Manifest;
 use ambient_datasets::shard::{sha256_hex, ShardData};
 
-const BIN: &str = env!("CARGO_BIN_EXE_ambient");
-
-/// The binary with none of the variables `cargo xtask` sets: it must find its venv
-/// and libpython by itself.
-fn ambient(args: &[&str]) -> Command {
-    let mut c = Command::new(BIN);
-    c.args(args)
-        .env_remove("AMBIENT_VENV")
-        .env_remove("VIRTUAL_ENV")
-        .env_remove("PYO3_PYTHON")
-        .env_remove("LD_LIBRARY_PATH")
-        .env_remove("PYTHONPATH")
-        .env("PATH", "/usr/bin:/bin");
-    c
-}
-
-fn run_ok(args: &[&str]) -> Output {
-    let out = ambient(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "ambient {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-/// Runs a command that must fail with exactly one `error:` line naming `needles`.
-fn run_err(args: &[&str], needles: &[&str]) -> String {
-    let out = ambient(args).output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!out.status.success(), "ambient {args:?} should fail");
-    assert!(!stderr.contains("panicked"), "panic: {stderr}");
-    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
-    assert_eq!(errors.len(), 1, "one error line expected: {stderr}");
-    for n in needles {
-        assert!(errors[0].contains(n), "{n:?} missing from {:?}", errors[0]);
-    }
-    errors[0].to_string()
-}
+mod common;
+use common::{ambient, run_err, run_ok, s, venv_python};
 
 fn shards(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut v: Vec<_> = std::fs::read_dir(dir)
@@ -63,16 +26,6 @@ fn shards(dir: &Path) -> Vec<(String, Vec<u8>)> {
         .collect();
     v.sort();
     v
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
-fn venv_python() -> PathBuf {
-    ambient_planners::python_env::default_venv_dir()
-        .join("bin")
-        .join("python")
 }
 
 #[test]

@@ -1,56 +1,13 @@
 //! End-to-end tests of `ambient eval`, `sweep`, `psd` and `demo` on tiny settings.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_ambient");
-
-fn ambient(args: &[&str]) -> Command {
-    let mut c = Command::new(BIN);
-    c.args(args)
-        .env_remove("AMBIENT_VENV")
-        .env_remove("VIRTUAL_ENV")
-        .env_remove("PYO3_PYTHON")
-        .env_remove("LD_LIBRARY_PATH")
-        .env_remove("PYTHONPATH")
-        .env("PATH", "/usr/bin:/bin");
-    c
-}
-
-fn run_ok(args: &[&str]) -> Output {
-    let out = ambient(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "ambient {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn run_err(args: &[&str], needles: &[&str]) {
-    let out = ambient(args).output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(!out.status.success(), "ambient {args:?} should fail");
-    assert!(!stderr.contains("panicked"), "panic: {stderr}");
-    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
-    assert_eq!(errors.len(), 1, "one error line expected: {stderr}");
-    for n in needles {
-        assert!(errors[0].contains(n), "{n:?} missing from {:?}", errors[0]);
-    }
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+mod common;
+use common::{run_err, run_ok, s, venv_python};
 
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-}
-
-fn venv_python() -> PathBuf {
-    ambient_planners::python_env::default_venv_dir()
-        .join("bin")
-        .join("python")
 }
 
 fn tiny_sweep(out: &Path, steps: usize) -> String {

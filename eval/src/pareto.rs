@@ -58,9 +58,10 @@ pub fn pareto_front(points: &[(f64, f64)]) -> Vec<usize> {
 
 const SIZE: (u32, u32) = (800, 560);
 
-/// Draws `series` (x: success rate %, y: smoothness) with horizontal lines for the
-/// `references` (e.g. the datasets' own smoothness) into `svg` and `png`. Each file is
-/// written beside its final name and renamed into place.
+/// Draws `series` (x: success rate %, y: smoothness; colours in order: blue, red, green,
+/// purple, …) with dashed horizontal lines for the `references` (e.g. the datasets' own
+/// smoothness) into `svg` and `png`. Each file is written beside its final name and
+/// renamed into place.
 pub fn plot_pareto(
     series: &[ParetoSeries],
     references: &[(String, f64)],
@@ -160,22 +161,26 @@ fn draw<DB: DrawingBackend>(
         .map_err(e)?;
     chart
         .configure_mesh()
+        .light_line_style(WHITE)
         .x_desc("success rate (%)")
         .y_desc("smoothness: mean squared acceleration (T = 1 s)")
+        .y_label_formatter(&|v| format!("{v:.0}"))
+        .x_label_formatter(&|v| format!("{v:.0}"))
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(e)?;
-    for (k, (name, y)) in references.iter().enumerate() {
-        let style = ShapeStyle::from(&RGBColor(120, 120, 120)).stroke_width(1);
+    for (name, y) in references {
+        let grey = RGBColor(120, 120, 120);
+        let style = ShapeStyle::from(&grey).stroke_width(1);
         let dash = DashedLineSeries::new([(x_lo, *y), (100.5, *y)], 6, 4, style);
+        chart.draw_series(dash).map_err(e)?;
         chart
-            .draw_series(dash)
-            .map_err(e)?
-            .label(name.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(120, 120, 120))
-            });
-        let _ = k;
+            .draw_series(std::iter::once(Text::new(
+                format!("{name} data"),
+                (x_lo + 0.5, *y),
+                ("sans-serif", 12).into_font().color(&grey),
+            )))
+            .map_err(e)?;
     }
     for (i, s) in series.iter().enumerate() {
         let color = palette(i);
@@ -191,7 +196,7 @@ fn draw<DB: DrawingBackend>(
             .label(s.name.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
         chart
-            .draw_series(xy.iter().map(|&p| Circle::new(p, 4, color.filled())))
+            .draw_series(xy.iter().map(|&p| Circle::new(p, 5, color.filled())))
             .map_err(e)?;
         for p in s.points.iter().filter(|p| p.smoothness.is_finite()) {
             let (x, y) = (100.0 * p.success, p.smoothness);

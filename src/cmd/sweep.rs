@@ -559,10 +559,11 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
         .with_context(|| format!("{}: cannot write", path.display()))?;
 
     let mut series = Vec::new();
+    // Ambient blue and co-training red, as in the paper's figure.
     for method in [
-        Method::Filter,
-        Method::Cotrain,
         Method::Ambient,
+        Method::Cotrain,
+        Method::Filter,
         Method::Ablation,
     ] {
         let points: Vec<ParetoPoint> = res
