@@ -7,6 +7,14 @@ use ambient_nmp::schedule::NoiseSchedule;
 use ambient_nmp::unet::{ConditionalUnet1D, UnetConfig};
 use tch::{Device, Kind, Tensor};
 
+/// libtorch's generator is process-wide and tests run on parallel threads: every test
+/// here holds this lock, so a test that reseeds gets the same noise each time.
+static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn rng_lock() -> std::sync::MutexGuard<'static, ()> {
+    TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// X0 ~ N(m, S): E[X0 | Xt = x] = m + S a (a² S + σ² I)⁻¹ (x − a m), a = sqrt(ᾱ_t).
 struct Gaussian {
     m: Tensor,
@@ -103,6 +111,7 @@ fn ddim_exact_law(k: usize) -> (Tensor, Tensor) {
 
 #[test]
 fn ddim_matches_its_closed_form_on_a_gaussian() {
+    let _rng = rng_lock();
     for prediction in [Prediction::Epsilon, Prediction::Sample] {
         for k in [10, 20] {
             let x = run(prediction, Sampler::Ddim { steps: k }, 1.0);
@@ -121,6 +130,7 @@ fn ddim_matches_its_closed_form_on_a_gaussian() {
 
 #[test]
 fn fine_ddim_and_ddpm_reproduce_the_gaussian() {
+    let _rng = rng_lock();
     let g = Gaussian::new();
     for prediction in [Prediction::Epsilon, Prediction::Sample] {
         // DDPM's fixed-small posterior variance ignores the uncertainty of x̂₀, which
@@ -143,6 +153,7 @@ fn fine_ddim_and_ddpm_reproduce_the_gaussian() {
 
 #[test]
 fn unet_maps_plans_to_plans() {
+    let _rng = rng_lock();
     let vs = tch::nn::VarStore::new(Device::Cpu);
     let cfg = UnetConfig {
         dof: 7,
@@ -164,6 +175,7 @@ fn unet_maps_plans_to_plans() {
 
 #[test]
 fn pinned_sampling_hits_the_endpoints_and_leaves_independent_coordinates_alone() {
+    let _rng = rng_lock();
     // Independent coordinates (diagonal S): the analytic denoiser acts coordinate-wise, so
     // pinning the ends must leave the middle coordinate's trajectory exactly as it is
     // without pinning (same noise), and the ends must come out exactly as pinned.
