@@ -158,33 +158,21 @@ fn polyline(corners: &[[f64; 2]], h: usize) -> Vec<f64> {
     plan
 }
 
-fn free_cell_neighbours(maze: &Maze) -> ([f64; 2], [f64; 2], [f64; 2]) {
-    // Two horizontally adjacent cell centres with a wall between them, and one with an
-    // opening: found from the scene rather than assumed.
-    let mut walled = None;
-    let mut open = None;
-    for j in 0..5 {
-        for i in 0..4 {
-            let a = [i as f64 + 0.5, j as f64 + 0.5];
-            let b = [a[0] + 1.0, a[1]];
-            if maze.segment_is_free_unpadded(a, b) {
-                open.get_or_insert((a, b));
-            } else {
-                walled.get_or_insert((a, b));
-            }
-        }
-    }
-    let (wa, wb) = walled.expect("the maze has an interior vertical wall");
-    let (oa, _) = open.expect("the maze has an opening");
-    let _ = oa;
-    (wa, wb, open.unwrap().1)
+/// Two horizontally adjacent cell centres with a wall between them, found from the
+/// scene rather than assumed.
+fn walled_neighbours(maze: &Maze) -> ([f64; 2], [f64; 2]) {
+    (0..5)
+        .flat_map(|j| (0..4).map(move |i| [i as f64 + 0.5, j as f64 + 0.5]))
+        .map(|a| (a, [a[0] + 1.0, a[1]]))
+        .find(|(a, b)| !maze.segment_is_free_unpadded(*a, *b))
+        .expect("the maze has an interior vertical wall")
 }
 
 #[test]
 fn a_plan_through_a_wall_fails_and_one_1mm_inside_the_goal_ball_succeeds() {
     let maze = Maze::default_maze();
     let crit = SuccessCriteria::default();
-    let (a, b, _) = free_cell_neighbours(&maze);
+    let (a, b) = walled_neighbours(&maze);
     let through = polyline(&[a, b], 64);
     let c = check_maze_plan(&maze, &through, a, b, &crit);
     assert!(
@@ -204,16 +192,20 @@ fn a_plan_through_a_wall_fails_and_one_1mm_inside_the_goal_ball_succeeds() {
         assert_eq!(c.colliding_checks, 0);
         assert!((c.goal_error - miss).abs() < 1e-12);
     }
-    // A plan whose waypoints are all free but whose segment clips a wall corner fails:
-    // only the exact segment test sees it.
-    let w = maze.walls()[0];
-    let (lo, hi) = (w.min(), w.max());
-    let p = [hi[0] + 0.01, 0.5 * (lo[1] + hi[1])];
-    let q = [0.5 * (lo[0] + hi[0]), hi[1] + 0.01];
-    if maze.violation(p) == 0.0 && maze.violation(q) == 0.0 {
-        let c = check_maze_plan(&maze, &[p[0], p[1], q[0], q[1]], p, q, &crit);
-        assert!(c.colliding_checks == 1 && !c.success, "{c:?}");
-    }
+    // A plan whose two waypoints are free but whose segment cuts a wall's corner fails:
+    // only the exact segment test sees it. Taken at the first wall corner with free
+    // space on both sides.
+    let (p, q) = maze
+        .walls()
+        .iter()
+        .map(|w| {
+            let hi = w.max();
+            ([hi[0] + 0.01, hi[1] - 0.02], [hi[0] - 0.02, hi[1] + 0.01])
+        })
+        .find(|(p, q)| maze.violation(*p) == 0.0 && maze.violation(*q) == 0.0)
+        .expect("some wall corner has free space on both sides");
+    let c = check_maze_plan(&maze, &[p[0], p[1], q[0], q[1]], p, q, &crit);
+    assert!(c.colliding_checks == 1 && !c.success, "{c:?}");
     // Leaving the bounds is a violation even where no wall is.
     let out = check_maze_plan(
         &maze,
@@ -229,7 +221,7 @@ fn a_plan_through_a_wall_fails_and_one_1mm_inside_the_goal_ball_succeeds() {
 fn best_of_n_picks_the_right_candidate_on_a_crafted_batch() {
     let maze = Maze::default_maze();
     let crit = SuccessCriteria::default();
-    let (a, b, _) = free_cell_neighbours(&maze);
+    let (a, b) = walled_neighbours(&maze);
     let start = [a[0], a[1] - 0.3];
     let goal = [a[0], a[1] + 0.3];
     let h = 64;
