@@ -22,7 +22,7 @@ use ambient_scenes::{Maze, Query, QuerySampler, SamplerConfig};
 /// queries from `derive_seed(seed, [QUERY_STREAM = 0x51554552_59, attempt])`), so held-out
 /// queries never reuse a
 /// training query's random stream.
-pub const EVAL_QUERY_STREAM: u64 = 0x0065_7661_6c51; // "evalQ"
+const EVAL_QUERY_STREAM: u64 = 0x0065_7661_6c51; // "evalQ"
 const EVAL_SAMPLE_STREAM: u64 = 0x0065_7661_6c53; // "evalS"
 
 /// At most this many plans are denoised in one batch (memory, not results: every
@@ -109,6 +109,23 @@ pub struct EvalConfig {
     pub criteria: SuccessCriteria,
 }
 
+impl EvalConfig {
+    /// `queries` held-out queries from the default sampler on the evaluation stream of
+    /// `seed`, `best_of` candidates each, the checkpoint's own sampling settings.
+    pub fn held_out(queries: usize, best_of: usize, seed: u64, criteria: SuccessCriteria) -> Self {
+        Self {
+            queries,
+            best_of,
+            seed,
+            query_seed: derive_seed(seed, &[EVAL_QUERY_STREAM]),
+            sampler: SamplerConfig::default(),
+            queries_from: None,
+            inpaint_endpoints: None,
+            criteria,
+        }
+    }
+}
+
 pub fn run(a: EvalArgs) -> Result<()> {
     let criteria = SuccessCriteria {
         start_tolerance: a.goal_tolerance,
@@ -129,14 +146,9 @@ pub fn run(a: EvalArgs) -> Result<()> {
         });
         let maze = super::load_scene(a.scene.as_deref())?;
         let config = EvalConfig {
-            queries: a.queries,
-            best_of: a.best_of,
-            seed: a.seed,
-            query_seed: derive_seed(a.seed, &[EVAL_QUERY_STREAM]),
-            sampler: SamplerConfig::default(),
             queries_from: a.queries_from.clone(),
             inpaint_endpoints: a.inpaint_endpoints,
-            criteria,
+            ..EvalConfig::held_out(a.queries, a.best_of, a.seed, criteria)
         };
         evaluate_checkpoint(ckpt, &maze, &config, super::train::device(&a.device)?, &out)?
     };

@@ -13,7 +13,6 @@ use ambient_datasets::atomic::write_atomic;
 use ambient_eval::{plot_pareto, Metrics, ParetoPoint, ParetoSeries, SuccessCriteria};
 use ambient_nmp::recipe::{Recipe, Weighting};
 use ambient_nmp::trainer::{TrainConfig, Trainer};
-use ambient_scenes::SamplerConfig;
 
 use super::eval::{evaluate_checkpoint, evaluate_dataset, EvalConfig, EvalReport};
 use super::generate::{generate, MazeGenArgs};
@@ -474,19 +473,12 @@ fn run_one(
     let eval_json = eval_dir.join("eval.json");
     let ckpt = dir.join("checkpoint");
     let timing = dir.join("train-time.json");
-    let config = EvalConfig {
-        queries: cfg.eval.queries,
-        best_of: cfg.eval.best_of,
-        seed: cfg.eval.seed,
-        query_seed: ambient_scenes::seed::derive_seed(
-            cfg.eval.seed,
-            &[super::eval::EVAL_QUERY_STREAM],
-        ),
-        sampler: SamplerConfig::default(),
-        queries_from: None,
-        inpaint_endpoints: None,
-        criteria: cfg.eval.criteria,
-    };
+    let config = EvalConfig::held_out(
+        cfg.eval.queries,
+        cfg.eval.best_of,
+        cfg.eval.seed,
+        cfg.eval.criteria,
+    );
     let done = Trainer::locate(&ckpt).join("checkpoint.json").exists()
         && Trainer::read_meta(&ckpt)?.step >= spec.run.train.steps;
     let report: EvalReport = match std::fs::read_to_string(&eval_json) {
