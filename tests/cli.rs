@@ -3,14 +3,13 @@
 //! Python, and clear errors on bad input. Needs the venv (`cargo xtask test`).
 
 use std::path::Path;
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 use ambient_datasets::manifest::Manifest;
 use ambient_datasets::shard::{sha256_hex, ShardData};
 
 mod common;
-use common::{ambient, run_err, run_ok, s, venv_python};
+use common::{ambient, python_json, run_err, run_ok, s};
 
 fn shards(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut v: Vec<_> = std::fs::read_dir(dir)
@@ -72,18 +71,9 @@ print(json.dumps(out))
             files.push(s(&a.join(sub).join(f)).to_string());
         }
     }
-    let out = Command::new(venv_python())
-        .arg("-c")
-        .arg(script)
-        .args(&files)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let py: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut args = vec!["-c".to_string(), script.to_string()];
+    args.extend(files.iter().cloned());
+    let py = python_json(&args);
     for f in &files {
         let (data, _) = ShardData::read(Path::new(f), 64, 2).unwrap();
         let n = data.len();

@@ -1,10 +1,9 @@
 //! End-to-end tests of `ambient eval`, `sweep`, `psd` and `demo` on tiny settings.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 mod common;
-use common::{run_err, run_ok, s, venv_python};
+use common::{python_json, run_err, run_ok, s};
 
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
@@ -75,17 +74,7 @@ fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
     let report = json(&eval_dir.join("eval.json"));
     let script =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("python/ambient_ref/recheck_eval.py");
-    let py = Command::new(venv_python())
-        .arg(&script)
-        .arg(&eval_dir)
-        .output()
-        .unwrap();
-    assert!(
-        py.status.success(),
-        "{}",
-        String::from_utf8_lossy(&py.stderr)
-    );
-    let re: serde_json::Value = serde_json::from_slice(&py.stdout).unwrap();
+    let re = python_json(&[script.as_os_str(), eval_dir.as_os_str()]);
     assert_eq!(re["queries"], 12);
     assert_eq!(re["candidates"], 3);
     assert_eq!(re["selected_in_range"], true);

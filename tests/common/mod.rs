@@ -55,3 +55,15 @@ pub fn venv_python() -> PathBuf {
         .join("bin")
         .join("python")
 }
+
+/// Runs the venv's Python with `args`, asserts it succeeded, and parses its stdout as
+/// JSON.
+pub fn python_json<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> serde_json::Value {
+    let out = Command::new(venv_python()).args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
