@@ -1,5 +1,6 @@
 //! End-to-end tests of `ambient eval`, `sweep`, `psd` and `demo` on tiny settings.
 
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 
 mod common;
@@ -86,6 +87,73 @@ fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
     if let Some(m) = report["metrics"]["smoothness"]["mean"].as_f64() {
         let r = re["smoothness_successful"].as_f64().unwrap();
         assert!((m - r).abs() / r < 1e-6, "{m} vs SciPy {r}");
+    }
+}
+
+#[test]
+fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sweep");
+    let cfg = tmp.path().join("sweep.toml");
+    std::fs::write(
+        &cfg,
+        format!(
+            "out = \"{}\"\ncheckpoint_every = 5\n\
+             [data]\ndp = 4\ndq = 20\nhorizon = 96\ndq_planner = \"native-rrt\"\n\
+             [eval]\nqueries = 6\nbest_of = 2\n\
+             [grid]\nfilter = false\ncotrain_alpha = []\nambient_sigma_tmin = [0.1]\n\
+             ablation_sigma_tmin = []\n\
+             [train]\nsteps = 6\nbatch_size = 8\n\
+             policy = {{ kind = \"chunk\", action_steps = 8, execute_steps = 4, time_limit = 2.0 }}\n\
+             [train.model]\ndown_dims = [16, 32]\nstep_embed_dim = 16\n",
+            s(&out)
+        ),
+    )
+    .unwrap();
+    run_ok(&["sweep", "--config", s(&cfg)]);
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("closed-loop rollouts"), "{md}");
+    let eval_dir = out.join("runs/ambient-sigma-0.1/eval");
+    let report = json(&eval_dir.join("eval.json"));
+    assert_eq!(report["rollout"]["dt"], 0.1);
+    // Rollouts are trajectories at 10 Hz: each starts on its query and lasts at most the
+    // time limit (2 s: 21 positions), or ends within the goal tolerance sooner.
+    let script =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("python/ambient_ref/recheck_eval.py");
+    let re = python_json(&[script.as_os_str(), eval_dir.as_os_str()]);
+    assert_eq!(re["queries"], 6);
+    assert_eq!(re["candidates"], 2);
+    assert_eq!(re["successes"], report["metrics"]["successes"]);
+    assert!(re["max_start_error"].as_f64().unwrap() < 1e-6);
+    assert!(re["max_length"].as_i64().unwrap() <= 21, "{re}");
+    assert!(re["max_rel_diff_stored_smoothness"].as_f64().unwrap() < 1e-6);
+
+    // `ambient plan` on the chunk policy writes its rollouts with their lengths.
+    let plans = tmp.path().join("plans.safetensors");
+    let ckpt = out.join("runs/ambient-sigma-0.1/checkpoint");
+    run_ok(&[
+        "plan",
+        "--checkpoint",
+        s(&ckpt),
+        "--start",
+        "0.5,0.5",
+        "--goal",
+        "4.5,4.5",
+        "--n",
+        "3",
+        "--out",
+        s(&plans),
+    ]);
+    let code = "import sys, json; from safetensors.numpy import load_file; \
+                d = load_file(sys.argv[1]); \
+                print(json.dumps({'plans': list(d['plans'].shape), 'lengths': d['lengths'].tolist(), \
+                'start': d['plans'][0, :, 0].tolist()}))";
+    let got = python_json(&[OsStr::new("-c"), OsStr::new(code), plans.as_os_str()]);
+    assert_eq!(got["plans"][0], 1);
+    assert_eq!(got["plans"][1], 3);
+    for (k, l) in got["lengths"][0].as_array().unwrap().iter().enumerate() {
+        assert!((2..=301).contains(&l.as_i64().unwrap()), "rollout {k}: {l}");
+        assert_eq!(got["start"][k], serde_json::json!([0.5, 0.5]));
     }
 }
 

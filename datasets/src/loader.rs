@@ -180,6 +180,11 @@ impl Dataset {
         &self.data.plan
     }
 
+    /// All plan durations (s) as one `[N]` slice.
+    pub fn durations(&self) -> &[f32] {
+        &self.data.duration
+    }
+
     /// Per-coordinate min and max over every waypoint of every plan.
     pub fn bounds(&self) -> Bounds {
         let d = self.dof();

@@ -36,5 +36,5 @@ pub use best_of_n::select_best;
 pub use interval::{clopper_pearson, mean_se, Interval, MeanSe};
 pub use metrics::{summarize, Metrics, CONFIDENCE};
 pub use pareto::{pareto_front, plot_pareto, ParetoPoint, ParetoSeries, PlotError};
-pub use smoothness::Smoothness;
+pub use smoothness::{Smoothness, TimedSmoothness};
 pub use success::{check_maze_plan, PlanCheck, SuccessCriteria};

@@ -79,6 +79,42 @@ impl Smoothness {
     }
 }
 
+/// Smoothness of trajectories of any length sampled at a fixed period, in real time:
+/// the mean squared acceleration (units²/s⁴) over the trajectory's own duration.
+///
+/// Time-scaling a spline by T divides its acceleration by T², so this is
+/// [`Smoothness::of_plan`] / T⁴ with T = (L − 1) dt; one [`Smoothness`] is built per
+/// length met.
+///
+/// ```
+/// use ambient_eval::TimedSmoothness;
+/// let mut s = TimedSmoothness::default();
+/// // x(t) = t² sampled every 0.5 s for 2 s: a(t) = 2, so the mean squared acceleration is 4.
+/// let x: Vec<f64> = (0..5).map(|k| (0.5 * k as f64).powi(2)).collect();
+/// assert!((s.of_trajectory(&x, 1, 0.5) - 4.0).abs() < 1e-9);
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct TimedSmoothness {
+    by_length: std::collections::HashMap<usize, Smoothness>,
+}
+
+impl TimedSmoothness {
+    /// Mean squared acceleration of a row-major `[L, dof]` trajectory with samples `dt`
+    /// seconds apart (0 for fewer than three samples: no acceleration is defined).
+    pub fn of_trajectory<T: Copy + Into<f64>>(&mut self, traj: &[T], dof: usize, dt: f64) -> f64 {
+        let len = traj.len() / dof;
+        if len < 3 {
+            return 0.0;
+        }
+        let duration = (len - 1) as f64 * dt;
+        self.by_length
+            .entry(len)
+            .or_insert_with(|| Smoothness::new(len))
+            .of_plan(traj, dof)
+            / duration.powi(4)
+    }
+}
+
 /// The `[H, H − 2]` matrix taking the waypoints' second differences
 /// (y_{i+2} − 2 y_{i+1} + y_i) / h² to the not-a-knot spline's second derivatives at the
 /// knots, for uniform knots on [0, 1].

@@ -7,10 +7,12 @@
 //! - [`recipe`]: which sample each batch element trains on, and at which step — data
 //!   filtering, co-training (weight α), Ambient (σ_tmin, σ_tmax, per dataset or per
 //!   sample), and the "D_q only above t_min" ablation.
+//! - [`policy`]: full plans (open-loop) or the paper's maze action chunks (closed-loop).
 
 pub mod classifier;
 pub mod diffusion;
 pub mod loss;
+pub mod policy;
 pub mod recipe;
 pub mod schedule;
 pub mod train;

@@ -233,6 +233,19 @@ pub fn make_batch(
     let rows = Tensor::from_slice(&rows).to_device(device);
     let x0 = bank.all.plans.index_select(0, &rows);
     let cond = bank.all.cond.index_select(0, &rows);
+    noised_batch(x0, cond, draws, diffusion, loss, device)
+}
+
+/// [`make_batch`] for clean samples `x0 [B, dof, H]` and their conditions already
+/// gathered (one per draw, in order).
+pub fn noised_batch(
+    x0: Tensor,
+    cond: Tensor,
+    draws: &[Draw],
+    diffusion: &Diffusion,
+    loss: LossKind,
+    device: Device,
+) -> (Tensor, Tensor, Tensor, Tensor) {
     let t =
         Tensor::from_slice(&draws.iter().map(|d| d.t as i64).collect::<Vec<_>>()).to_device(device);
     let z = x0.randn_like();

@@ -10,11 +10,12 @@ use tch::{nn, Device, Kind, Tensor};
 
 use crate::diffusion::{Diffusion, Prediction, Sampler};
 use crate::loss::{buffered_t_min, LossKind};
+use crate::policy::{resample, ChunkBank, Policy};
 use crate::recipe::{BatchSampler, Recipe, RecipeError, Source, StepAnnotation};
 use crate::schedule::NoiseSchedule;
 use crate::train::{
-    batch_loss, draws_for_step, ema_update, make_batch, AdamW, Normalizer, OptimConfig, PlanBank,
-    PlanTensors,
+    batch_loss, draws_for_step, ema_update, make_batch, noised_batch, AdamW, Normalizer,
+    OptimConfig, PlanBank, PlanTensors,
 };
 use crate::unet::{ConditionalUnet1D, UnetConfig};
 
@@ -34,6 +35,8 @@ pub struct TrainConfig {
     /// while denoising (inpainting; see [`Diffusion::sample_pinned`]). Off: the
     /// endpoints come from the start/goal condition alone, as in the paper.
     pub inpaint_endpoints: bool,
+    /// Full plans (open-loop) or action chunks (closed-loop, the paper's maze policy).
+    pub policy: Policy,
     pub model: UnetConfig,
     pub optim: OptimConfig,
     pub batch_size: usize,
@@ -52,6 +55,7 @@ impl Default for TrainConfig {
             diffusion_steps: 100,
             sampler: Sampler::Ddim { steps: 10 },
             inpaint_endpoints: false,
+            policy: Policy::FullPlan,
             model: UnetConfig::default(),
             optim: OptimConfig::default(),
             batch_size: 256,
@@ -82,6 +86,8 @@ pub struct TrainSource {
     pub source: Source,
     /// Row-major `[N, H, dof]`.
     pub plans: Vec<f32>,
+    /// `[N]`: each plan's duration, s (waypoints equally spaced in time).
+    pub durations: Vec<f32>,
     pub horizon: usize,
     pub dof: usize,
 }
@@ -91,6 +97,7 @@ pub struct TrainSource {
 pub struct CheckpointMeta {
     pub config: TrainConfig,
     pub normalizer: Normalizer,
+    /// The network's horizon: waypoints per plan, or actions per chunk.
     pub horizon: usize,
     pub dof: usize,
     /// Optimiser steps taken.
@@ -115,11 +122,36 @@ pub struct Trainer {
     opt: AdamW,
     diffusion: Diffusion,
     sampler: Option<BatchSampler>,
-    data: Option<PlanBank>,
+    data: Option<Bank>,
 }
 
-fn build_net(vs: &nn::VarStore, cfg: &UnetConfig, dof: usize) -> ConditionalUnet1D {
-    ConditionalUnet1D::new(&vs.root(), cfg, 2 * dof as i64)
+/// The training samples, in the form the policy learns from.
+enum Bank {
+    Plans(PlanBank),
+    Chunks(ChunkBank),
+}
+
+fn build_net(vs: &nn::VarStore, config: &TrainConfig, dof: usize) -> ConditionalUnet1D {
+    ConditionalUnet1D::new(
+        &vs.root(),
+        &config.model,
+        config.policy.cond_dim(dof) as i64,
+    )
+}
+
+/// Why `config` cannot train or sample, if it cannot.
+fn check_config(config: &TrainConfig) -> Result<(), TrainError> {
+    if let Policy::Chunk(spec) = &config.policy {
+        spec.check().map_err(TrainError::Data)?;
+        if config.inpaint_endpoints {
+            return Err(TrainError::Data(
+                "inpaint_endpoints = true pins a full plan's ends; a chunk policy has none \
+                 (set it to false)"
+                    .into(),
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl Trainer {
@@ -133,9 +165,11 @@ impl Trainer {
             .first()
             .ok_or_else(|| TrainError::Data("no datasets".into()))?;
         let (horizon, dof) = (first.horizon, first.dof);
+        // A chunk policy reads windows, so its datasets may differ in horizon.
+        let chunked = matches!(config.policy, Policy::Chunk(_));
         if let Some(s) = sources
             .iter()
-            .find(|s| (s.horizon, s.dof) != (horizon, dof))
+            .find(|s| s.dof != dof || (!chunked && s.horizon != horizon))
         {
             return Err(TrainError::Data(format!(
                 "dataset `{}` has plans [{}, {}], `{}` has [{horizon}, {dof}]",
@@ -162,30 +196,37 @@ impl Trainer {
         normalizer: Normalizer,
         device: Device,
     ) -> Result<Self, TrainError> {
-        let (horizon, dof) = sources
+        check_config(&config)?;
+        let (plan_horizon, dof) = sources
             .first()
             .map(|s| (s.horizon, s.dof))
             .ok_or_else(|| TrainError::Data("no datasets".into()))?;
         let schedule = NoiseSchedule::squaredcos_cap_v2(config.diffusion_steps);
         let mut metas = Vec::new();
-        let mut data = Vec::new();
+        let mut plans = Vec::new();
+        let mut trajectories = Vec::new();
         for s in sources {
-            let n = s.source.len;
-            if s.plans.len() != n * horizon * dof {
+            let (n, h) = (s.source.len, s.horizon);
+            if s.plans.len() != n * h * dof || s.durations.len() != n {
                 return Err(TrainError::Data(format!(
-                    "dataset `{}`: {} values for {n} plans of [{horizon}, {dof}]",
+                    "dataset `{}`: {} values and {} durations for {n} plans of [{h}, {dof}]",
                     s.source.name,
-                    s.plans.len()
+                    s.plans.len(),
+                    s.durations.len()
                 )));
             }
-            data.push(PlanTensors::new(
-                &s.plans,
-                n,
-                horizon,
-                dof,
-                &normalizer,
-                device,
-            ));
+            match &config.policy {
+                Policy::FullPlan => {
+                    plans.push(PlanTensors::new(&s.plans, n, h, dof, &normalizer, device))
+                }
+                Policy::Chunk(spec) => trajectories.push(
+                    s.plans
+                        .chunks_exact(h * dof)
+                        .zip(&s.durations)
+                        .map(|(p, &d)| resample(p, dof, d as f64, spec.dt))
+                        .collect::<Vec<_>>(),
+                ),
+            }
             let mut meta = s.source;
             if let (LossKind::Ambient { buffer }, Some(a)) = (config.loss, &mut meta.annotation) {
                 let shift =
@@ -198,11 +239,24 @@ impl Trainer {
             metas.push(meta);
         }
         let sampler = BatchSampler::new(config.recipe, metas, config.diffusion_steps)?;
+        let (horizon, data) = match &config.policy {
+            Policy::FullPlan => (plan_horizon, Bank::Plans(PlanBank::new(plans))),
+            Policy::Chunk(spec) => (
+                spec.action_steps,
+                Bank::Chunks(ChunkBank::new(
+                    &trajectories,
+                    dof,
+                    *spec,
+                    &normalizer,
+                    device,
+                )),
+            ),
+        };
         tch::manual_seed(config.seed as i64);
         let vs = nn::VarStore::new(device);
-        let net = build_net(&vs, &config.model, dof);
+        let net = build_net(&vs, &config, dof);
         let mut ema_vs = nn::VarStore::new(device);
-        let ema_net = build_net(&ema_vs, &config.model, dof);
+        let ema_net = build_net(&ema_vs, &config, dof);
         ema_vs.copy(&vs)?;
         ema_vs.freeze();
         let params = vs.trainable_variables();
@@ -226,7 +280,7 @@ impl Trainer {
             params,
             opt,
             sampler: Some(sampler),
-            data: Some(PlanBank::new(data)),
+            data: Some(data),
         })
     }
 
@@ -235,8 +289,20 @@ impl Trainer {
         let sampler = self.sampler.as_ref().expect("training needs data");
         let draws = draws_for_step(sampler, self.config.seed, self.step, self.config.batch_size);
         tch::manual_seed((self.config.seed as i64) ^ (self.step as i64).wrapping_mul(1_000_003));
-        let bank = self.data.as_ref().expect("training needs data");
-        let batch = make_batch(&draws, bank, &self.diffusion, self.config.loss, self.device);
+        let (diffusion, loss, device) = (&self.diffusion, self.config.loss, self.device);
+        let batch = match self.data.as_ref().expect("training needs data") {
+            Bank::Plans(bank) => make_batch(&draws, bank, diffusion, loss, device),
+            Bank::Chunks(bank) => {
+                use rand::SeedableRng;
+                // Its own stream, so the recipe's draws are those of a full-plan run.
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+                    self.config.seed ^ 0x5749_4e44_4f57 ^ (self.step as u64).rotate_left(17),
+                );
+                let samples: Vec<_> = draws.iter().map(|d| (d.dataset, d.index)).collect();
+                let (x0, cond) = bank.windows(&samples, &mut rng);
+                noised_batch(x0, cond, &draws, diffusion, loss, device)
+            }
+        };
         for p in &self.params {
             let mut g = p.grad();
             if g.defined() {
@@ -352,11 +418,15 @@ impl Trainer {
     pub fn load_for_sampling(dir: &Path, device: Device) -> Result<Self, TrainError> {
         let dir = &Self::locate(dir);
         let meta = Self::read_meta(dir)?;
+        check_config(&meta.config).map_err(|e| TrainError::Checkpoint {
+            path: dir.join("checkpoint.json"),
+            message: e.to_string(),
+        })?;
         let schedule = NoiseSchedule::squaredcos_cap_v2(meta.config.diffusion_steps);
         let vs = nn::VarStore::new(device);
-        let net = build_net(&vs, &meta.config.model, meta.dof);
+        let net = build_net(&vs, &meta.config, meta.dof);
         let ema_vs = nn::VarStore::new(device);
-        let ema_net = build_net(&ema_vs, &meta.config.model, meta.dof);
+        let ema_net = build_net(&ema_vs, &meta.config, meta.dof);
         let params = vs.trainable_variables();
         let mut t = Self {
             diffusion: Diffusion {
@@ -397,8 +467,99 @@ impl Trainer {
         Ok(())
     }
 
+    /// Rolls a chunk policy out closed-loop, `n` times per query, with the EMA weights:
+    /// from each start, predict `action_steps` positions from the last `obs_steps` and
+    /// the goal, move through the first `execute_steps`, repeat; a rollout ends at the
+    /// first position within `goal_tolerance` (m) of its goal or at the time limit.
+    /// `starts`/`goals` are `[Q, dof]` in data units; returns `Q n` trajectories
+    /// (query-major), each row-major `[L, dof]` at the policy's `dt`, starting at the
+    /// start. Errors for a full-plan checkpoint.
+    pub fn rollout(
+        &self,
+        starts: &[f32],
+        goals: &[f32],
+        n: usize,
+        seed: u64,
+        goal_tolerance: f64,
+    ) -> Result<Vec<Vec<f32>>, TrainError> {
+        let Policy::Chunk(spec) = self.config.policy else {
+            return Err(TrainError::Data(
+                "a full-plan planner has no closed-loop rollout; use `sample`".into(),
+            ));
+        };
+        let (dof, d) = (self.dof, self.dof as i64);
+        let total = starts.len() / dof * n;
+        let goal = |i: usize| &goals[i / n * dof..(i / n + 1) * dof];
+        let reached = |p: &[f32], g: &[f32]| {
+            let d2: f64 = p.iter().zip(g).map(|(a, b)| ((a - b) as f64).powi(2)).sum();
+            d2.sqrt() <= goal_tolerance
+        };
+        let mut paths: Vec<Vec<f32>> = (0..total)
+            .map(|i| starts[i / n * dof..(i / n + 1) * dof].to_vec())
+            .collect();
+        let mut active: Vec<usize> = (0..total)
+            .filter(|&i| !reached(&paths[i], goal(i)))
+            .collect();
+        let (obs_steps, actions) = (spec.obs_steps, spec.action_steps);
+        let net = &self.ema_net;
+        tch::manual_seed(seed as i64);
+        let mut elapsed = 0;
+        while !active.is_empty() && elapsed < spec.max_steps() {
+            let b = active.len() as i64;
+            let mut obs = Vec::with_capacity(active.len() * obs_steps * dof);
+            let mut goal_rows = Vec::with_capacity(active.len() * dof);
+            for &i in &active {
+                let len = paths[i].len() / dof;
+                for j in 0..obs_steps {
+                    let k = (len + j).saturating_sub(obs_steps);
+                    obs.extend_from_slice(&paths[i][k * dof..(k + 1) * dof]);
+                }
+                goal_rows.extend_from_slice(goal(i));
+            }
+            let norm = |v: &[f32], rows: i64| {
+                self.normalizer
+                    .normalize(&Tensor::from_slice(v).reshape([b, rows, d]))
+                    .reshape([b, rows * d])
+            };
+            let cond = Tensor::cat(&[norm(&obs, obs_steps as i64), norm(&goal_rows, 1)], 1)
+                .to_device(self.device);
+            let x_t = Tensor::randn([b, d, actions as i64], (Kind::Float, self.device));
+            let denoiser = |x: &Tensor, t: &Tensor| net.forward(x, t, &cond);
+            let x0 = self
+                .diffusion
+                .sample_pinned(&denoiser, x_t, self.config.sampler, None);
+            let chunk = Vec::<f32>::try_from(
+                self.normalizer
+                    .denormalize(&x0.permute([0, 2, 1]))
+                    .to_device(Device::Cpu)
+                    .contiguous()
+                    .flatten(0, -1),
+            )?;
+            let execute = spec.execute_steps.min(spec.max_steps() - elapsed);
+            let mut still = Vec::with_capacity(active.len());
+            for (row, &i) in active.iter().enumerate() {
+                let mut done = false;
+                for a in 0..execute {
+                    let p = &chunk[(row * actions + a) * dof..(row * actions + a + 1) * dof];
+                    paths[i].extend_from_slice(p);
+                    if reached(p, goal(i)) {
+                        done = true;
+                        break;
+                    }
+                }
+                if !done {
+                    still.push(i);
+                }
+            }
+            active = still;
+            elapsed += execute;
+        }
+        Ok(paths)
+    }
+
     /// Samples `n` plans per query with the EMA weights: `starts`/`goals` are `[Q, dof]`
-    /// in data units; returns `[Q, n, H, dof]` in data units.
+    /// in data units; returns `[Q, n, H, dof]` in data units. For full-plan policies
+    /// (a chunk policy's plans come from [`Trainer::rollout`]).
     pub fn sample(&self, starts: &[f32], goals: &[f32], n: usize, seed: u64) -> Tensor {
         let d = self.dof as i64;
         let q = (starts.len() / self.dof) as i64;

@@ -64,6 +64,7 @@ fn sources(n: usize) -> Vec<TrainSource> {
             annotation: None,
         },
         plans,
+        durations: vec![1.0; n],
         horizon: H,
         dof: 2,
     }]

@@ -17,9 +17,11 @@ from scipy.interpolate import CubicSpline
 from scipy.stats import beta
 
 
-def smoothness(plan, horizon, dof):
+def smoothness(plan, horizon, dof, duration=1.0):
     y = np.asarray(plan, dtype=np.float64).reshape(horizon, dof)
-    t = np.linspace(0.0, 1.0, horizon)
+    if horizon < 3:
+        return 0.0
+    t = np.linspace(0.0, duration, horizon)
     acc = CubicSpline(t, y, axis=0).derivative(2)
     # acc.c has shape [2, H-1, dof]: a(s) = c[0] * (s - t_i) + c[1] on interval i.
     slope, offset = acc.c[0], acc.c[1]

@@ -20,11 +20,22 @@ from check_metrics import smoothness  # noqa: E402
 
 def main():
     d = load_file(os.path.join(sys.argv[1], "plans.safetensors"))
+    with open(os.path.join(sys.argv[1], "eval.json")) as f:
+        report = json.load(f)
     plans, sel, ok = d["plans"], d["selected"], d["success"]
     q, n, h, dof = plans.shape
-    chosen = plans[np.arange(q), sel]
+    # Closed-loop rollouts differ in length (padded with their last position) and are
+    # timed at the policy's period; full plans are at normalised duration 1 s.
+    lengths = d.get("lengths", np.full((q, n), h))[np.arange(q), sel]
+    rollout = report.get("rollout")
+    chosen = [plans[i, sel[i], : lengths[i]] for i in range(q)]
     chosen_ok = ok[np.arange(q), sel].astype(bool)
-    values = np.array([smoothness(p.reshape(-1), h, dof) for p in chosen])
+    values = np.array(
+        [
+            smoothness(p.reshape(-1), len(p), dof, (len(p) - 1) * rollout["dt"] if rollout else 1.0)
+            for p in chosen
+        ]
+    )
     stored = d["smoothness"][np.arange(q), sel]
     out = {
         "queries": int(q),
@@ -32,8 +43,9 @@ def main():
         "successes": int(chosen_ok.sum()),
         "smoothness_successful": float(values[chosen_ok].mean()) if chosen_ok.any() else None,
         "max_rel_diff_stored_smoothness": float(np.max(np.abs(values - stored) / np.maximum(np.abs(values), 1e-12))),
-        "max_start_error": float(np.linalg.norm(chosen[:, 0] - d["starts"], axis=1).max()),
-        "max_goal_error": float(np.linalg.norm(chosen[:, -1] - d["goals"], axis=1).max()),
+        "max_start_error": float(np.linalg.norm(np.array([p[0] for p in chosen]) - d["starts"], axis=1).max()),
+        "max_goal_error": float(np.linalg.norm(np.array([p[-1] for p in chosen]) - d["goals"], axis=1).max()),
+        "max_length": int(lengths.max()),
         "selected_in_range": bool(((sel >= 0) & (sel < n)).all()),
     }
     json.dump(out, sys.stdout)

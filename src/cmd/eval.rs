@@ -13,7 +13,9 @@ use ambient_datasets::plot::{plot_panels, Panel, PanelPlan};
 use ambient_datasets::Dataset;
 use ambient_eval::{
     check_maze_plan, select_best, summarize, Metrics, PlanCheck, Smoothness, SuccessCriteria,
+    TimedSmoothness,
 };
+use ambient_nmp::policy::{pad_rollouts, resample, ChunkSpec, Policy};
 use ambient_nmp::trainer::{CheckpointMeta, Trainer};
 use ambient_scenes::seed::derive_seed;
 use ambient_scenes::{Maze, Query, QuerySampler, SamplerConfig};
@@ -62,6 +64,10 @@ pub struct EvalArgs {
     /// `inpaint_endpoints`.
     #[arg(long)]
     inpaint_endpoints: Option<bool>,
+    /// With --dataset: measure smoothness on the plans resampled at the default chunk
+    /// policy's control period, in real time, as a closed-loop evaluation reports it.
+    #[arg(long, requires = "dataset")]
+    rollout: bool,
     /// Output folder for eval.json (and plans.safetensors).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -79,6 +85,12 @@ pub struct EvalReport {
     pub path: PathBuf,
     pub scene: SceneRef,
     pub config: EvalConfig,
+    /// For a closed-loop chunk policy (or data evaluated as its training trajectories):
+    /// its timing. Plans are then trajectories at `dt` and smoothness is in real time
+    /// (m²/s⁴ over each trajectory's own duration); `None`: full plans at normalised
+    /// duration 1 s.
+    #[serde(default)]
+    pub rollout: Option<ChunkSpec>,
     /// Figures over the selected plan of each query (best-of-N; N = 1: every plan).
     pub metrics: Metrics,
     /// Figures over every candidate plan (the N = 1 estimate from the same samples).
@@ -134,7 +146,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
     };
     let report = if let Some(dir) = &a.dataset {
         let out = a.out.clone().unwrap_or_else(|| dir.join("eval"));
-        let report = evaluate_dataset(dir, &criteria)?;
+        let report = evaluate_dataset(dir, &criteria, a.rollout.then(ChunkSpec::default))?;
         write_report(&report, &out)?;
         report
     } else {
@@ -229,14 +241,20 @@ pub fn evaluate_checkpoint(
         planner.config.inpaint_endpoints = pin;
     }
     let queries = eval_queries(maze, config)?;
-    let (h, n) = (planner.horizon, config.best_of);
-    let smooth = Smoothness::new(h);
+    let n = config.best_of;
+    let rollout = match planner.config.policy {
+        Policy::Chunk(spec) => Some(spec),
+        Policy::FullPlan => None,
+    };
+    let smooth = Smoothness::new(planner.horizon);
+    let mut timed = TimedSmoothness::default();
     let per_batch = (PLANS_PER_BATCH / n).max(1);
     let bar = ProgressBar::new(queries.len() as u64);
     bar.set_style(ProgressStyle::with_template(
         "eval {bar:40} {pos}/{len} queries [{elapsed_precise} < {eta}]",
     )?);
-    let mut all_plans: Vec<f32> = Vec::with_capacity(queries.len() * n * h * 2);
+    // Query-major candidates, each a row-major [L, 2] plan (L = H for full plans).
+    let mut all_plans: Vec<Vec<f32>> = Vec::with_capacity(queries.len() * n);
     let mut selected = Vec::new();
     let mut candidates: Vec<(PlanCheck, f64)> = Vec::new();
     let mut chosen: Vec<(PlanCheck, f64)> = Vec::new();
@@ -250,12 +268,20 @@ pub fn evaluate_checkpoint(
             .flat_map(|q| q.goal.map(|v| v as f32))
             .collect();
         let seed = derive_seed(config.seed, &[EVAL_SAMPLE_STREAM, chunk_index as u64]);
-        let plans = Vec::<f32>::try_from(planner.sample(&starts, &goals, n, seed).flatten(0, -1))?;
+        let plans: Vec<Vec<f32>> = match rollout {
+            Some(_) => planner.rollout(&starts, &goals, n, seed, config.criteria.goal_tolerance)?,
+            None => {
+                let flat =
+                    Vec::<f32>::try_from(planner.sample(&starts, &goals, n, seed).flatten(0, -1))?;
+                flat.chunks_exact(planner.horizon * 2)
+                    .map(<[f32]>::to_vec)
+                    .collect()
+            }
+        };
         for (qi, q) in chunk.iter().enumerate() {
             let mut checks = Vec::with_capacity(n);
             let mut values = Vec::with_capacity(n);
-            for c in 0..n {
-                let plan = &plans[(qi * n + c) * h * 2..(qi * n + c + 1) * h * 2];
+            for plan in &plans[qi * n..(qi + 1) * n] {
                 checks.push(check_maze_plan(
                     maze,
                     plan,
@@ -263,14 +289,17 @@ pub fn evaluate_checkpoint(
                     q.goal,
                     &config.criteria,
                 ));
-                values.push(smooth.of_plan(plan, 2));
+                values.push(match rollout {
+                    Some(spec) => timed.of_trajectory(plan, 2, spec.dt),
+                    None => smooth.of_plan(plan, 2),
+                });
             }
             let best = select_best(&checks, &values);
             selected.push(best as i64);
             chosen.push((checks[best], values[best]));
             candidates.extend(checks.into_iter().zip(values));
         }
-        all_plans.extend_from_slice(&plans);
+        all_plans.extend(plans);
         bar.inc(chunk.len() as u64);
     }
     bar.finish_and_clear();
@@ -286,6 +315,7 @@ pub fn evaluate_checkpoint(
             hash: maze.content_hash().into(),
         },
         config: config.clone(),
+        rollout,
         metrics: summarize(&sc, &ss),
         candidate_metrics: summarize(&cc, &cs),
         checkpoint_step: Some(meta.step),
@@ -299,6 +329,8 @@ pub fn evaluate_checkpoint(
             .flat_map(|x| f(x).map(|v| v as f32))
             .collect()
     };
+    // Rollouts differ in length: each is padded with its last position.
+    let (padded, lengths, longest) = pad_rollouts(&all_plans, 2);
     let tensors = [
         (
             "starts",
@@ -310,7 +342,11 @@ pub fn evaluate_checkpoint(
         ),
         (
             "plans",
-            tch::Tensor::from_slice(&all_plans).reshape([q, n as i64, h as i64, 2]),
+            tch::Tensor::from_slice(&padded).reshape([q, n as i64, longest as i64, 2]),
+        ),
+        (
+            "lengths",
+            tch::Tensor::from_slice(&lengths).reshape([q, n as i64]),
         ),
         ("selected", tch::Tensor::from_slice(&selected)),
         (
@@ -344,17 +380,14 @@ pub fn evaluate_checkpoint(
         .zip(&chosen)
         .enumerate()
         .take(PLOTTED_QUERIES)
-        .map(|(qi, ((q, &best), (check, _)))| {
-            let at = (qi * n + best as usize) * h * 2;
-            PanelPlan {
-                points: all_plans[at..at + h * 2]
-                    .chunks_exact(2)
-                    .map(|w| (w[0] as f64, w[1] as f64))
-                    .collect(),
-                start: (q.start[0], q.start[1]),
-                goal: (q.goal[0], q.goal[1]),
-                success: Some(check.success),
-            }
+        .map(|(qi, ((q, &best), (check, _)))| PanelPlan {
+            points: all_plans[qi * n + best as usize]
+                .chunks_exact(2)
+                .map(|w| (w[0] as f64, w[1] as f64))
+                .collect(),
+            start: (q.start[0], q.start[1]),
+            goal: (q.goal[0], q.goal[1]),
+            success: Some(check.success),
         })
         .collect();
     let title = format!(
@@ -399,8 +432,14 @@ pub fn eval_queries(maze: &Maze, config: &EvalConfig) -> Result<Vec<Query>> {
         .collect())
 }
 
-/// Checks every plan of a dataset against its own query (no selection).
-pub fn evaluate_dataset(dir: &Path, criteria: &SuccessCriteria) -> Result<EvalReport> {
+/// Checks every plan of a dataset against its own query (no selection). With
+/// `rollout`, smoothness is that of the trajectories a chunk policy trains on (each plan
+/// resampled at `dt`, in real time), so it compares with that policy's rollouts.
+pub fn evaluate_dataset(
+    dir: &Path,
+    criteria: &SuccessCriteria,
+    rollout: Option<ChunkSpec>,
+) -> Result<EvalReport> {
     let started = Instant::now();
     let ds = Dataset::open(dir)?;
     if ds.dof() != 2 {
@@ -408,13 +447,22 @@ pub fn evaluate_dataset(dir: &Path, criteria: &SuccessCriteria) -> Result<EvalRe
     }
     let maze = ds.scene();
     let smooth = Smoothness::new(ds.horizon());
+    let mut timed = TimedSmoothness::default();
     let (checks, values): (Vec<_>, Vec<_>) = ds
         .iter()
         .map(|s| {
             let p = |v: &[f32]| [v[0] as f64, v[1] as f64];
+            let value = match rollout {
+                Some(spec) => timed.of_trajectory(
+                    &resample(s.plan, 2, s.duration as f64, spec.dt),
+                    2,
+                    spec.dt,
+                ),
+                None => smooth.of_plan(s.plan, 2),
+            };
             (
                 check_maze_plan(maze, s.plan, p(s.start), p(s.goal), criteria),
-                smooth.of_plan(s.plan, 2),
+                value,
             )
         })
         .unzip();
@@ -441,6 +489,7 @@ pub fn evaluate_dataset(dir: &Path, criteria: &SuccessCriteria) -> Result<EvalRe
             inpaint_endpoints: None,
             criteria: *criteria,
         },
+        rollout,
         candidate_metrics: metrics.clone(),
         metrics,
         checkpoint_step: None,

@@ -4,6 +4,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 
+use ambient_nmp::policy::{pad_rollouts, Policy};
 use ambient_nmp::trainer::Trainer;
 
 #[derive(Args)]
@@ -22,7 +23,11 @@ pub struct PlanArgs {
     n: usize,
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Output safetensors with `plans [1, n, H, dof]`.
+    /// A chunk policy's rollout stops within this distance of the goal, m.
+    #[arg(long, default_value_t = 0.15)]
+    goal_tolerance: f64,
+    /// Output safetensors with `plans [1, n, H, dof]` (a chunk policy's rollouts are
+    /// padded with their last position to the longest; `lengths [1, n]` gives each).
     #[arg(long, default_value = "plans.safetensors")]
     out: PathBuf,
     #[arg(long, default_value = "cpu")]
@@ -40,15 +45,38 @@ pub fn run(a: PlanArgs) -> Result<()> {
             );
         }
     }
-    let plans = t.sample(&a.start, &a.goal, a.n, a.seed);
     super::ensure_parent(&a.out)?;
-    tch::Tensor::write_safetensors(&[("plans", plans)], &a.out)
+    let d = t.dof as i64;
+    let tensors = if let Policy::Chunk(spec) = t.config.policy {
+        let paths = t.rollout(&a.start, &a.goal, a.n, a.seed, a.goal_tolerance)?;
+        let (padded, lengths, longest) = pad_rollouts(&paths, t.dof);
+        println!(
+            "{}: {} closed-loop rollouts of up to {} positions at {} s",
+            a.out.display(),
+            a.n,
+            longest,
+            spec.dt
+        );
+        vec![
+            (
+                "plans",
+                tch::Tensor::from_slice(&padded).reshape([1, a.n as i64, longest as i64, d]),
+            ),
+            (
+                "lengths",
+                tch::Tensor::from_slice(&lengths).reshape([1, a.n as i64]),
+            ),
+        ]
+    } else {
+        println!(
+            "{}: {} plans of {} waypoints",
+            a.out.display(),
+            a.n,
+            t.horizon
+        );
+        vec![("plans", t.sample(&a.start, &a.goal, a.n, a.seed))]
+    };
+    tch::Tensor::write_safetensors(&tensors, &a.out)
         .with_context(|| format!("{}: cannot write", a.out.display()))?;
-    println!(
-        "{}: {} plans of {} waypoints",
-        a.out.display(),
-        a.n,
-        t.horizon
-    );
     Ok(())
 }

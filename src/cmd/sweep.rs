@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use ambient_datasets::atomic::write_atomic;
 use ambient_eval::{plot_pareto, Metrics, ParetoPoint, ParetoSeries, SuccessCriteria};
+use ambient_nmp::policy::Policy;
 use ambient_nmp::recipe::{Recipe, Weighting};
 use ambient_nmp::trainer::{TrainConfig, Trainer};
 
@@ -54,6 +55,9 @@ pub struct SweepData {
     pub dq: usize,
     /// D_q planner: ompl-rrt (default), native-rrt, ompl-rrt-connect, native-rrt-connect.
     pub dq_planner: Option<String>,
+    /// Waypoints per generated plan (default: the generator's 64). A chunk policy
+    /// resamples plans at its control period, so plans up to 16 s at 10 Hz want ≥ 161.
+    pub horizon: Option<usize>,
     pub seed: u64,
 }
 
@@ -65,6 +69,7 @@ impl Default for SweepData {
             dp: 50,
             dq: 5000,
             dq_planner: None,
+            horizon: None,
             seed: 0,
         }
     }
@@ -369,7 +374,7 @@ pub fn sweep(
                 dq: Some(cfg.data.dq),
                 dq_planner: cfg.data.dq_planner.clone(),
                 seed: Some(cfg.data.seed),
-                horizon: None,
+                horizon: cfg.data.horizon,
                 rrt_range: None,
                 shard_size: None,
                 workers: None,
@@ -380,7 +385,11 @@ pub fn sweep(
     let (dp, dq) = (data.join("dp"), data.join("dq"));
     let mut datasets = Vec::new();
     for (name, dir) in [("D_p", &dp), ("D_q", &dq)] {
-        let report = evaluate_dataset(dir, &cfg.eval.criteria)?;
+        let rollout = match cfg.train.policy {
+            Policy::Chunk(spec) => Some(spec),
+            Policy::FullPlan => None,
+        };
+        let report = evaluate_dataset(dir, &cfg.eval.criteria, rollout)?;
         datasets.push(DatasetResult {
             name: format!("{name} ({})", dataset_generator(dir)?),
             dir: dir.clone(),
@@ -457,9 +466,10 @@ fn run_one(
     let record = serde_json::to_value(&spec.run)?;
     let run_file = dir.join(RUN_FILE);
     if let Ok(text) = std::fs::read_to_string(&run_file) {
-        let old: serde_json::Value = serde_json::from_str(&text)
+        // Parsed, so fields added since with their defaults compare as equal.
+        let old: RunConfig = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a run record", run_file.display()))?;
-        if old != record {
+        if serde_json::to_value(&old)? != record {
             bail!(
                 "{}: this run folder was trained with another config; remove it or choose another `out`",
                 dir.display()
@@ -595,12 +605,27 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
 
     let mut md = String::new();
     md.push_str("# Maze sweep: smoothness vs success\n\n");
+    let (planner, timing) = match cfg.train.policy {
+        Policy::Chunk(c) => (
+            format!(
+                "closed-loop rollouts (chunks of {} positions at {} s, {} executed, time limit \
+                 {} s)",
+                c.action_steps, c.dt, c.execute_steps, c.time_limit
+            ),
+            "through the positions at their real times, over each trajectory's duration \
+             (m²/s⁴; the datasets' plans resampled at the same period)",
+        ),
+        Policy::FullPlan => (
+            "open-loop full plans".to_string(),
+            "at normalised duration T = 1 s",
+        ),
+    };
     md.push_str(&format!(
         "Produced by `{command}` in {:.0} s (this invocation; finished runs are read back). \
-         {} held-out queries, best of {}, success = collision-free against the unpadded walls \
-         (exact segment checks) with both ends within {} m; smoothness = mean squared \
-         acceleration of the not-a-knot cubic spline at normalised duration T = 1 s, over \
-         successful plans. Intervals: 95 % Clopper–Pearson; ± is one standard error.\n\n",
+         {} held-out queries, {planner}, best of {}, success = collision-free against the \
+         unpadded walls (exact segment checks) with both ends within {} m; smoothness = mean \
+         squared acceleration of the not-a-knot cubic spline {timing}, over successful plans. \
+         Intervals: 95 % Clopper–Pearson; ± is one standard error.\n\n",
         res.wall_time_s, cfg.eval.queries, cfg.eval.best_of, cfg.eval.criteria.goal_tolerance
     ));
     md.push_str("| Training algo. | best hyper-parameter | success rate | smoothness ↓ |\n");

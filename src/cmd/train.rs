@@ -134,6 +134,7 @@ fn load_sources(
                 annotation,
             },
             plans: ds.plans().to_vec(),
+            durations: ds.durations().to_vec(),
             horizon: ds.horizon(),
             dof: ds.dof(),
         });
