@@ -551,7 +551,8 @@ fn a_killed_training_run_resumes_to_the_same_losses() {
         if let Some(status) = child.try_wait().unwrap() {
             panic!("training exited before it could be killed: {status}");
         }
-        assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint");
+        // Generous: on a busy 2-core machine the first checkpoint can take minutes.
+        assert!(t0.elapsed() < Duration::from_secs(300), "no checkpoint");
         std::thread::sleep(Duration::from_millis(5));
     }
     child.kill().unwrap(); // SIGKILL

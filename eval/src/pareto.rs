@@ -163,7 +163,7 @@ fn draw<DB: DrawingBackend>(
         .configure_mesh()
         .light_line_style(WHITE)
         .x_desc("success rate (%)")
-        .y_desc("smoothness: mean squared acceleration (T = 1 s)")
+        .y_desc("smoothness: mean squared acceleration (m²/s⁴)")
         .y_label_formatter(&|v| format!("{v:.0}"))
         .x_label_formatter(&|v| format!("{v:.0}"))
         .label_style(("sans-serif", 14))

@@ -236,6 +236,8 @@ fn a_resumed_chunk_run_repeats_the_losses() {
 
 #[test]
 fn bad_chunk_set_ups_are_clear_errors() {
+    // Building a trainer reseeds libtorch's process-wide generator.
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
     let bad = |policy: Policy, inpaint: bool| {
         let cfg = TrainConfig {
             policy,

@@ -598,7 +598,10 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
     plot_pareto(
         &series,
         &references,
-        "smoothness vs success (maze)",
+        match cfg.train.policy {
+            Policy::Chunk(_) => "smoothness vs success (maze, closed-loop rollouts, real time)",
+            Policy::FullPlan => "smoothness vs success (maze, open-loop plans, T = 1 s)",
+        },
         &cfg.out.join("pareto.svg"),
         &cfg.out.join("pareto.png"),
     )?;
