@@ -158,8 +158,6 @@ pub struct ChunkBank {
     /// `[R, dof]`: each trajectory with `obs_steps − 1` copies of its start before and
     /// `action_steps` copies of its goal after it.
     rows: Tensor,
-    /// `[N, dof]`: each trajectory's goal.
-    goals: Tensor,
     /// Per dataset, per sample: (first padded row, samples L).
     spans: Vec<Vec<(i64, usize)>>,
 }
@@ -175,7 +173,6 @@ impl ChunkBank {
     ) -> Self {
         let (front, back) = (spec.obs_steps - 1, spec.action_steps);
         let mut rows: Vec<f32> = Vec::new();
-        let mut goals: Vec<f32> = Vec::new();
         let mut spans = Vec::with_capacity(datasets.len());
         for trajectories in datasets {
             let mut ds_spans = Vec::with_capacity(trajectories.len());
@@ -186,25 +183,17 @@ impl ChunkBank {
                 (0..front).for_each(|_| rows.extend_from_slice(first));
                 rows.extend_from_slice(tr);
                 (0..back).for_each(|_| rows.extend_from_slice(last));
-                goals.extend_from_slice(last);
             }
             spans.push(ds_spans);
         }
         let d = dof as i64;
         let rows = norm.normalize(&Tensor::from_slice(&rows).reshape([-1, d]));
-        let goals = norm.normalize(&Tensor::from_slice(&goals).reshape([-1, d]));
         Self {
             spec,
             dof,
             rows: rows.to_device(device),
-            goals: goals.to_device(device),
             spans,
         }
-    }
-
-    /// Index of sample `index` of dataset `dataset` among all trajectories.
-    fn flat_index(&self, dataset: usize, index: usize) -> i64 {
-        (self.spans[..dataset].iter().map(Vec::len).sum::<usize>() + index) as i64
     }
 
     /// A uniformly drawn window of each listed sample: returns (x₀ `[B, dof,
@@ -219,7 +208,8 @@ impl ChunkBank {
             // nothing but waiting, so it is left out unless the plan is one sample.
             let k = rng.gen_range(0..len.saturating_sub(1).max(1)) as i64;
             index.extend((0..width).map(|j| row + k + j));
-            goal_index.push(self.flat_index(d, i));
+            // The goal is the trajectory's last sample, after the front padding.
+            goal_index.push(row + (self.spec.obs_steps - 1 + len - 1) as i64);
         }
         let dev = self.rows.device();
         let b = samples.len() as i64;
@@ -229,7 +219,7 @@ impl ChunkBank {
             .index_select(0, &Tensor::from_slice(&index).to_device(dev))
             .reshape([b, width, d]);
         let goal = self
-            .goals
+            .rows
             .index_select(0, &Tensor::from_slice(&goal_index).to_device(dev));
         let cond = Tensor::cat(&[w.narrow(1, 0, obs).reshape([b, obs * d]), goal], 1);
         let x0 = w
