@@ -127,6 +127,20 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
     assert!(re["max_start_error"].as_f64().unwrap() < 1e-6);
     assert!(re["max_length"].as_i64().unwrap() <= 21, "{re}");
     assert!(re["max_rel_diff_stored_smoothness"].as_f64().unwrap() < 1e-6);
+    assert!(md.contains("starting with the 2 observed"), "{md}");
+    // Roughness by position within the executed chunks: one figure per executed step.
+    let script =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("python/ambient_ref/chunk_boundaries.py");
+    let cb = python_json(&[script.as_os_str(), eval_dir.as_os_str()]);
+    let phases = cb[eval_dir.to_str().unwrap()]["mean_sq_accel_by_phase"]
+        .as_array()
+        .unwrap()
+        .clone();
+    assert_eq!(phases.len(), 4, "{cb}");
+    assert!(
+        phases.iter().all(|v| v.as_f64().is_some_and(|x| x >= 0.0)),
+        "{cb}"
+    );
 
     // `ambient plan` on the chunk policy writes its rollouts with their lengths.
     let plans = tmp.path().join("plans.safetensors");
@@ -222,6 +236,22 @@ fn eval_checks_its_checkpoint_and_scores_datasets() {
     let r = json(&eval_out.join("eval.json"));
     assert_eq!(r["metrics"]["count"], 3);
     assert!(eval_out.join("plans.svg").exists());
+    // Another reverse process than the checkpoint's: recorded, and other plans.
+    let ddpm_out = tmp.path().join("eval-ddpm");
+    let mut args = vec!["eval", "--checkpoint", s(&ckpt), "--scene", s(&scene)];
+    args.extend(["--queries", "3", "--out", s(&ddpm_out)]);
+    run_ok(&[args.as_slice(), &["--diffusion-sampler", "ddpm"]].concat());
+    let d = json(&ddpm_out.join("eval.json"));
+    assert_eq!(d["config"]["diffusion_sampler"]["kind"], "ddpm");
+    assert!(r["config"]["diffusion_sampler"].is_null());
+    assert_ne!(
+        std::fs::read(ddpm_out.join("plans.safetensors")).unwrap(),
+        std::fs::read(eval_out.join("plans.safetensors")).unwrap()
+    );
+    run_err(
+        &[args.as_slice(), &["--diffusion-sampler", "ddim:0"]].concat(),
+        &["ddim:0", "whole number"],
+    );
     // A checkpoint for another dof is refused.
     let meta_path = ckpt.join("checkpoint.json");
     let mut meta = json(&meta_path);

@@ -6,7 +6,7 @@ use tch::{Kind, Tensor};
 
 use crate::schedule::NoiseSchedule;
 
-/// What the network predicts.
+/// What the network predicts (diffusers' `prediction_type` names).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Prediction {
@@ -14,6 +14,11 @@ pub enum Prediction {
     Epsilon,
     /// The clean sample x₀.
     Sample,
+    /// The velocity v = √ᾱ_t ε − σ_t x₀ (Salimans & Ho 2022): like x₀-prediction at
+    /// high noise, like ε-prediction at low noise, where an x₀ network must otherwise
+    /// reproduce its nearly clean input to within the noise it removes.
+    #[serde(rename = "v_prediction")]
+    V,
 }
 
 /// Which reverse process to run.
@@ -35,6 +40,21 @@ impl<F: Fn(&Tensor, &Tensor) -> Tensor> Denoiser for F {
     fn predict(&self, x_t: &Tensor, t: &Tensor) -> Tensor {
         self(x_t, t)
     }
+}
+
+/// Entries of the samples fixed by the conditioning, in normalised units, for
+/// [`Diffusion::sample_pinned`]: `head [B, C, P]` fixes the first P positions along the
+/// horizon, `tail [B, C, Q]` the last Q. Neither: plain sampling.
+///
+/// ```
+/// use ambient_nmp::diffusion::Known;
+/// let free = Known::default();
+/// assert!(free.head.is_none() && free.tail.is_none());
+/// ```
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Known<'a> {
+    pub head: Option<&'a Tensor>,
+    pub tail: Option<&'a Tensor>,
 }
 
 /// A VP diffusion process with its prediction type and sample clipping.
@@ -78,12 +98,26 @@ impl Diffusion {
         per_sample(&self.sqrt_abar(), t, x0) * x0 + per_sample(&self.sigmas(), t, x0) * z
     }
 
-    /// (x̂₀, ε̂) from a network output at a single step `t`.
-    fn split(&self, out: &Tensor, x: &Tensor, t: usize) -> (Tensor, Tensor) {
+    /// What the network should output for clean `x0 [B, …]` noised with `z` at steps
+    /// `t [B]`, per [`Prediction`].
+    pub fn target(&self, x0: &Tensor, z: &Tensor, t: &Tensor) -> Tensor {
+        match self.prediction {
+            Prediction::Epsilon => z.shallow_clone(),
+            Prediction::Sample => x0.shallow_clone(),
+            Prediction::V => {
+                per_sample(&self.sqrt_abar(), t, x0) * z - per_sample(&self.sigmas(), t, x0) * x0
+            }
+        }
+    }
+
+    /// (x̂₀, ε̂) from a network output at a single step `t` (x̂₀ clipped when
+    /// `clip_sample`); the inverse of [`Diffusion::target`] at `x_t`.
+    pub fn split(&self, out: &Tensor, x: &Tensor, t: usize) -> (Tensor, Tensor) {
         let (a, s) = (self.schedule.alpha_bar(t).sqrt(), self.schedule.sigma(t));
         let (x0, eps) = match self.prediction {
             Prediction::Epsilon => ((x - out * s) / a, out.shallow_clone()),
             Prediction::Sample => (out.shallow_clone(), (x - out * a) / s),
+            Prediction::V => (x * a - out * s, x * s + out * a),
         };
         let x0 = if self.clip_sample {
             x0.clamp(-1.0, 1.0)
@@ -95,30 +129,34 @@ impl Diffusion {
 
     /// Runs the reverse process from `x_T` (standard normal noise) to samples.
     pub fn sample(&self, denoiser: &dyn Denoiser, x_t: Tensor, sampler: Sampler) -> Tensor {
-        self.sample_pinned(denoiser, x_t, sampler, None)
+        self.sample_pinned(denoiser, x_t, sampler, Known::default())
     }
 
-    /// [`Diffusion::sample`] with the first and last entries along the last axis pinned
-    /// to `ends = (first [B, C], last [B, C])` (in normalised units): after every
-    /// denoiser call the estimate x̂₀ gets the known endpoints before the next step is
+    /// [`Diffusion::sample`] with known entries along the last axis (see [`Known`]):
+    /// after every denoiser call the estimate x̂₀ gets them before the next step is
     /// formed from it — Diffuser's conditioning by inpainting. The returned samples
-    /// start and end exactly there.
+    /// hold them exactly.
     pub fn sample_pinned(
         &self,
         denoiser: &dyn Denoiser,
         x_t: Tensor,
         sampler: Sampler,
-        ends: Option<(&Tensor, &Tensor)>,
+        known: Known,
     ) -> Tensor {
         let _guard = tch::no_grad_guard();
         let pin = |x0: Tensor| -> Tensor {
-            let Some((first, last)) = ends else {
+            if known.head.is_none() && known.tail.is_none() {
                 return x0;
-            };
+            }
             let h = x0.size()[2];
             let x0 = x0.copy();
-            x0.narrow(2, 0, 1).copy_(&first.unsqueeze(2));
-            x0.narrow(2, h - 1, 1).copy_(&last.unsqueeze(2));
+            if let Some(head) = known.head {
+                x0.narrow(2, 0, head.size()[2]).copy_(head);
+            }
+            if let Some(tail) = known.tail {
+                let q = tail.size()[2];
+                x0.narrow(2, h - q, q).copy_(tail);
+            }
             x0
         };
         let b = x_t.size()[0];

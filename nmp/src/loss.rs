@@ -6,8 +6,10 @@
 //!
 //! - ε-prediction: ε_θ(x_t) ≈ σ_t(1−σ_m²)/(σ_t²−σ_m²) x_t − σ_t √((1−σ_t²)(1−σ_m²))/(σ_t²−σ_m²) x_tmin
 //! - x₀-prediction: h_θ(x_t) ≈ −σ_m² √(1−σ_t²)/(σ_t²−σ_m²) x_t + σ_t² √(1−σ_m²)/(σ_t²−σ_m²) x_tmin
+//! - v-prediction: v = (√(1−σ_t²) x_t − x₀)/σ_t is affine in x₀ at fixed x_t, so its
+//!   target is that map applied to the x₀ target
 //!
-//! with σ_m = σ_tmin. Both are minimised by the same network as the denoising loss.
+//! with σ_m = σ_tmin. Each is minimised by the same network as the denoising loss.
 
 use serde::{Deserialize, Serialize};
 
@@ -39,17 +41,22 @@ pub fn ambient_target_coefficients(
             -sigma_t * ((1.0 - st2) * (1.0 - sm2)).sqrt() / d,
         ),
         Prediction::Sample => (-sm2 * (1.0 - st2).sqrt() / d, st2 * (1.0 - sm2).sqrt() / d),
+        Prediction::V => {
+            let (ct, cm) = ambient_target_coefficients(Prediction::Sample, sigma_t, sigma_m);
+            (((1.0 - st2).sqrt() - ct) / sigma_t, -cm / sigma_t)
+        }
     }
 }
 
-/// The rescaling factor 1/α_t² (ε) or 1/α̃_t² (x₀) of the Ambient loss; it diverges as
+/// The rescaling factor 1/α_t² (ε) or 1/α̃_t² (x₀; also v, whose target and plain
+/// loss are the x₀ ones divided by σ_t) of the Ambient loss; it diverges as
 /// σ_t → σ_tmin.
 pub fn ambient_rescaling(prediction: Prediction, sigma_t: f64, sigma_m: f64) -> f64 {
     let (st2, sm2) = (sigma_t * sigma_t, sigma_m * sigma_m);
     let d = st2 - sm2;
     match prediction {
         Prediction::Epsilon => st2 * (1.0 - st2) * (1.0 - sm2) / (d * d),
-        Prediction::Sample => st2 * st2 * (1.0 - sm2) / (d * d),
+        Prediction::Sample | Prediction::V => st2 * st2 * (1.0 - sm2) / (d * d),
     }
 }
 

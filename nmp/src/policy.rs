@@ -4,9 +4,11 @@
 //!
 //! A chunk policy is trained on windows of the datasets' plans resampled at a fixed
 //! control period `dt`: the condition is the positions at times k − obs_steps + 1 … k
-//! and the goal, the target the positions at k + 1 … k + action_steps. Windows reaching
-//! past either end repeat the first or the last position (the robot waits), as
-//! Diffusion Policy pads its sequences.
+//! and the goal. The chunk, as in Diffusion Policy, starts at the first observed time:
+//! the positions at k − obs_steps + 1 … k − obs_steps + action_steps, so the U-Net
+//! denoises the motion it continues, and sampling inpaints the observed part
+//! ([`ChunkSpec::include_observed`]). Windows reaching past either end repeat the first
+//! or the last position (the robot waits), as Diffusion Policy pads its sequences.
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -43,11 +45,20 @@ impl Policy {
 pub struct ChunkSpec {
     /// Most recent positions the policy sees (≥ 1).
     pub obs_steps: usize,
-    /// Positions predicted per call (the U-Net's horizon).
+    /// Positions per chunk (the U-Net's horizon), the observed ones included when
+    /// `include_observed`.
     pub action_steps: usize,
-    /// Positions executed before re-planning (1 … action_steps). Fewer means more
-    /// network calls per rollout: rollout time grows as 1 / execute_steps.
+    /// Positions executed before re-planning (1 … the chunk's future positions). Fewer
+    /// means more network calls per rollout: rollout time grows as 1 / execute_steps.
     pub execute_steps: usize,
+    /// The chunk's first `obs_steps` positions are the observed ones (Diffusion Policy's
+    /// alignment), inpainted while sampling, so each chunk continues exactly from where
+    /// the robot is and how it moved. Off: the chunk holds future positions only, and
+    /// its first one is free to jump away from the last observed (measured on the maze,
+    /// co-training α = 0.019, x₀-prediction: 4× the squared acceleration at hand-overs
+    /// as inside a chunk, and rollouts 1.4× rougher overall; docs/RESULTS.md).
+    /// Checkpoints written before this field existed were trained with it off.
+    pub include_observed: bool,
     /// Control period, s.
     pub dt: f64,
     /// A rollout that has not reached the goal after this long fails, s.
@@ -60,6 +71,7 @@ impl Default for ChunkSpec {
             obs_steps: 2,
             action_steps: 16,
             execute_steps: 8,
+            include_observed: true,
             dt: 0.1,
             time_limit: 30.0,
         }
@@ -75,10 +87,18 @@ impl ChunkSpec {
                 self.obs_steps, self.action_steps
             ));
         }
-        if self.execute_steps == 0 || self.execute_steps > self.action_steps {
+        if self.include_observed && self.action_steps <= self.obs_steps {
             return Err(format!(
-                "policy: execute_steps = {} must lie in 1..={}",
-                self.execute_steps, self.action_steps
+                "policy: action_steps = {} must exceed obs_steps = {} when the chunk \
+                 includes the observed positions",
+                self.action_steps, self.obs_steps
+            ));
+        }
+        let future = self.action_steps - self.first_future();
+        if self.execute_steps == 0 || self.execute_steps > future {
+            return Err(format!(
+                "policy: execute_steps = {} must lie in 1..={future}",
+                self.execute_steps
             ));
         }
         if !(self.dt.is_finite() && self.dt > 0.0) {
@@ -91,6 +111,16 @@ impl ChunkSpec {
             ));
         }
         Ok(())
+    }
+
+    /// Index in a chunk of its first future position: `obs_steps` when the chunk
+    /// includes the observed positions, else 0.
+    pub fn first_future(&self) -> usize {
+        if self.include_observed {
+            self.obs_steps
+        } else {
+            0
+        }
     }
 
     /// Control steps of the longest rollout.
@@ -199,7 +229,9 @@ impl ChunkBank {
     /// A uniformly drawn window of each listed sample: returns (x₀ `[B, dof,
     /// action_steps]`, cond `[B, (obs_steps + 1) dof]`), both normalised.
     pub fn windows(&self, samples: &[(usize, usize)], rng: &mut impl Rng) -> (Tensor, Tensor) {
-        let width = (self.spec.obs_steps + self.spec.action_steps) as i64;
+        // Observed rows of the window that precede the chunk.
+        let lead = self.spec.obs_steps - self.spec.first_future();
+        let width = (lead + self.spec.action_steps) as i64;
         let mut index = Vec::with_capacity(samples.len() * width as usize);
         let mut goal_index = Vec::with_capacity(samples.len());
         for &(d, i) in samples {
@@ -223,7 +255,7 @@ impl ChunkBank {
             .index_select(0, &Tensor::from_slice(&goal_index).to_device(dev));
         let cond = Tensor::cat(&[w.narrow(1, 0, obs).reshape([b, obs * d]), goal], 1);
         let x0 = w
-            .narrow(1, obs, self.spec.action_steps as i64)
+            .narrow(1, lead as i64, self.spec.action_steps as i64)
             .permute([0, 2, 1])
             .contiguous();
         (x0, cond)

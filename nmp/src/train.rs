@@ -8,7 +8,7 @@
 use serde::{Deserialize, Serialize};
 use tch::{nn, Device, Tensor};
 
-use crate::diffusion::{Diffusion, Prediction};
+use crate::diffusion::Diffusion;
 use crate::loss::{ambient_target_coefficients, LossKind};
 use crate::recipe::{BatchSampler, Draw};
 use crate::unet::ConditionalUnet1D;
@@ -250,10 +250,7 @@ pub fn noised_batch(
         Tensor::from_slice(&draws.iter().map(|d| d.t as i64).collect::<Vec<_>>()).to_device(device);
     let z = x0.randn_like();
     let x_t = diffusion.add_noise(&x0, &z, &t);
-    let target = match diffusion.prediction {
-        Prediction::Epsilon => z,
-        Prediction::Sample => x0.shallow_clone(),
-    };
+    let target = diffusion.target(&x0, &z, &t);
     if !matches!(loss, LossKind::Ambient { .. }) || draws.iter().all(|d| d.t_min.is_none()) {
         return (x_t, t, cond, target);
     }

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use tch::{nn, Device, Kind, Tensor};
 
-use crate::diffusion::{Diffusion, Prediction, Sampler};
+use crate::diffusion::{Diffusion, Known, Prediction, Sampler};
 use crate::loss::{buffered_t_min, LossKind};
 use crate::policy::{resample, ChunkBank, Policy};
 use crate::recipe::{BatchSampler, Recipe, RecipeError, Source, StepAnnotation};
@@ -468,8 +468,9 @@ impl Trainer {
     }
 
     /// Rolls a chunk policy out closed-loop, `n` times per query, with the EMA weights:
-    /// from each start, predict `action_steps` positions from the last `obs_steps` and
-    /// the goal, move through the first `execute_steps`, repeat; a rollout ends at the
+    /// from each start, sample a chunk from the last `obs_steps` positions and the goal
+    /// (its observed part inpainted when it includes it), move through its first
+    /// `execute_steps` future positions, repeat; a rollout ends at the
     /// first position within `goal_tolerance` (m) of its goal or at the time limit.
     /// `starts`/`goals` are `[Q, dof]` in data units; returns `Q n` trajectories
     /// (query-major), each row-major `[L, dof]` at the policy's `dt`, starting at the
@@ -500,7 +501,7 @@ impl Trainer {
         let mut active: Vec<usize> = (0..total)
             .filter(|&i| !reached(&paths[i], goal(i)))
             .collect();
-        let (obs_steps, actions) = (spec.obs_steps, spec.action_steps);
+        let (obs_steps, actions, first) = (spec.obs_steps, spec.action_steps, spec.first_future());
         let net = &self.ema_net;
         tch::manual_seed(seed as i64);
         let mut elapsed = 0;
@@ -525,9 +526,17 @@ impl Trainer {
                 .to_device(self.device);
             let x_t = Tensor::randn([b, d, actions as i64], (Kind::Float, self.device));
             let denoiser = |x: &Tensor, t: &Tensor| net.forward(x, t, &cond);
+            let observed = cond
+                .narrow(1, 0, obs_steps as i64 * d)
+                .reshape([b, obs_steps as i64, d])
+                .permute([0, 2, 1]);
+            let known = Known {
+                head: spec.include_observed.then_some(&observed),
+                tail: None,
+            };
             let x0 = self
                 .diffusion
-                .sample_pinned(&denoiser, x_t, self.config.sampler, None);
+                .sample_pinned(&denoiser, x_t, self.config.sampler, known);
             let chunk = Vec::<f32>::try_from(
                 self.normalizer
                     .denormalize(&x0.permute([0, 2, 1]))
@@ -539,7 +548,7 @@ impl Trainer {
             let mut still = Vec::with_capacity(active.len());
             for (row, &i) in active.iter().enumerate() {
                 let mut done = false;
-                for a in 0..execute {
+                for a in first..first + execute {
                     let p = &chunk[(row * actions + a) * dof..(row * actions + a + 1) * dof];
                     paths[i].extend_from_slice(p);
                     if reached(p, goal(i)) {
@@ -580,10 +589,17 @@ impl Trainer {
         );
         let net = &self.ema_net;
         let denoiser = |x: &Tensor, t: &Tensor| net.forward(x, t, &cond);
-        let ends = self.config.inpaint_endpoints.then_some((&first, &last));
+        let (head, tail) = (first.unsqueeze(2), last.unsqueeze(2));
+        let known = match self.config.inpaint_endpoints {
+            true => Known {
+                head: Some(&head),
+                tail: Some(&tail),
+            },
+            false => Known::default(),
+        };
         let x0 = self
             .diffusion
-            .sample_pinned(&denoiser, x_t, self.config.sampler, ends);
+            .sample_pinned(&denoiser, x_t, self.config.sampler, known);
         let plans = x0.permute([0, 2, 1]);
         self.normalizer
             .denormalize(&plans)

@@ -2,7 +2,7 @@
 //! exact closed-form output law, fine DDIM and DDPM reproduce the Gaussian; the U-Net
 //! has the right shapes and PyTorch's parameter names.
 
-use ambient_nmp::diffusion::{Diffusion, Prediction, Sampler};
+use ambient_nmp::diffusion::{Diffusion, Known, Prediction, Sampler};
 use ambient_nmp::schedule::NoiseSchedule;
 use ambient_nmp::unet::{ConditionalUnet1D, UnetConfig};
 use tch::{Device, Kind, Tensor};
@@ -64,6 +64,7 @@ fn run(prediction: Prediction, sampler: Sampler, scale: f64) -> Tensor {
         match prediction {
             Prediction::Sample => x0,
             Prediction::Epsilon => (x - x0 * abar.sqrt()) / (1.0 - abar).sqrt(),
+            Prediction::V => (x * abar.sqrt() - x0) / (1.0 - abar).sqrt(),
         }
     };
     let x_t = Tensor::randn([40_000, 3], (Kind::Double, Device::Cpu));
@@ -112,7 +113,7 @@ fn ddim_exact_law(k: usize) -> (Tensor, Tensor) {
 #[test]
 fn ddim_matches_its_closed_form_on_a_gaussian() {
     let _rng = rng_lock();
-    for prediction in [Prediction::Epsilon, Prediction::Sample] {
+    for prediction in [Prediction::Epsilon, Prediction::Sample, Prediction::V] {
         for k in [10, 20] {
             let x = run(prediction, Sampler::Ddim { steps: k }, 1.0);
             let (m, s) = ddim_exact_law(k);
@@ -132,7 +133,7 @@ fn ddim_matches_its_closed_form_on_a_gaussian() {
 fn fine_ddim_and_ddpm_reproduce_the_gaussian() {
     let _rng = rng_lock();
     let g = Gaussian::new();
-    for prediction in [Prediction::Epsilon, Prediction::Sample] {
+    for prediction in [Prediction::Epsilon, Prediction::Sample, Prediction::V] {
         // DDPM's fixed-small posterior variance ignores the uncertainty of x̂₀, which
         // shrinks the covariance by a few per cent at T = 100 (the bias vanishes as T
         // grows); DDIM over all 100 steps is tighter.
@@ -193,14 +194,17 @@ fn pinned_sampling_hits_the_endpoints_and_leaves_independent_coordinates_alone()
         let n = 20_000;
         let first = Tensor::full([n, 1], 0.7, (Kind::Double, Device::Cpu));
         let last = Tensor::full([n, 1], -0.4, (Kind::Double, Device::Cpu));
-        let draw = |ends: Option<(&Tensor, &Tensor)>| {
+        let draw = |known: Known| {
             tch::manual_seed(3);
             let x_t = Tensor::randn([n, 1, 3], (Kind::Double, Device::Cpu));
-            d.sample_pinned(&denoiser, x_t, sampler, ends)
+            d.sample_pinned(&denoiser, x_t, sampler, known)
                 .reshape([n, 3])
         };
-        let free = draw(None);
-        let pinned = draw(Some((&first, &last)));
+        let free = draw(Known::default());
+        let pinned = draw(Known {
+            head: Some(&first.unsqueeze(2)),
+            tail: Some(&last.unsqueeze(2)),
+        });
         let col = |x: &Tensor, j: i64| x.select(1, j);
         assert_eq!((col(&pinned, 0) - 0.7).abs().max().double_value(&[]), 0.0);
         assert_eq!((col(&pinned, 2) + 0.4).abs().max().double_value(&[]), 0.0);
@@ -217,5 +221,26 @@ fn pinned_sampling_hits_the_endpoints_and_leaves_independent_coordinates_alone()
                 .double_value(&[])
                 > 0.1
         );
+    }
+}
+
+#[test]
+fn every_prediction_target_maps_back_to_the_clean_sample_and_the_noise() {
+    let _rng = rng_lock();
+    tch::manual_seed(11);
+    // f32, as training runs (the schedule's per-step coefficients are f32 tables).
+    for prediction in [Prediction::Epsilon, Prediction::Sample, Prediction::V] {
+        let d = diffusion(prediction);
+        // Not t = 99: there √ᾱ ≈ 0.006 and ε-prediction's x̂₀ magnifies f32 rounding.
+        for step in [0usize, 3, 40, 90] {
+            let x0 = Tensor::randn([8, 2, 16], (Kind::Float, Device::Cpu));
+            let z = Tensor::randn([8, 2, 16], (Kind::Float, Device::Cpu));
+            let t = Tensor::full([8], step as i64, (Kind::Int64, Device::Cpu));
+            let x_t = d.add_noise(&x0, &z, &t);
+            let (x0_hat, z_hat) = d.split(&d.target(&x0, &z, &t), &x_t, step);
+            let gap = |a: &Tensor, b: &Tensor| (a - b).abs().max().double_value(&[]);
+            assert!(gap(&x0_hat, &x0) < 1e-5, "{prediction:?} t {step}: x0");
+            assert!(gap(&z_hat, &z) < 1e-5, "{prediction:?} t {step}: eps");
+        }
     }
 }

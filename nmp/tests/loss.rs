@@ -1,6 +1,7 @@
 //! The VP Ambient loss on a Gaussian toy: its regression target, conditioned on x_t,
-//! equals E[X0 | X_t] (x₀-prediction) and E[Z | X_t] (ε-prediction) in closed form, so
-//! both losses are minimised by the same network as the denoising loss.
+//! equals E[X0 | X_t] (x₀-prediction), E[Z | X_t] (ε-prediction) and E[V | X_t]
+//! (v-prediction) in closed form, so each is minimised by the same network as the
+//! denoising loss.
 
 use ambient_nmp::diffusion::Prediction;
 use ambient_nmp::loss::{ambient_rescaling, ambient_target_coefficients, buffered_t_min};
@@ -29,7 +30,7 @@ fn ambient_targets_regress_to_the_posterior_mean() {
         let (sm, st) = (sched.sigma(t_min), sched.sigma(t));
         let a = (1.0 - st * st).sqrt();
         let gain = s * s * a / (a * a * s * s + st * st);
-        for prediction in [Prediction::Sample, Prediction::Epsilon] {
+        for prediction in [Prediction::Sample, Prediction::Epsilon, Prediction::V] {
             let (ct, cm) = ambient_target_coefficients(prediction, st, sm);
             let n = 400_000;
             let (mut xs, mut ys) = (Vec::with_capacity(n), Vec::with_capacity(n));
@@ -46,8 +47,15 @@ fn ambient_targets_regress_to_the_posterior_mean() {
             let (e0, e1) = match prediction {
                 Prediction::Sample => (m - gain * a * m, gain),
                 Prediction::Epsilon => ((-a * (m - gain * a * m)) / st, (1.0 - a * gain) / st),
+                Prediction::V => (-(m - gain * a * m) / st, (a - gain) / st),
             };
-            let tol = 0.02 * ambient_rescaling(prediction, st, sm).sqrt().max(1.0);
+            // The v target is the x₀ one over σ_t: so is its sampling error.
+            let spread = if prediction == Prediction::V {
+                1.0 / st
+            } else {
+                1.0
+            };
+            let tol = 0.02 * spread * ambient_rescaling(prediction, st, sm).sqrt().max(1.0);
             assert!(
                 (b0 - e0).abs() < tol && (b1 - e1).abs() < tol,
                 "{prediction:?} t_min {t_min} t {t}: fit ({b0:.4}, {b1:.4}) vs ({e0:.4}, {e1:.4})"
@@ -59,7 +67,7 @@ fn ambient_targets_regress_to_the_posterior_mean() {
 #[test]
 fn the_buffer_excludes_steps_where_the_rescaling_explodes() {
     let sched = NoiseSchedule::squaredcos_cap_v2(100);
-    for prediction in [Prediction::Sample, Prediction::Epsilon] {
+    for prediction in [Prediction::Sample, Prediction::Epsilon, Prediction::V] {
         for t_min in [5usize, 18, 40] {
             for buffer in [2.0, 10.0, 100.0] {
                 let tb = buffered_t_min(&sched, prediction, t_min, buffer);

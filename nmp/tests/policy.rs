@@ -45,12 +45,18 @@ fn resampling_keeps_the_ends_and_follows_the_polyline_in_time() {
 
 #[test]
 fn windows_see_the_last_positions_and_predict_the_next_ones_padded_at_the_ends() {
-    let spec = ChunkSpec {
-        obs_steps: 2,
-        action_steps: 4,
-        execute_steps: 2,
-        ..ChunkSpec::default()
-    };
+    for include_observed in [true, false] {
+        windows_case(ChunkSpec {
+            obs_steps: 2,
+            action_steps: 4,
+            execute_steps: 2,
+            include_observed,
+            ..ChunkSpec::default()
+        });
+    }
+}
+
+fn windows_case(spec: ChunkSpec) {
     // Identity normalisation, so windows come back in data units.
     let norm = Normalizer {
         lower: vec![-1.0, -1.0],
@@ -88,8 +94,10 @@ fn windows_see_the_last_positions_and_predict_the_next_ones_padded_at_the_ends()
         close(at(&cond, &[b, 3]), y);
         close(at(&cond, &[b, 4]), x(len as i64 - 1));
         close(at(&cond, &[b, 5]), y);
+        // The chunk starts at the first observation (k − 1) or right after the last.
+        let start = if spec.include_observed { k - 1 } else { k + 1 };
         for a in 0..4 {
-            close(at(&x0, &[b, 0, a]), x(k + 1 + a));
+            close(at(&x0, &[b, 0, a]), x(start + a));
             close(at(&x0, &[b, 1, a]), y);
         }
     }
@@ -181,6 +189,15 @@ fn a_chunk_policy_learns_to_drive_to_its_goal_closed_loop() {
     for (i, p) in paths.iter().enumerate() {
         let e = ends[i / 2];
         assert_eq!(&p[..2], &e[..2], "a rollout starts at its start");
+        // Each chunk begins with the inpainted observed positions, which the robot has
+        // already visited: executing them would repeat a position exactly.
+        let at = |k: usize| &p[k * 2..k * 2 + 2];
+        for k in 1..p.len() / 2 {
+            assert!(
+                at(k) != at(k - 1) && (k < 2 || at(k) != at(k - 2)),
+                "repeat at {k}"
+            );
+        }
         let last = &p[p.len() - 2..];
         if (((last[0] - e[2]).powi(2) + (last[1] - e[3]).powi(2)) as f64).sqrt() <= tol {
             reached += 1;
@@ -260,6 +277,27 @@ fn bad_chunk_set_ups_are_clear_errors() {
         false,
     );
     assert!(e.contains("execute_steps = 17"), "{e}");
+    // Of a 16-position chunk that starts with the 2 observed, 14 lie ahead.
+    let e = bad(
+        Policy::Chunk(ChunkSpec {
+            execute_steps: 15,
+            ..spec
+        }),
+        false,
+    );
+    assert!(e.contains("execute_steps = 15 must lie in 1..=14"), "{e}");
+    let e = bad(
+        Policy::Chunk(ChunkSpec {
+            action_steps: 2,
+            execute_steps: 1,
+            ..spec
+        }),
+        false,
+    );
+    assert!(
+        e.contains("action_steps = 2 must exceed obs_steps = 2"),
+        "{e}"
+    );
     let e = bad(Policy::Chunk(ChunkSpec { dt: 0.0, ..spec }), false);
     assert!(e.contains("dt = 0"), "{e}");
     // A full-plan planner has no rollout.

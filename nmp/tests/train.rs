@@ -188,7 +188,7 @@ fn ambient_batches_regress_to_the_posterior_mean_of_a_point_mass() {
             t_min: Some(t_min),
         })
         .collect();
-    for prediction in [Prediction::Sample, Prediction::Epsilon] {
+    for prediction in [Prediction::Sample, Prediction::Epsilon, Prediction::V] {
         let d = Diffusion {
             schedule: NoiseSchedule::squaredcos_cap_v2(100),
             prediction,
@@ -205,6 +205,7 @@ fn ambient_batches_regress_to_the_posterior_mean_of_a_point_mass() {
         let expect = match prediction {
             Prediction::Sample => x0.expand_as(&x_t),
             Prediction::Epsilon => (&x_t - &x0 * a) / s,
+            Prediction::V => (&x_t * a - &x0) / s,
         };
         // The residual target − E[target | x_t] has mean zero and no correlation with x_t.
         let r = &target - &expect;

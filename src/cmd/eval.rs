@@ -15,6 +15,7 @@ use ambient_eval::{
     check_maze_plan, select_best, summarize, Metrics, PlanCheck, Smoothness, SuccessCriteria,
     TimedSmoothness,
 };
+use ambient_nmp::diffusion::Sampler;
 use ambient_nmp::policy::{pad_rollouts, resample, ChunkSpec, Policy};
 use ambient_nmp::trainer::{CheckpointMeta, Trainer};
 use ambient_scenes::seed::derive_seed;
@@ -64,6 +65,11 @@ pub struct EvalArgs {
     /// `inpaint_endpoints`.
     #[arg(long)]
     inpaint_endpoints: Option<bool>,
+    /// Reverse process used to sample: `ddim:K` (K evenly spaced DDIM steps) or `ddpm`
+    /// (all T ancestral steps, T / K times the network calls); default: the
+    /// checkpoint's `sampler`.
+    #[arg(long, value_parser = parse_sampler)]
+    diffusion_sampler: Option<Sampler>,
     /// With --dataset: measure smoothness on the plans resampled at the default chunk
     /// policy's control period, in real time, as a closed-loop evaluation reports it.
     #[arg(long, requires = "dataset")]
@@ -118,7 +124,22 @@ pub struct EvalConfig {
     pub queries_from: Option<PathBuf>,
     /// Overrides the checkpoint's endpoint inpainting when set.
     pub inpaint_endpoints: Option<bool>,
+    /// Overrides the checkpoint's diffusion sampler when set.
+    #[serde(default)]
+    pub diffusion_sampler: Option<Sampler>,
     pub criteria: SuccessCriteria,
+}
+
+/// `ddim:K` or `ddpm`, as `--diffusion-sampler` takes it.
+fn parse_sampler(text: &str) -> std::result::Result<Sampler, String> {
+    match text.split_once(':') {
+        None if text == "ddpm" => Ok(Sampler::Ddpm),
+        Some(("ddim", k)) => match k.parse::<usize>() {
+            Ok(steps) if steps >= 1 => Ok(Sampler::Ddim { steps }),
+            _ => Err("K in ddim:K must be a whole number ≥ 1".into()),
+        },
+        _ => Err("expected ddim:K or ddpm".into()),
+    }
 }
 
 impl EvalConfig {
@@ -133,6 +154,7 @@ impl EvalConfig {
             sampler: SamplerConfig::default(),
             queries_from: None,
             inpaint_endpoints: None,
+            diffusion_sampler: None,
             criteria,
         }
     }
@@ -160,6 +182,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
         let config = EvalConfig {
             queries_from: a.queries_from.clone(),
             inpaint_endpoints: a.inpaint_endpoints,
+            diffusion_sampler: a.diffusion_sampler,
             ..EvalConfig::held_out(a.queries, a.best_of, a.seed, criteria)
         };
         evaluate_checkpoint(ckpt, &maze, &config, super::train::device(&a.device)?, &out)?
@@ -239,6 +262,9 @@ pub fn evaluate_checkpoint(
     let mut planner = Trainer::load_for_sampling(ckpt, device)?;
     if let Some(pin) = config.inpaint_endpoints {
         planner.config.inpaint_endpoints = pin;
+    }
+    if let Some(sampler) = config.diffusion_sampler {
+        planner.config.sampler = sampler;
     }
     let queries = eval_queries(maze, config)?;
     let n = config.best_of;
@@ -487,6 +513,7 @@ pub fn evaluate_dataset(
             sampler: SamplerConfig::default(),
             queries_from: Some(dir.to_path_buf()),
             inpaint_endpoints: None,
+            diffusion_sampler: None,
             criteria: *criteria,
         },
         rollout,

@@ -611,9 +611,16 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
     let (planner, timing) = match cfg.train.policy {
         Policy::Chunk(c) => (
             format!(
-                "closed-loop rollouts (chunks of {} positions at {} s, {} executed, time limit \
-                 {} s)",
-                c.action_steps, c.dt, c.execute_steps, c.time_limit
+                "closed-loop rollouts (chunks of {} positions at {} s{}, {} executed, time \
+                 limit {} s)",
+                c.action_steps,
+                c.dt,
+                match c.include_observed {
+                    true => format!(" starting with the {} observed (inpainted)", c.obs_steps),
+                    false => String::new(),
+                },
+                c.execute_steps,
+                c.time_limit
             ),
             "through the positions at their real times, over each trajectory's duration \
              (m²/s⁴; the datasets' plans resampled at the same period)",
@@ -678,4 +685,49 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
     md.push_str("\n![smoothness vs success](pareto.png)\n");
     let path = cfg.out.join("results.md");
     write_atomic(&path, md.as_bytes()).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ambient_nmp::diffusion::Prediction;
+
+    fn shipped(name: &str) -> SweepConfig {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("configs")
+            .join(name);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let cfg: SweepConfig = toml::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        validate(&cfg).unwrap();
+        if let Policy::Chunk(spec) = cfg.train.policy {
+            spec.check().unwrap();
+        }
+        cfg
+    }
+
+    #[test]
+    fn the_shipped_sweeps_parse_and_the_v_sweep_differs_only_in_its_target() {
+        shipped("maze_sweep.toml");
+        let x0 = shipped("maze_closed_loop.toml");
+        let v = shipped("maze_closed_loop_v.toml");
+        assert_eq!(
+            (x0.train.prediction, v.train.prediction),
+            (Prediction::Sample, Prediction::V)
+        );
+        // Same grid, data, budget and evaluation: the v sweep reads the x0 sweep's data.
+        assert_eq!(v.data.dir.as_deref(), Some(x0.out.join("data").as_path()));
+        let same = SweepConfig {
+            out: x0.out.clone(),
+            data: SweepData {
+                dir: None,
+                ..v.data.clone()
+            },
+            train: TrainConfig {
+                prediction: Prediction::Sample,
+                ..v.train.clone()
+            },
+            ..v
+        };
+        assert_eq!(same, x0);
+    }
 }
