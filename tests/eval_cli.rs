@@ -131,7 +131,13 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
     // Roughness by position within the executed chunks: one figure per executed step.
     let script =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("python/ambient_ref/chunk_boundaries.py");
-    let cb = python_json(&[script.as_os_str(), eval_dir.as_os_str()]);
+    let data = out.join("data/dq");
+    let cb = python_json(&[script.as_os_str(), eval_dir.as_os_str(), data.as_os_str()]);
+    // A dataset folder: its plans at 10 Hz, one figure (RRT paths turn: not zero).
+    let dq = cb[data.to_str().unwrap()]["mean_sq_accel"]
+        .as_f64()
+        .unwrap();
+    assert!(dq > 0.0 && dq.is_finite(), "{cb}");
     let phases = cb[eval_dir.to_str().unwrap()]["mean_sq_accel_by_phase"]
         .as_array()
         .unwrap()

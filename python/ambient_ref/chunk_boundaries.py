@@ -1,7 +1,10 @@
 """Where a closed-loop evaluation's roughness sits: at chunk hand-overs or inside chunks.
 
-usage: python chunk_boundaries.py EVAL_DIR [EVAL_DIR ...]
-Reads each `ambient eval` folder of a chunk policy (plans.safetensors with `lengths`,
+usage: python chunk_boundaries.py DIR [DIR ...]
+A DIR holding manifest.json is a dataset: its plans are resampled at 10 Hz as a chunk
+policy is trained on them (nmp::policy::resample) and the mean squared second difference
+over all of them is printed, for comparison. Otherwise DIR is an `ambient eval` folder;
+reads each of a chunk policy (plans.safetensors with `lengths`,
 eval.json with `rollout`) and prints JSON per folder: the mean squared second difference
 of the selected rollouts' positions, divided by dt^2 (m^2/s^4), grouped by the phase of
 the middle sample within the executed chunks. A rollout is its start followed by chunks
@@ -12,12 +15,16 @@ chunk's first). Positions within the goal ball end a rollout early, so the last 
 be short.
 """
 
+import glob
 import json
 import os
 import sys
 
 import numpy as np
 from safetensors.numpy import load_file
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from ambient_ref.probe_denoiser import resample  # noqa: E402
 
 
 def phases(eval_dir):
@@ -49,8 +56,23 @@ def phases(eval_dir):
     }
 
 
+def dataset(data_dir, dt=0.1):
+    total, count = 0.0, 0
+    for shard in sorted(glob.glob(os.path.join(data_dir, "shard-*.safetensors"))):
+        d = load_file(shard)
+        for plan, duration in zip(d["plan"].astype(np.float64), d["duration"]):
+            p = resample(plan, float(duration), dt)
+            if len(p) >= 3:
+                total += float((((p[2:] - 2 * p[1:-1] + p[:-2]) / dt**2) ** 2).sum())
+                count += len(p) - 2
+    return {"dt": dt, "mean_sq_accel": total / max(count, 1)}
+
+
 def main():
-    json.dump({p: phases(p) for p in sys.argv[1:]}, sys.stdout, indent=1)
+    out = {}
+    for p in sys.argv[1:]:
+        out[p] = dataset(p) if os.path.exists(os.path.join(p, "manifest.json")) else phases(p)
+    json.dump(out, sys.stdout, indent=1)
     print()
 
 
