@@ -3,10 +3,10 @@
 usage: python chunk_boundaries.py DIR [DIR ...]
 A DIR holding manifest.json is a dataset: its plans are resampled at 10 Hz as a chunk
 policy is trained on them (nmp::policy::resample) and the mean squared second difference
-over all of them is printed, for comparison. Otherwise DIR is an `ambient eval` folder;
-reads each of a chunk policy (plans.safetensors with `lengths`,
-eval.json with `rollout`) and prints JSON per folder: the mean squared second difference
-of the selected rollouts' positions, divided by dt^2 (m^2/s^4), grouped by the phase of
+over all of them is printed, for comparison. Otherwise DIR is the `ambient eval` folder
+of a chunk policy (plans.safetensors with `lengths`, eval.json with `rollout`), and the
+mean squared second difference of the selected rollouts' positions, divided by dt^2
+(m^2/s^4), is printed grouped by the phase of
 the middle sample within the executed chunks. A rollout is its start followed by chunks
 of `execute_steps` positions, so sample i (i >= 1) is the (i - 1) mod execute_steps-th of
 its chunk: phase 0 is the first position of a new chunk (its second difference spans the
@@ -27,6 +27,11 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from ambient_ref.probe_denoiser import resample  # noqa: E402
 
 
+def sq_accel(p, dt):
+    """Squared second difference / dt^2 at each interior sample of p [L, dof]."""
+    return (((p[2:] - 2 * p[1:-1] + p[:-2]) / dt**2) ** 2).sum(1)
+
+
 def phases(eval_dir):
     d = load_file(os.path.join(eval_dir, "plans.safetensors"))
     with open(os.path.join(eval_dir, "eval.json")) as f:
@@ -41,7 +46,7 @@ def phases(eval_dir):
         p = plans[q, sel[q], :n].astype(np.float64)
         if n < 3:
             continue
-        acc2 = (((p[2:] - 2 * p[1:-1] + p[:-2]) / dt**2) ** 2).sum(1)
+        acc2 = sq_accel(p, dt)
         phase = (np.arange(1, n - 1) - 1) % e
         np.add.at(total, phase, acc2)
         np.add.at(count, phase, 1)
@@ -63,7 +68,7 @@ def dataset(data_dir, dt=0.1):
         for plan, duration in zip(d["plan"].astype(np.float64), d["duration"]):
             p = resample(plan, float(duration), dt)
             if len(p) >= 3:
-                total += float((((p[2:] - 2 * p[1:-1] + p[:-2]) / dt**2) ** 2).sum())
+                total += float(sq_accel(p, dt).sum())
                 count += len(p) - 2
     return {"dt": dt, "mean_sq_accel": total / max(count, 1)}
 
