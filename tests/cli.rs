@@ -520,7 +520,7 @@ fn a_killed_training_run_resumes_to_the_same_losses() {
         std::fs::write(
             &p,
             format!(
-                "out = \"{}\"\ncheckpoint_every = 25\n[data]\ndp = [\"{}\"]\ndq = [{{ dir = \"{}\", sigma_tmin = 0.1 }}]\n\
+                "out = \"{}\"\ncheckpoint_every = 25\nsnapshot_every = 70\n[data]\ndp = [\"{}\"]\ndq = [{{ dir = \"{}\", sigma_tmin = 0.1 }}]\n\
                  [train]\nrecipe = {{ kind = \"ambient\", weighting = \"uniform\" }}\nsteps = 300\nbatch_size = 16\n\
                  [train.model]\ndown_dims = [16, 32]\nstep_embed_dim = 16\n",
                 s(out),
@@ -568,4 +568,42 @@ fn a_killed_training_run_resumes_to_the_same_losses() {
         a, b,
         "the resumed run's loss curve equals the uninterrupted one"
     );
+    // Snapshots every 70 steps and at the last, each the run's state at its step,
+    // whether or not the run was killed in between.
+    let listed = |run: &Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(run.join("snapshots"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    let names: Vec<String> = [70, 140, 210, 280, 300]
+        .iter()
+        .map(|k| format!("step-{k:06}"))
+        .collect();
+    assert_eq!(listed(&killed), names);
+    assert_eq!(listed(&reference), names);
+    for name in &names {
+        let (k, r) = (
+            killed.join("snapshots").join(name),
+            reference.join("snapshots").join(name),
+        );
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(k.join("checkpoint.json")).unwrap())
+                .unwrap();
+        assert_eq!(format!("step-{:06}", meta["step"].as_u64().unwrap()), *name);
+        assert_eq!(
+            std::fs::read(k.join("ema.safetensors")).unwrap(),
+            std::fs::read(r.join("ema.safetensors")).unwrap(),
+            "{name}: the resumed run's snapshot differs from the uninterrupted one's"
+        );
+    }
+    assert_eq!(
+        std::fs::read(reference.join("snapshots/step-000300/ema.safetensors")).unwrap(),
+        std::fs::read(reference.join("checkpoint/ema.safetensors")).unwrap(),
+    );
+    assert!(!reference
+        .join("snapshots/step-000070/optimizer.safetensors")
+        .exists());
 }

@@ -98,9 +98,9 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
     std::fs::write(
         &cfg,
         format!(
-            "out = \"{}\"\ncheckpoint_every = 5\n\
+            "out = \"{}\"\ncheckpoint_every = 5\nsnapshot_every = 3\n\
              [data]\ndp = 4\ndq = 20\nhorizon = 96\ndq_planner = \"native-rrt\"\n\
-             [eval]\nqueries = 6\nbest_of = 2\n\
+             [eval]\nqueries = 6\nbest_of = 2\nselect_snapshot = {{ queries = 4, seed = 5 }}\n\
              [grid]\nfilter = false\ncotrain_alpha = []\nambient_sigma_tmin = [0.1]\n\
              ablation_sigma_tmin = []\n\
              [train]\nsteps = 6\nbatch_size = 8\n\
@@ -116,6 +116,37 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
     let eval_dir = out.join("runs/ambient-sigma-0.1/eval");
     let report = json(&eval_dir.join("eval.json"));
     assert_eq!(report["rollout"]["dt"], 0.1);
+    // Snapshots at steps 3 and 6, each scored on 4 validation queries (seed 5); the run
+    // is reported, on the 6 test queries, at the one with the best validation success.
+    let run = &json(&out.join("results.json"))["runs"][0];
+    let scores = run["snapshots"].as_array().unwrap();
+    let steps: Vec<u64> = scores.iter().map(|v| v["step"].as_u64().unwrap()).collect();
+    assert_eq!(steps, [3, 6]);
+    let rate = |v: &serde_json::Value| v["metrics"]["success_rate"].as_f64().unwrap();
+    let top = scores.iter().map(rate).fold(0.0, f64::max);
+    let chosen = run["snapshot_step"].as_u64().unwrap();
+    let chosen_score = scores.iter().find(|v| v["step"] == chosen).unwrap();
+    assert!(rate(chosen_score) >= top - 0.01, "{run}");
+    assert_eq!(report["checkpoint_step"], chosen);
+    assert!(
+        report["path"]
+            .as_str()
+            .unwrap()
+            .ends_with(&format!("snapshots/step-{chosen:06}")),
+        "{report}"
+    );
+    assert_eq!(report["config"]["queries"], 6);
+    let validation = json(&out.join("runs/ambient-sigma-0.1/validation/step-000003/eval.json"));
+    assert_eq!(
+        (
+            &validation["config"]["queries"],
+            &validation["config"]["seed"]
+        ),
+        (&serde_json::json!(4), &serde_json::json!(5))
+    );
+    let csv = std::fs::read_to_string(out.join("runs/ambient-sigma-0.1/snapshots.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3, "{csv}");
+    assert!(md.contains("Snapshots on the validation queries"), "{md}");
     // Rollouts are trajectories at 10 Hz: each starts on its query and lasts at most the
     // time limit (2 s: 21 positions), or ends within the goal tolerance sooner.
     let script =

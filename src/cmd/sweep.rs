@@ -17,7 +17,7 @@ use ambient_nmp::trainer::{TrainConfig, Trainer};
 
 use super::eval::{evaluate_checkpoint, evaluate_dataset, EvalConfig, EvalReport};
 use super::generate::{generate, MazeGenArgs};
-use super::train::{train_run, DataConfig, DqEntry, RunConfig};
+use super::train::{snapshot_dir, train_run, DataConfig, DqEntry, RunConfig};
 
 #[derive(Args)]
 pub struct SweepArgs {
@@ -84,6 +84,9 @@ pub struct SweepEval {
     /// Seed of the held-out queries and of sampling (disjoint from the data's streams).
     pub seed: u64,
     pub criteria: SuccessCriteria,
+    /// Evaluate the run's snapshot (see `snapshot_every`) that does best on separate
+    /// validation queries, instead of its last checkpoint; `None`: the last checkpoint.
+    pub select_snapshot: Option<SnapshotSelection>,
 }
 
 impl Default for SweepEval {
@@ -93,8 +96,21 @@ impl Default for SweepEval {
             best_of: 1,
             seed: 1,
             criteria: SuccessCriteria::default(),
+            select_snapshot: None,
         }
     }
+}
+
+/// Checkpoint selection on validation queries, as the paper reports the best of
+/// several checkpoints per run, but without choosing on the queries that are reported.
+/// Costs one evaluation of `queries` per snapshot.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SnapshotSelection {
+    /// Validation queries per snapshot.
+    pub queries: usize,
+    /// Seed of the validation queries and their sampling; must differ from `eval.seed`.
+    pub seed: u64,
 }
 
 /// The grid; defaults are the paper's sweep.
@@ -131,6 +147,10 @@ pub struct SweepConfig {
     pub train: TrainConfig,
     #[serde(default = "default_every")]
     pub checkpoint_every: usize,
+    /// Every run keeps a snapshot every this many steps (0: none; see
+    /// `eval.select_snapshot`).
+    #[serde(default)]
+    pub snapshot_every: usize,
     #[serde(default)]
     pub eval: SweepEval,
     #[serde(default)]
@@ -186,11 +206,26 @@ pub struct RunResult {
     pub method: Method,
     pub parameter: Option<f64>,
     pub metrics: Metrics,
+    /// The checkpoint evaluated: the run's last, or the selected snapshot.
     pub checkpoint: PathBuf,
+    /// The selected snapshot's training step (`eval.select_snapshot`), if any.
+    #[serde(default)]
+    pub snapshot_step: Option<usize>,
+    /// Every snapshot's figures on the validation queries, by step (empty without
+    /// `eval.select_snapshot`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub snapshots: Vec<SnapshotScore>,
     pub eval: PathBuf,
     /// Training wall time (s) of the session that finished the run.
     pub train_wall_time_s: Option<f64>,
     pub eval_wall_time_s: f64,
+}
+
+/// A snapshot's figures on the validation queries.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SnapshotScore {
+    pub step: usize,
+    pub metrics: Metrics,
 }
 
 /// `results.json`.
@@ -222,6 +257,7 @@ pub fn runs(cfg: &SweepConfig, dp: &Path, dq: &Path) -> Vec<RunSpec> {
         let run = RunConfig {
             out: cfg.out.join("runs").join(&name),
             checkpoint_every: cfg.checkpoint_every,
+            snapshot_every: cfg.snapshot_every,
             data: DataConfig {
                 dp: vec![dp.to_path_buf()],
                 dq: if method == Method::Filter {
@@ -302,20 +338,9 @@ pub fn best_runs(results: &[RunResult]) -> Vec<(Method, String)> {
         Method::Ablation,
     ] {
         let of: Vec<&RunResult> = results.iter().filter(|r| r.method == method).collect();
-        let Some(top) = of
-            .iter()
-            .map(|r| r.metrics.success_rate)
-            .max_by(f64::total_cmp)
-        else {
-            continue;
-        };
-        let smooth = |r: &RunResult| r.metrics.smoothness.map_or(f64::INFINITY, |s| s.mean);
-        if let Some(r) = of
-            .iter()
-            .filter(|r| r.metrics.success_rate >= top - 0.01)
-            .min_by(|a, b| smooth(a).total_cmp(&smooth(b)))
-        {
-            best.push((method, r.name.clone()));
+        let metrics: Vec<&Metrics> = of.iter().map(|r| &r.metrics).collect();
+        if let Some(k) = pick_best(&metrics) {
+            best.push((method, of[k].name.clone()));
         }
     }
     best
@@ -441,6 +466,22 @@ fn validate(cfg: &SweepConfig) -> Result<()> {
     if cfg.eval.queries == 0 || cfg.eval.best_of == 0 {
         bail!("eval.queries and eval.best_of must be at least 1");
     }
+    if let Some(sel) = cfg.eval.select_snapshot {
+        if cfg.snapshot_every == 0 {
+            bail!(
+                "eval.select_snapshot needs snapshot_every > 0 (there is nothing to select from)"
+            );
+        }
+        if sel.queries == 0 {
+            bail!("eval.select_snapshot.queries = 0: must be at least 1");
+        }
+        if sel.seed == cfg.eval.seed {
+            bail!(
+                "eval.select_snapshot.seed = {}: must differ from eval.seed, or the snapshot is chosen on the reported queries",
+                sel.seed
+            );
+        }
+    }
     Ok(())
 }
 
@@ -480,7 +521,6 @@ fn run_one(
             .with_context(|| format!("{}: cannot write", run_file.display()))?;
     }
     let eval_dir = dir.join("eval");
-    let eval_json = eval_dir.join("eval.json");
     let ckpt = dir.join("checkpoint");
     let timing = dir.join("train-time.json");
     let config = EvalConfig::held_out(
@@ -491,31 +531,26 @@ fn run_one(
     );
     let done = Trainer::locate(&ckpt).join("checkpoint.json").exists()
         && Trainer::read_meta(&ckpt)?.step >= spec.run.train.steps;
-    let report: EvalReport = match std::fs::read_to_string(&eval_json) {
-        Ok(text) if done => {
-            let r: EvalReport = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not an eval report", eval_json.display()))?;
-            if serde_json::to_value(&r.config)? == serde_json::to_value(&config)? {
-                r
-            } else {
-                evaluate_checkpoint(&ckpt, maze, &config, device, &eval_dir)?
-            }
-        }
-        _ => {
-            if !done {
-                let t0 = Instant::now();
-                train_run(&spec.run, true, None, device)?;
-                let secs = t0.elapsed().as_secs_f64();
-                write_atomic(
-                    &timing,
-                    serde_json::json!({ "wall_time_s": secs })
-                        .to_string()
-                        .as_bytes(),
-                )?;
-            }
-            evaluate_checkpoint(&ckpt, maze, &config, device, &eval_dir)?
+    if !done {
+        let t0 = Instant::now();
+        train_run(&spec.run, true, None, device)?;
+        let secs = t0.elapsed().as_secs_f64();
+        write_atomic(
+            &timing,
+            serde_json::json!({ "wall_time_s": secs })
+                .to_string()
+                .as_bytes(),
+        )?;
+    }
+    let (chosen, snapshot_step, snapshots) = match cfg.eval.select_snapshot {
+        None => (ckpt.clone(), None, Vec::new()),
+        Some(sel) => {
+            let (k, scores) = select_snapshot(cfg, sel, dir, maze, device)?;
+            let step = scores[k].step;
+            (snapshot_dir(dir, step), Some(step), scores)
         }
     };
+    let report = cached_or_evaluate(&chosen, maze, &config, device, &eval_dir)?;
     println!("{}", super::eval::one_line(&report));
     let train_wall_time_s = std::fs::read_to_string(&timing)
         .ok()
@@ -526,11 +561,97 @@ fn run_one(
         method: spec.method,
         parameter: spec.value,
         metrics: report.metrics,
-        checkpoint: ckpt,
-        eval: eval_json,
+        checkpoint: chosen,
+        snapshot_step,
+        snapshots,
+        eval: eval_dir.join("eval.json"),
         train_wall_time_s,
         eval_wall_time_s: report.wall_time_s,
     })
+}
+
+/// The report in `out` if it evaluated `ckpt` with `config`, else a fresh evaluation.
+fn cached_or_evaluate(
+    ckpt: &Path,
+    maze: &ambient_scenes::Maze,
+    config: &EvalConfig,
+    device: tch::Device,
+    out: &Path,
+) -> Result<EvalReport> {
+    let json = out.join("eval.json");
+    if let Ok(text) = std::fs::read_to_string(&json) {
+        let r: EvalReport = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not an eval report", json.display()))?;
+        let same_step = r.checkpoint_step == Some(Trainer::read_meta(ckpt)?.step);
+        if r.path == ckpt
+            && same_step
+            && serde_json::to_value(&r.config)? == serde_json::to_value(config)?
+        {
+            return Ok(r);
+        }
+    }
+    evaluate_checkpoint(ckpt, maze, config, device, out)
+}
+
+/// Evaluates every snapshot of the run in `dir` on the validation queries, writes the
+/// learning curve to `dir/snapshots.csv`, and returns every snapshot's figures with the
+/// index of the one to report: the highest validation success; among those within one
+/// point of it, the smoothest.
+fn select_snapshot(
+    cfg: &SweepConfig,
+    sel: SnapshotSelection,
+    dir: &Path,
+    maze: &ambient_scenes::Maze,
+    device: tch::Device,
+) -> Result<(usize, Vec<SnapshotScore>)> {
+    let found = super::train::snapshots(dir)?;
+    if found.is_empty() {
+        bail!(
+            "{}: no snapshots to select from (the run was trained without snapshot_every; remove the folder to retrain it)",
+            dir.join("snapshots").display()
+        );
+    }
+    let config = EvalConfig::held_out(sel.queries, cfg.eval.best_of, sel.seed, cfg.eval.criteria);
+    let mut rows = Vec::new();
+    let mut csv = String::from(
+        "step,success_rate,success_ci_lower,success_ci_upper,smoothness,smoothness_se\n",
+    );
+    for (step, path) in found {
+        let out = dir.join("validation").join(format!("step-{step:06}"));
+        let m = cached_or_evaluate(&path, maze, &config, device, &out)?.metrics;
+        let (s, se) = m
+            .smoothness
+            .map_or((f64::NAN, f64::NAN), |s| (s.mean, s.standard_error));
+        csv.push_str(&format!(
+            "{step},{},{},{},{s},{se}\n",
+            m.success_rate, m.success_ci.lower, m.success_ci.upper
+        ));
+        rows.push(SnapshotScore { step, metrics: m });
+    }
+    let path = dir.join("snapshots.csv");
+    write_atomic(&path, csv.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    let k = pick_best(&rows.iter().map(|r| &r.metrics).collect::<Vec<_>>())
+        .expect("at least one snapshot");
+    tracing::info!(
+        "{}: snapshot of step {} selected",
+        dir.display(),
+        rows[k].step
+    );
+    Ok((k, rows))
+}
+
+/// Index of the highest success rate; among those within one percentage point of it,
+/// the smoothest (mean over successful plans; none counts as roughest).
+fn pick_best(metrics: &[&Metrics]) -> Option<usize> {
+    let top = metrics
+        .iter()
+        .map(|m| m.success_rate)
+        .max_by(f64::total_cmp)?;
+    let smooth = |m: &Metrics| m.smoothness.map_or(f64::INFINITY, |s| s.mean);
+    (0..metrics.len())
+        .filter(|&k| metrics[k].success_rate >= top - 0.01)
+        .min_by(|&a, &b| smooth(metrics[a]).total_cmp(&smooth(metrics[b])))
 }
 
 fn pct(m: &Metrics) -> String {
@@ -542,9 +663,12 @@ fn pct(m: &Metrics) -> String {
     )
 }
 
+/// Mean ± SE with at least three significant digits for the mean (closed-loop figures
+/// are tens of m²/s⁴, open-loop ones tens of thousands).
 fn smooth(m: &Option<ambient_eval::MeanSe>) -> String {
     m.map_or("n/a".into(), |s| {
-        format!("{:.0} ± {:.0}", s.mean, s.standard_error)
+        let digits = if s.mean.abs() < 100.0 { 1 } else { 0 };
+        format!("{:.*} ± {:.*}", digits, s.mean, digits, s.standard_error)
     })
 }
 
@@ -653,13 +777,22 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
     }
     md.push_str(
         "\nBest hyper-parameter: the highest success rate; among runs within one \
-         percentage point of it, the smoothest.\n\n## Every run\n\n",
+         percentage point of it, the smoothest.\n",
     );
-    md.push_str("| run | method | parameter | success rate | smoothness (successful) | smoothness (all) | collision-free | train s |\n");
-    md.push_str("|---|---|---|---|---|---|---|---|\n");
+    if let Some(sel) = cfg.eval.select_snapshot {
+        md.push_str(&format!(
+            "\nEach run is evaluated at its snapshot (one every {} steps) that did best, by \
+             the same rule, on {} separate validation queries (seed {}); every snapshot's \
+             validation figures: `runs/NAME/snapshots.csv`.\n",
+            cfg.snapshot_every, sel.queries, sel.seed
+        ));
+    }
+    md.push_str("\n## Every run\n\n");
+    md.push_str("| run | method | parameter | success rate | smoothness (successful) | smoothness (all) | collision-free | train s | evaluated step |\n");
+    md.push_str("|---|---|---|---|---|---|---|---|---|\n");
     for r in &res.runs {
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {:.1} % | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {:.1} % | {} | {} |\n",
             r.name,
             r.method.title(),
             param(r),
@@ -668,8 +801,32 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
             smooth(&r.metrics.smoothness_all),
             100.0 * r.metrics.collision_free_rate,
             r.train_wall_time_s
-                .map_or("—".into(), |s| format!("{s:.0}"))
+                .map_or("—".into(), |s| format!("{s:.0}")),
+            r.snapshot_step
+                .map_or("last".into(), |s| format!("{s} (selected)"))
         ));
+    }
+    if res.runs.iter().any(|r| !r.snapshots.is_empty()) {
+        md.push_str(
+            "\n## Snapshots on the validation queries\n\n| run | step | success rate | \
+             smoothness (successful) |\n|---|---|---|---|\n",
+        );
+        for r in &res.runs {
+            for sc in &r.snapshots {
+                let mark = if Some(sc.step) == r.snapshot_step {
+                    " (selected)"
+                } else {
+                    ""
+                };
+                md.push_str(&format!(
+                    "| {} | {}{mark} | {} | {} |\n",
+                    r.name,
+                    sc.step,
+                    pct(&sc.metrics),
+                    smooth(&sc.metrics.smoothness)
+                ));
+            }
+        }
     }
     md.push_str("\n## The datasets themselves\n\n| dataset | plans | success rate | smoothness | PSD slope |\n|---|---|---|---|---|\n");
     for d in &res.datasets {
@@ -729,5 +886,80 @@ mod tests {
             ..v
         };
         assert_eq!(same, x0);
+    }
+
+    #[test]
+    fn the_long_v_sweep_differs_from_the_v_sweep_only_in_budget_snapshots_and_out() {
+        let v = shipped("maze_closed_loop_v.toml");
+        let long = shipped("maze_closed_loop_v_long.toml");
+        assert_eq!(long.train.steps, 3 * v.train.steps);
+        assert_eq!(long.train.steps % long.snapshot_every, 0);
+        let sel = long
+            .eval
+            .select_snapshot
+            .expect("the long sweep selects snapshots");
+        assert_ne!(sel.seed, long.eval.seed);
+        let same = SweepConfig {
+            out: v.out.clone(),
+            snapshot_every: 0,
+            eval: SweepEval {
+                select_snapshot: None,
+                ..long.eval.clone()
+            },
+            train: TrainConfig {
+                steps: v.train.steps,
+                ..long.train.clone()
+            },
+            ..long
+        };
+        assert_eq!(same, v);
+    }
+
+    #[test]
+    fn snapshot_selection_needs_snapshots_and_its_own_queries() {
+        let mut cfg = shipped("maze_closed_loop_v_long.toml");
+        cfg.snapshot_every = 0;
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("snapshot_every"), "{e}");
+        cfg.snapshot_every = 100;
+        cfg.eval.select_snapshot = Some(SnapshotSelection {
+            queries: 50,
+            seed: cfg.eval.seed,
+        });
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("eval.select_snapshot.seed = 1"), "{e}");
+        cfg.eval.select_snapshot = Some(SnapshotSelection {
+            queries: 0,
+            seed: 7,
+        });
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("queries = 0"), "{e}");
+    }
+
+    /// `successes` of 1,000 plans, each successful one of smoothness `smooth`.
+    fn metrics(successes: usize, smooth: f64) -> Metrics {
+        let check = |success: bool| ambient_eval::PlanCheck {
+            colliding_checks: usize::from(!success),
+            max_penetration: 0.0,
+            start_error: 0.0,
+            goal_error: 0.0,
+            success,
+        };
+        let checks: Vec<_> = (0..1000).map(|k| check(k < successes)).collect();
+        ambient_eval::summarize(&checks, &vec![smooth; 1000])
+    }
+
+    #[test]
+    fn pick_best_takes_the_smoothest_within_one_point_of_the_top_success() {
+        // 70.0 % is top; 69.1 % is within a point and smoothest; 68.9 % is not within.
+        let m = [
+            metrics(700, 50.0),
+            metrics(691, 40.0),
+            metrics(689, 10.0),
+            metrics(695, 45.0),
+        ];
+        assert_eq!(pick_best(&m.iter().collect::<Vec<_>>()), Some(1));
+        assert_eq!(pick_best(&m[2..3].iter().collect::<Vec<_>>()), Some(0));
+        assert_eq!(pick_best(&[]), None);
     }
 }

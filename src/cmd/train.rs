@@ -75,6 +75,11 @@ pub struct RunConfig {
     pub out: PathBuf,
     #[serde(default = "default_every")]
     pub checkpoint_every: usize,
+    /// Keep a copy of the checkpoint every this many steps (and at the last step) in
+    /// OUT/snapshots/step-NNNNNN, for evaluating a run at several points of its
+    /// training; 0: none. Each snapshot costs one checkpoint's disk space and a copy.
+    #[serde(default)]
+    pub snapshot_every: usize,
     pub data: DataConfig,
     #[serde(default)]
     pub train: TrainConfig,
@@ -261,9 +266,72 @@ pub fn train_run(
             log.flush()?;
             trainer.save(&ckpt, provenance.clone())?;
         }
+        let every = run.snapshot_every;
+        if every > 0 && (trainer.step % every == 0 || trainer.step == total) {
+            if trainer.step % run.checkpoint_every.max(1) != 0 && trainer.step != total {
+                trainer.save(&ckpt, provenance.clone())?;
+            }
+            snapshot(&ckpt, &snapshot_dir(&run.out, trainer.step))?;
+        }
     }
     bar.finish_and_clear();
     Ok(ckpt)
+}
+
+/// Where `train_run` keeps the snapshot of step `step` of the run in `out`.
+pub fn snapshot_dir(out: &Path, step: usize) -> PathBuf {
+    out.join("snapshots").join(format!("step-{step:06}"))
+}
+
+/// The run's snapshots (folders holding a complete checkpoint), by step.
+pub fn snapshots(out: &Path) -> Result<Vec<(usize, PathBuf)>> {
+    let dir = out.join("snapshots");
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return Ok(Vec::new());
+    };
+    let mut found = Vec::new();
+    for e in entries {
+        let path = e
+            .with_context(|| format!("{}: cannot list", dir.display()))?
+            .path();
+        let step = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_prefix("step-"))
+            .and_then(|n| n.parse::<usize>().ok());
+        if let Some(step) = step {
+            if path.join("checkpoint.json").exists() {
+                found.push((step, path));
+            }
+        }
+    }
+    found.sort();
+    Ok(found)
+}
+
+/// Copies the sampling part of a checkpoint (weights, EMA weights, metadata; not the
+/// optimiser state) to `to`, through a temporary folder so a kill leaves no partial
+/// snapshot.
+fn snapshot(ckpt: &Path, to: &Path) -> Result<()> {
+    let tmp = to.with_extension("tmp");
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp)
+            .with_context(|| format!("{}: cannot remove", tmp.display()))?;
+    }
+    std::fs::create_dir_all(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
+    for file in ["model.safetensors", "ema.safetensors", "checkpoint.json"] {
+        std::fs::copy(ckpt.join(file), tmp.join(file)).with_context(|| {
+            format!(
+                "{}: cannot copy to {}",
+                ckpt.join(file).display(),
+                tmp.display()
+            )
+        })?;
+    }
+    if to.exists() {
+        std::fs::remove_dir_all(to).with_context(|| format!("{}: cannot replace", to.display()))?;
+    }
+    std::fs::rename(&tmp, to).with_context(|| format!("{}: cannot write", to.display()))
 }
 
 /// Drops loss rows at or after `step` (a resumed run rewrites them identically).
