@@ -77,7 +77,7 @@ pub struct RunConfig {
     pub checkpoint_every: usize,
     /// Keep a copy of the checkpoint every this many steps (and at the last step) in
     /// OUT/snapshots/step-NNNNNN, for evaluating a run at several points of its
-    /// training; 0: none. Each snapshot costs one checkpoint's disk space and a copy.
+    /// training; 0: none. Each snapshot costs the weights' disk space (not the optimiser's).
     #[serde(default)]
     pub snapshot_every: usize,
     pub data: DataConfig,
@@ -262,15 +262,14 @@ pub fn train_run(
         writeln!(log, "{},{loss},{lr}", trainer.step)?;
         bar.set_position(trainer.step as u64);
         bar.set_message(format!("loss {loss:.4}"));
-        if trainer.step % run.checkpoint_every.max(1) == 0 || trainer.step == total {
+        let due = |every: usize| every > 0 && (trainer.step % every == 0 || trainer.step == total);
+        let snapshot_due = due(run.snapshot_every);
+        // A snapshot copies the checkpoint folder, so that must be current first.
+        if due(run.checkpoint_every.max(1)) || snapshot_due {
             log.flush()?;
             trainer.save(&ckpt, provenance.clone())?;
         }
-        let every = run.snapshot_every;
-        if every > 0 && (trainer.step % every == 0 || trainer.step == total) {
-            if trainer.step % run.checkpoint_every.max(1) != 0 && trainer.step != total {
-                trainer.save(&ckpt, provenance.clone())?;
-            }
+        if snapshot_due {
             snapshot(&ckpt, &snapshot_dir(&run.out, trainer.step))?;
         }
     }
