@@ -149,9 +149,9 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
     assert!(md.contains("Snapshots on the validation queries"), "{md}");
     // Rollouts are trajectories at 10 Hz: each starts on its query and lasts at most the
     // time limit (2 s: 21 positions), or ends within the goal tolerance sooner.
-    let script =
+    let script_recheck =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("python/ambient_ref/recheck_eval.py");
-    let re = python_json(&[script.as_os_str(), eval_dir.as_os_str()]);
+    let re = python_json(&[script_recheck.as_os_str(), eval_dir.as_os_str()]);
     assert_eq!(re["queries"], 6);
     assert_eq!(re["candidates"], 2);
     assert_eq!(re["successes"], report["metrics"]["successes"]);
@@ -178,6 +178,51 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
         phases.iter().all(|v| v.as_f64().is_some_and(|x| x >= 0.0)),
         "{cb}"
     );
+
+    // A second evaluation of the same runs, labelled, through a low-pass filter and with
+    // DDPM: a sweep file that differs only in [eval] retrains nothing and overwrites
+    // nothing of the first.
+    let labelled = tmp.path().join("sweep-lp.toml");
+    let text = std::fs::read_to_string(&cfg).unwrap().replace(
+        "[eval]\n",
+        "[eval]\nlabel = \"lp\"\nlow_pass_time_constant = 0.2\n\
+         diffusion_sampler = { kind = \"ddpm\" }\n",
+    );
+    std::fs::write(&labelled, text).unwrap();
+    let run_dir = out.join("runs/ambient-sigma-0.1");
+    let trained = std::fs::read(run_dir.join("train-time.json")).unwrap();
+    let first_report = std::fs::read(eval_dir.join("eval.json")).unwrap();
+    run_ok(&["sweep", "--config", s(&labelled)]);
+    assert_eq!(
+        std::fs::read(run_dir.join("train-time.json")).unwrap(),
+        trained
+    );
+    assert_eq!(
+        std::fs::read(eval_dir.join("eval.json")).unwrap(),
+        first_report
+    );
+    assert_eq!(std::fs::read_to_string(out.join("results.md")).unwrap(), md);
+    let lp_md = std::fs::read_to_string(out.join("results-lp.md")).unwrap();
+    assert!(
+        lp_md.contains("low-pass filter of time constant 0.2 s") && lp_md.contains("DDPM-100"),
+        "{lp_md}"
+    );
+    assert!(lp_md.contains("runs/NAME/snapshots-lp.csv"), "{lp_md}");
+    assert!(out.join("pareto-lp.png").exists() && out.join("results-lp.json").exists());
+    let lp = json(&run_dir.join("eval-lp/eval.json"));
+    assert_eq!(lp["rollout"]["low_pass_time_constant"], 0.2);
+    assert_eq!(lp["config"]["diffusion_sampler"]["kind"], "ddpm");
+    let lp_validation = json(&run_dir.join("validation-lp/step-000006/eval.json"));
+    assert_eq!(lp_validation["rollout"]["low_pass_time_constant"], 0.2);
+    let lp_csv = std::fs::read_to_string(run_dir.join("snapshots-lp.csv")).unwrap();
+    assert_eq!(lp_csv.lines().count(), 3, "{lp_csv}");
+    let re = python_json(&[
+        script_recheck.as_os_str(),
+        run_dir.join("eval-lp").as_os_str(),
+    ]);
+    assert_eq!(re["successes"], lp["metrics"]["successes"]);
+    assert!(re["max_start_error"].as_f64().unwrap() < 1e-6, "{re}");
+    assert!(re["max_rel_diff_stored_smoothness"].as_f64().unwrap() < 1e-6);
 
     // `ambient plan` on the chunk policy writes its rollouts with their lengths.
     let plans = tmp.path().join("plans.safetensors");

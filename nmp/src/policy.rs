@@ -63,6 +63,12 @@ pub struct ChunkSpec {
     pub dt: f64,
     /// A rollout that has not reached the goal after this long fails, s.
     pub time_limit: f64,
+    /// Time constant τ of the first-order low-pass filter between the sampled positions
+    /// and the robot ([`LowPass`]), s; 0: positions are executed as sampled. The paper
+    /// filters its actions this way before execution, which smooths the jump where one
+    /// chunk hands over to the next at the cost of a lag of about τ behind the plan.
+    /// Execution only: training ignores it, and an evaluation may override it.
+    pub low_pass_time_constant: f64,
 }
 
 impl Default for ChunkSpec {
@@ -74,6 +80,7 @@ impl Default for ChunkSpec {
             include_observed: true,
             dt: 0.1,
             time_limit: 30.0,
+            low_pass_time_constant: 0.0,
         }
     }
 }
@@ -110,7 +117,18 @@ impl ChunkSpec {
                 self.time_limit
             ));
         }
+        let tau = self.low_pass_time_constant;
+        if !(tau.is_finite() && tau >= 0.0) {
+            return Err(format!(
+                "policy: low_pass_time_constant = {tau} s must be finite and >= 0"
+            ));
+        }
         Ok(())
+    }
+
+    /// The filter between this policy's sampled positions and the robot.
+    pub fn low_pass(&self) -> LowPass {
+        LowPass::new(self.low_pass_time_constant, self.dt)
     }
 
     /// Index in a chunk of its first future position: `obs_steps` when the chunk
@@ -126,6 +144,59 @@ impl ChunkSpec {
     /// Control steps of the longest rollout.
     pub fn max_steps(&self) -> usize {
         (self.time_limit / self.dt).round() as usize
+    }
+}
+
+/// A first-order low-pass filter at the control period: the robot's position moves
+/// from `p` towards the commanded `u` as `p ← p + β (u − p)`, β = 1 − exp(−dt / τ), the
+/// exact discretisation of τ ṗ = u − p with `u` held over each period. Between
+/// consecutive filtered positions the robot moves in a straight line, so a rollout's
+/// segments are still checked exactly.
+///
+/// ```
+/// use ambient_nmp::policy::LowPass;
+/// // A unit step through τ = 0.2 s at 10 Hz: after k periods, 1 − exp(−k dt / τ).
+/// let filter = LowPass::new(0.2, 0.1);
+/// let mut p = [0.0f32];
+/// for k in 1..=5 {
+///     filter.step(&mut p, &[1.0]);
+///     let exact = 1.0 - (-(k as f64) * 0.1 / 0.2).exp();
+///     assert!((p[0] as f64 - exact).abs() < 1e-6);
+/// }
+/// // τ = 0 executes the command as given.
+/// LowPass::new(0.0, 0.1).step(&mut p, &[3.0]);
+/// assert_eq!(p, [3.0]);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LowPass {
+    beta: f64,
+}
+
+impl LowPass {
+    /// The filter of time constant `time_constant` (s, ≥ 0) sampled every `dt` s.
+    pub fn new(time_constant: f64, dt: f64) -> Self {
+        let beta = if time_constant > 0.0 {
+            1.0 - (-dt / time_constant).exp()
+        } else {
+            1.0
+        };
+        Self { beta }
+    }
+
+    /// Fraction of the remaining distance to the command covered in one period.
+    pub fn beta(&self) -> f64 {
+        self.beta
+    }
+
+    /// Moves `position` one period towards `command`.
+    pub fn step(&self, position: &mut [f32], command: &[f32]) {
+        for (p, &u) in position.iter_mut().zip(command) {
+            *p = if self.beta == 1.0 {
+                u
+            } else {
+                (*p as f64 + self.beta * (u as f64 - *p as f64)) as f32
+            };
+        }
     }
 }
 

@@ -470,7 +470,8 @@ impl Trainer {
     /// Rolls a chunk policy out closed-loop, `n` times per query, with the EMA weights:
     /// from each start, sample a chunk from the last `obs_steps` positions and the goal
     /// (its observed part inpainted when it includes it), move through its first
-    /// `execute_steps` future positions, repeat; a rollout ends at the
+    /// `execute_steps` future positions (through the spec's
+    /// [`LowPass`](crate::policy::LowPass) filter, if any), repeat; a rollout ends at the
     /// first position within `goal_tolerance` (m) of its goal or at the time limit.
     /// `starts`/`goals` are `[Q, dof]` in data units; returns `Q n` trajectories
     /// (query-major), each row-major `[L, dof]` at the policy's `dt`, starting at the
@@ -502,6 +503,7 @@ impl Trainer {
             .filter(|&i| !reached(&paths[i], goal(i)))
             .collect();
         let (obs_steps, actions, first) = (spec.obs_steps, spec.action_steps, spec.first_future());
+        let filter = spec.low_pass();
         let net = &self.ema_net;
         tch::manual_seed(seed as i64);
         let mut elapsed = 0;
@@ -548,10 +550,12 @@ impl Trainer {
             let mut still = Vec::with_capacity(active.len());
             for (row, &i) in active.iter().enumerate() {
                 let mut done = false;
+                let mut position = paths[i][paths[i].len() - dof..].to_vec();
                 for a in first..first + execute {
-                    let p = &chunk[(row * actions + a) * dof..(row * actions + a + 1) * dof];
-                    paths[i].extend_from_slice(p);
-                    if reached(p, goal(i)) {
+                    let command = &chunk[(row * actions + a) * dof..(row * actions + a + 1) * dof];
+                    filter.step(&mut position, command);
+                    paths[i].extend_from_slice(&position);
+                    if reached(&position, goal(i)) {
                         done = true;
                         break;
                     }

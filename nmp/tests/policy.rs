@@ -227,6 +227,41 @@ fn a_chunk_policy_learns_to_drive_to_its_goal_closed_loop() {
         worst_offset < 0.35,
         "a rollout strayed {worst_offset:.3} m from its line"
     );
+
+    // The same policy executed through a low-pass filter. Its first chunk is sampled
+    // from the same noise and the same observations (the start, twice), so the robot's
+    // first positions must be the filter's response to the unfiltered rollout's.
+    let Policy::Chunk(spec) = &mut t.config.policy else {
+        unreachable!("a chunk config")
+    };
+    spec.low_pass_time_constant = 0.2;
+    let (filter, execute) = (spec.low_pass(), spec.execute_steps);
+    assert!(filter.beta() < 0.5, "beta {}", filter.beta());
+    let filtered = t.rollout(&starts, &goals, 2, 3, tol).unwrap();
+    let mut filtered_reached = 0;
+    for (i, (p, f)) in paths.iter().zip(&filtered).enumerate() {
+        assert_eq!(&f[..2], &p[..2], "a filtered rollout starts at its start");
+        let mut y = p[..2].to_vec();
+        for k in 1..=execute.min(p.len() / 2 - 1).min(f.len() / 2 - 1) {
+            filter.step(&mut y, &p[k * 2..k * 2 + 2]);
+            for d in 0..2 {
+                assert!(
+                    (f[k * 2 + d] - y[d]).abs() < 1e-5,
+                    "rollout {i}, position {k}: {:?} against the filtered {:?}",
+                    &f[k * 2..k * 2 + 2],
+                    y
+                );
+            }
+        }
+        let (e, last) = (ends[i / 2], &f[f.len() - 2..]);
+        if (((last[0] - e[2]).powi(2) + (last[1] - e[3]).powi(2)) as f64).sqrt() <= tol {
+            filtered_reached += 1;
+        }
+    }
+    assert!(
+        filtered_reached >= 30,
+        "{filtered_reached}/32 filtered rollouts reached the goal"
+    );
 }
 
 #[test]
@@ -269,37 +304,34 @@ fn bad_chunk_set_ups_are_clear_errors() {
     let spec = ChunkSpec::default();
     let e = bad(Policy::Chunk(spec), true);
     assert!(e.contains("inpaint_endpoints"), "{e}");
-    let e = bad(
-        Policy::Chunk(ChunkSpec {
-            execute_steps: 17,
-            ..spec
-        }),
-        false,
-    );
+    let refused = |s: ChunkSpec| bad(Policy::Chunk(s), false);
+    let e = refused(ChunkSpec {
+        execute_steps: 17,
+        ..spec
+    });
     assert!(e.contains("execute_steps = 17"), "{e}");
     // Of a 16-position chunk that starts with the 2 observed, 14 lie ahead.
-    let e = bad(
-        Policy::Chunk(ChunkSpec {
-            execute_steps: 15,
-            ..spec
-        }),
-        false,
-    );
+    let e = refused(ChunkSpec {
+        execute_steps: 15,
+        ..spec
+    });
     assert!(e.contains("execute_steps = 15 must lie in 1..=14"), "{e}");
-    let e = bad(
-        Policy::Chunk(ChunkSpec {
-            action_steps: 2,
-            execute_steps: 1,
-            ..spec
-        }),
-        false,
-    );
+    let e = refused(ChunkSpec {
+        action_steps: 2,
+        execute_steps: 1,
+        ..spec
+    });
     assert!(
         e.contains("action_steps = 2 must exceed obs_steps = 2"),
         "{e}"
     );
-    let e = bad(Policy::Chunk(ChunkSpec { dt: 0.0, ..spec }), false);
+    let e = refused(ChunkSpec { dt: 0.0, ..spec });
     assert!(e.contains("dt = 0"), "{e}");
+    let e = refused(ChunkSpec {
+        low_pass_time_constant: -0.1,
+        ..spec
+    });
+    assert!(e.contains("low_pass_time_constant = -0.1"), "{e}");
     // A full-plan planner has no rollout.
     let cfg = TrainConfig {
         policy: Policy::FullPlan,

@@ -70,6 +70,11 @@ pub struct EvalArgs {
     /// checkpoint's `sampler`.
     #[arg(long, value_parser = parse_sampler)]
     diffusion_sampler: Option<Sampler>,
+    /// Execute a chunk policy's positions through a first-order low-pass filter of this
+    /// time constant, s (0: as sampled, as the paper's filter is off); default: the
+    /// checkpoint's `low_pass_time_constant`.
+    #[arg(long, value_name = "SECONDS")]
+    low_pass_tau: Option<f64>,
     /// With --dataset: measure smoothness on the plans resampled at the default chunk
     /// policy's control period, in real time, as a closed-loop evaluation reports it.
     #[arg(long, requires = "dataset")]
@@ -127,6 +132,9 @@ pub struct EvalConfig {
     /// Overrides the checkpoint's diffusion sampler when set.
     #[serde(default)]
     pub diffusion_sampler: Option<Sampler>,
+    /// Overrides a chunk policy's `low_pass_time_constant` (s) when set.
+    #[serde(default)]
+    pub low_pass_time_constant: Option<f64>,
     pub criteria: SuccessCriteria,
 }
 
@@ -155,6 +163,7 @@ impl EvalConfig {
             queries_from: None,
             inpaint_endpoints: None,
             diffusion_sampler: None,
+            low_pass_time_constant: None,
             criteria,
         }
     }
@@ -183,6 +192,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             queries_from: a.queries_from.clone(),
             inpaint_endpoints: a.inpaint_endpoints,
             diffusion_sampler: a.diffusion_sampler,
+            low_pass_time_constant: a.low_pass_tau,
             ..EvalConfig::held_out(a.queries, a.best_of, a.seed, criteria)
         };
         evaluate_checkpoint(ckpt, &maze, &config, super::train::device(&a.device)?, &out)?
@@ -265,6 +275,18 @@ pub fn evaluate_checkpoint(
     }
     if let Some(sampler) = config.diffusion_sampler {
         planner.config.sampler = sampler;
+    }
+    if let Some(tau) = config.low_pass_time_constant {
+        let Policy::Chunk(spec) = &mut planner.config.policy else {
+            bail!(
+                "{}: --low-pass-tau {tau} filters a chunk policy's executed positions, \
+                 but this checkpoint plans full plans open-loop",
+                ckpt.display()
+            );
+        };
+        spec.low_pass_time_constant = tau;
+        spec.check()
+            .map_err(|e| anyhow::anyhow!("--low-pass-tau: {e}"))?;
     }
     let queries = eval_queries(maze, config)?;
     let n = config.best_of;
@@ -514,6 +536,7 @@ pub fn evaluate_dataset(
             queries_from: Some(dir.to_path_buf()),
             inpaint_endpoints: None,
             diffusion_sampler: None,
+            low_pass_time_constant: None,
             criteria: *criteria,
         },
         rollout,

@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use ambient_datasets::atomic::write_atomic;
 use ambient_eval::{plot_pareto, Metrics, ParetoPoint, ParetoSeries, SuccessCriteria};
+use ambient_nmp::diffusion::Sampler;
 use ambient_nmp::policy::Policy;
 use ambient_nmp::recipe::{Recipe, Weighting};
 use ambient_nmp::trainer::{TrainConfig, Trainer};
@@ -87,6 +88,37 @@ pub struct SweepEval {
     /// Evaluate the run's snapshot (see `snapshot_every`) that does best on separate
     /// validation queries, instead of its last checkpoint; `None`: the last checkpoint.
     pub select_snapshot: Option<SnapshotSelection>,
+    /// Names this evaluation, so that several evaluations share one sweep's trained
+    /// runs (a sweep file that differs only in `[eval]` retrains nothing): each run's
+    /// figures go to `runs/NAME/eval-LABEL/` (validation: `validation-LABEL/`,
+    /// `snapshots-LABEL.csv`) and the reports to `results-LABEL.{md,json}` and
+    /// `pareto-LABEL.{svg,png}`. `None`: `eval/`, `results.md`, ….
+    pub label: Option<String>,
+    /// Overrides every run's diffusion sampler (`{ kind = "ddpm" }` costs T / K times
+    /// the network calls of DDIM-K per rollout).
+    pub diffusion_sampler: Option<Sampler>,
+    /// Overrides a chunk policy's `low_pass_time_constant`, s: its executed positions
+    /// pass through a first-order low-pass filter, as the paper's robot's do.
+    pub low_pass_time_constant: Option<f64>,
+}
+
+impl SweepEval {
+    /// `base` for the unlabelled evaluation, else `base-LABEL`.
+    fn named(&self, base: &str) -> String {
+        match &self.label {
+            Some(l) => format!("{base}-{l}"),
+            None => base.to_string(),
+        }
+    }
+
+    /// This evaluation's settings for `queries` queries of `seed`.
+    fn config(&self, queries: usize, seed: u64) -> EvalConfig {
+        EvalConfig {
+            diffusion_sampler: self.diffusion_sampler,
+            low_pass_time_constant: self.low_pass_time_constant,
+            ..EvalConfig::held_out(queries, self.best_of, seed, self.criteria)
+        }
+    }
 }
 
 impl Default for SweepEval {
@@ -97,6 +129,9 @@ impl Default for SweepEval {
             seed: 1,
             criteria: SuccessCriteria::default(),
             select_snapshot: None,
+            label: None,
+            diffusion_sampler: None,
+            low_pass_time_constant: None,
         }
     }
 }
@@ -369,8 +404,8 @@ pub fn run(a: SweepArgs) -> Result<()> {
         "sweep: {} runs in {:.0} s; table {}, plot {}",
         results.runs.len(),
         results.wall_time_s,
-        cfg.out.join("results.md").display(),
-        cfg.out.join("pareto.svg").display()
+        cfg.out.join(cfg.eval.named("results") + ".md").display(),
+        cfg.out.join(cfg.eval.named("pareto") + ".svg").display()
     );
     Ok(())
 }
@@ -466,6 +501,24 @@ fn validate(cfg: &SweepConfig) -> Result<()> {
     if cfg.eval.queries == 0 || cfg.eval.best_of == 0 {
         bail!("eval.queries and eval.best_of must be at least 1");
     }
+    if let Some(label) = &cfg.eval.label {
+        let plain = |c: char| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-');
+        if label.is_empty() || !label.chars().all(plain) {
+            bail!(
+                "eval.label = {label:?}: must be a non-empty name of letters, digits, '.', '_' or '-' (it names folders and files)"
+            );
+        }
+    }
+    if let Some(tau) = cfg.eval.low_pass_time_constant {
+        if !matches!(cfg.train.policy, Policy::Chunk(_)) {
+            bail!(
+                "eval.low_pass_time_constant = {tau}: filters a chunk policy's executed positions, but train.policy plans full plans"
+            );
+        }
+        if !(tau.is_finite() && tau >= 0.0) {
+            bail!("eval.low_pass_time_constant = {tau}: must be finite and >= 0 (s)");
+        }
+    }
     if let Some(sel) = cfg.eval.select_snapshot {
         if cfg.snapshot_every == 0 {
             bail!(
@@ -520,15 +573,10 @@ fn run_one(
         write_atomic(&run_file, serde_json::to_string_pretty(&record)?.as_bytes())
             .with_context(|| format!("{}: cannot write", run_file.display()))?;
     }
-    let eval_dir = dir.join("eval");
+    let eval_dir = dir.join(cfg.eval.named("eval"));
     let ckpt = dir.join("checkpoint");
     let timing = dir.join("train-time.json");
-    let config = EvalConfig::held_out(
-        cfg.eval.queries,
-        cfg.eval.best_of,
-        cfg.eval.seed,
-        cfg.eval.criteria,
-    );
+    let config = cfg.eval.config(cfg.eval.queries, cfg.eval.seed);
     let done = Trainer::locate(&ckpt).join("checkpoint.json").exists()
         && Trainer::read_meta(&ckpt)?.step >= spec.run.train.steps;
     if !done {
@@ -594,7 +642,8 @@ fn cached_or_evaluate(
 }
 
 /// Evaluates every snapshot of the run in `dir` on the validation queries, writes the
-/// learning curve to `dir/snapshots.csv`, and returns every snapshot's figures with the
+/// learning curve to `dir/snapshots.csv` (`snapshots-LABEL.csv` for a labelled
+/// evaluation), and returns every snapshot's figures with the
 /// index of the one to report: the highest validation success; among those within one
 /// point of it, the smoothest.
 fn select_snapshot(
@@ -611,13 +660,15 @@ fn select_snapshot(
             dir.join("snapshots").display()
         );
     }
-    let config = EvalConfig::held_out(sel.queries, cfg.eval.best_of, sel.seed, cfg.eval.criteria);
+    let config = cfg.eval.config(sel.queries, sel.seed);
     let mut rows = Vec::new();
     let mut csv = String::from(
         "step,success_rate,success_ci_lower,success_ci_upper,smoothness,smoothness_se\n",
     );
     for (step, path) in found {
-        let out = dir.join("validation").join(format!("step-{step:06}"));
+        let out = dir
+            .join(cfg.eval.named("validation"))
+            .join(format!("step-{step:06}"));
         let m = cached_or_evaluate(&path, maze, &config, device, &out)?.metrics;
         let (s, se) = m
             .smoothness
@@ -628,7 +679,7 @@ fn select_snapshot(
         ));
         rows.push(SnapshotScore { step, metrics: m });
     }
-    let path = dir.join("snapshots.csv");
+    let path = dir.join(cfg.eval.named("snapshots") + ".csv");
     write_atomic(&path, csv.as_bytes())
         .with_context(|| format!("{}: cannot write", path.display()))?;
     let k = pick_best(&rows.iter().map(|r| &r.metrics).collect::<Vec<_>>())
@@ -680,7 +731,8 @@ fn param(r: &RunResult) -> String {
 }
 
 fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result<()> {
-    let path = cfg.out.join("results.json");
+    let file = |stem: &str, ext: &str| cfg.out.join(format!("{}.{ext}", cfg.eval.named(stem)));
+    let path = file("results", "json");
     write_atomic(&path, serde_json::to_string_pretty(res)?.as_bytes())
         .with_context(|| format!("{}: cannot write", path.display()))?;
 
@@ -726,8 +778,8 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
             Policy::Chunk(_) => "smoothness vs success (maze, closed-loop rollouts, real time)",
             Policy::FullPlan => "smoothness vs success (maze, open-loop plans, T = 1 s)",
         },
-        &cfg.out.join("pareto.svg"),
-        &cfg.out.join("pareto.png"),
+        &file("pareto", "svg"),
+        &file("pareto", "png"),
     )?;
 
     let mut md = String::new();
@@ -735,7 +787,7 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
     let (planner, timing) = match cfg.train.policy {
         Policy::Chunk(c) => (
             format!(
-                "closed-loop rollouts (chunks of {} positions at {} s{}, {} executed, time \
+                "closed-loop rollouts (chunks of {} positions at {} s{}, {} executed{}, time \
                  limit {} s)",
                 c.action_steps,
                 c.dt,
@@ -744,6 +796,16 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
                     false => String::new(),
                 },
                 c.execute_steps,
+                match cfg
+                    .eval
+                    .low_pass_time_constant
+                    .unwrap_or(c.low_pass_time_constant)
+                {
+                    tau if tau > 0.0 => {
+                        format!(" through a first-order low-pass filter of time constant {tau} s")
+                    }
+                    _ => String::new(),
+                },
                 c.time_limit
             ),
             "through the positions at their real times, over each trajectory's duration \
@@ -756,11 +818,18 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
     };
     md.push_str(&format!(
         "Produced by `{command}` in {:.0} s (this invocation; finished runs are read back). \
-         {} held-out queries, {planner}, best of {}, success = collision-free against the \
+         {} held-out queries, {planner}, sampled with {}, best of {}, success = collision-free against the \
          unpadded walls (exact segment checks) with both ends within {} m; smoothness = mean \
          squared acceleration of the not-a-knot cubic spline {timing}, over successful plans. \
          Intervals: 95 % Clopper–Pearson; ± is one standard error.\n\n",
-        res.wall_time_s, cfg.eval.queries, cfg.eval.best_of, cfg.eval.criteria.goal_tolerance
+        res.wall_time_s,
+        cfg.eval.queries,
+        match cfg.eval.diffusion_sampler.unwrap_or(cfg.train.sampler) {
+            Sampler::Ddim { steps } => format!("DDIM-{steps}"),
+            Sampler::Ddpm => format!("DDPM-{}", cfg.train.diffusion_steps),
+        },
+        cfg.eval.best_of,
+        cfg.eval.criteria.goal_tolerance
     ));
     md.push_str("| Training algo. | best hyper-parameter | success rate | smoothness ↓ |\n");
     md.push_str("|---|---|---|---|\n");
@@ -783,8 +852,11 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
         md.push_str(&format!(
             "\nEach run is evaluated at its snapshot (one every {} steps) that did best, by \
              the same rule, on {} separate validation queries (seed {}); every snapshot's \
-             validation figures: `runs/NAME/snapshots.csv`.\n",
-            cfg.snapshot_every, sel.queries, sel.seed
+             validation figures: `runs/NAME/{}.csv`.\n",
+            cfg.snapshot_every,
+            sel.queries,
+            sel.seed,
+            cfg.eval.named("snapshots")
         ));
     }
     md.push_str("\n## Every run\n\n");
@@ -839,8 +911,11 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
             d.psd_slope
         ));
     }
-    md.push_str("\n![smoothness vs success](pareto.png)\n");
-    let path = cfg.out.join("results.md");
+    md.push_str(&format!(
+        "\n![smoothness vs success]({})\n",
+        cfg.eval.named("pareto") + ".png"
+    ));
+    let path = file("results", "md");
     write_atomic(&path, md.as_bytes()).with_context(|| format!("{}: cannot write", path.display()))
 }
 
@@ -848,6 +923,7 @@ fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result
 mod tests {
     use super::*;
     use ambient_nmp::diffusion::Prediction;
+    use ambient_nmp::loss::LossKind;
 
     fn shipped(name: &str) -> SweepConfig {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -916,6 +992,53 @@ mod tests {
     }
 
     #[test]
+    fn the_low_pass_and_ambient_loss_sweeps_reuse_or_extend_the_long_v_sweep() {
+        let long = shipped("maze_closed_loop_v_long.toml");
+        let (dp, dq) = (Path::new("dp"), Path::new("dq"));
+        let records = |c: &SweepConfig| -> Vec<(String, serde_json::Value)> {
+            runs(c, dp, dq)
+                .into_iter()
+                .map(|r| (r.name, serde_json::to_value(&r.run).unwrap()))
+                .collect()
+        };
+        // The low-pass sweep evaluates the long sweep's runs as they are trained: every
+        // run's record (what decides retraining) is identical, and only [eval] differs.
+        let low_pass = shipped("maze_closed_loop_v_long_low_pass.toml");
+        assert_eq!(records(&low_pass), records(&long));
+        assert_eq!(low_pass.eval.low_pass_time_constant, Some(0.1));
+        let label = low_pass.eval.label.clone().expect("a labelled evaluation");
+        assert_ne!(low_pass.eval.named("eval"), "eval");
+        assert_eq!(
+            SweepConfig {
+                eval: SweepEval {
+                    label: None,
+                    low_pass_time_constant: None,
+                    ..low_pass.eval.clone()
+                },
+                ..low_pass
+            },
+            long,
+            "{label}"
+        );
+        // The Ambient-loss sweep trains the same Ambient runs with the other loss only.
+        let loss = shipped("maze_closed_loop_v_long_ambient_loss.toml");
+        assert!(matches!(loss.train.loss, LossKind::Ambient { .. }));
+        assert_eq!(loss.grid.ambient_sigma_tmin, long.grid.ambient_sigma_tmin);
+        assert!(!loss.grid.filter && loss.grid.cotrain_alpha.is_empty());
+        assert_ne!(loss.out, long.out);
+        let same = SweepConfig {
+            out: long.out.clone(),
+            grid: long.grid.clone(),
+            train: TrainConfig {
+                loss: long.train.loss,
+                ..loss.train.clone()
+            },
+            ..loss
+        };
+        assert_eq!(same, long);
+    }
+
+    #[test]
     fn snapshot_selection_needs_snapshots_and_its_own_queries() {
         let mut cfg = shipped("maze_closed_loop_v_long.toml");
         cfg.snapshot_every = 0;
@@ -934,6 +1057,24 @@ mod tests {
         });
         let e = validate(&cfg).unwrap_err().to_string();
         assert!(e.contains("queries = 0"), "{e}");
+    }
+
+    #[test]
+    fn an_evaluation_label_names_files_and_the_low_pass_needs_a_chunk_policy() {
+        let mut cfg = shipped("maze_closed_loop_v_long.toml");
+        cfg.eval.label = Some("low pass".into());
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("eval.label = \"low pass\""), "{e}");
+        cfg.eval.label = Some("lp-0.1".into());
+        assert_eq!(cfg.eval.named("results"), "results-lp-0.1");
+        cfg.eval.low_pass_time_constant = Some(-1.0);
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("eval.low_pass_time_constant = -1"), "{e}");
+        cfg.eval.low_pass_time_constant = Some(0.1);
+        validate(&cfg).unwrap();
+        cfg.train.policy = Policy::FullPlan;
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("full plans"), "{e}");
     }
 
     /// `successes` of 1,000 plans, each successful one of smoothness `smooth`.
