@@ -318,6 +318,12 @@ fn eval_checks_its_checkpoint_and_scores_datasets() {
     let r = json(&eval_out.join("eval.json"));
     assert_eq!(r["metrics"]["count"], 3);
     assert!(eval_out.join("plans.svg").exists());
+    // A full-plan planner executes no actions to filter, and nothing is written.
+    let lp_out = tmp.path().join("eval-lp");
+    let mut args = vec!["eval", "--checkpoint", s(&ckpt), "--scene", s(&scene)];
+    args.extend(["--low-pass-tau", "0.1", "--out", s(&lp_out)]);
+    run_err(&args, &["--low-pass-tau 0.1", "full plans"]);
+    assert!(!lp_out.exists());
     // Another reverse process than the checkpoint's: recorded, and other plans.
     let ddpm_out = tmp.path().join("eval-ddpm");
     let mut args = vec!["eval", "--checkpoint", s(&ckpt), "--scene", s(&scene)];

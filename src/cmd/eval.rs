@@ -73,7 +73,7 @@ pub struct EvalArgs {
     /// Execute a chunk policy's positions through a first-order low-pass filter of this
     /// time constant, s (0: as sampled, as the paper's filter is off); default: the
     /// checkpoint's `low_pass_time_constant`.
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", conflicts_with = "dataset")]
     low_pass_tau: Option<f64>,
     /// With --dataset: measure smoothness on the plans resampled at the default chunk
     /// policy's control period, in real time, as a closed-loop evaluation reports it.
