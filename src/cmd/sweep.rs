@@ -12,7 +12,7 @@ use std::time::Instant;
 use ambient_datasets::atomic::write_atomic;
 use ambient_eval::{plot_pareto, Metrics, ParetoPoint, ParetoSeries, SuccessCriteria};
 use ambient_nmp::diffusion::Sampler;
-use ambient_nmp::policy::Policy;
+use ambient_nmp::policy::{ChunkSpec, Policy};
 use ambient_nmp::recipe::{Recipe, Weighting};
 use ambient_nmp::trainer::{TrainConfig, Trainer};
 
@@ -109,6 +109,11 @@ impl SweepEval {
             Some(l) => format!("{base}-{l}"),
             None => base.to_string(),
         }
+    }
+
+    /// The report `stem.ext` of this evaluation in `out` (`stem-LABEL.ext` if labelled).
+    fn report(&self, out: &Path, stem: &str, ext: &str) -> PathBuf {
+        out.join(format!("{}.{ext}", self.named(stem)))
     }
 
     /// This evaluation's settings for `queries` queries of `seed`.
@@ -404,8 +409,8 @@ pub fn run(a: SweepArgs) -> Result<()> {
         "sweep: {} runs in {:.0} s; table {}, plot {}",
         results.runs.len(),
         results.wall_time_s,
-        cfg.out.join(cfg.eval.named("results") + ".md").display(),
-        cfg.out.join(cfg.eval.named("pareto") + ".svg").display()
+        cfg.eval.report(&cfg.out, "results", "md").display(),
+        cfg.eval.report(&cfg.out, "pareto", "svg").display()
     );
     Ok(())
 }
@@ -510,14 +515,17 @@ fn validate(cfg: &SweepConfig) -> Result<()> {
         }
     }
     if let Some(tau) = cfg.eval.low_pass_time_constant {
-        if !matches!(cfg.train.policy, Policy::Chunk(_)) {
+        let Policy::Chunk(spec) = cfg.train.policy else {
             bail!(
                 "eval.low_pass_time_constant = {tau}: filters a chunk policy's executed positions, but train.policy plans full plans"
             );
+        };
+        ChunkSpec {
+            low_pass_time_constant: tau,
+            ..spec
         }
-        if !(tau.is_finite() && tau >= 0.0) {
-            bail!("eval.low_pass_time_constant = {tau}: must be finite and >= 0 (s)");
-        }
+        .check()
+        .map_err(|e| anyhow::anyhow!("eval.low_pass_time_constant = {tau}: {e}"))?;
     }
     if let Some(sel) = cfg.eval.select_snapshot {
         if cfg.snapshot_every == 0 {
@@ -731,7 +739,7 @@ fn param(r: &RunResult) -> String {
 }
 
 fn write_reports(cfg: &SweepConfig, res: &SweepResults, command: &str) -> Result<()> {
-    let file = |stem: &str, ext: &str| cfg.out.join(format!("{}.{ext}", cfg.eval.named(stem)));
+    let file = |stem: &str, ext: &str| cfg.eval.report(&cfg.out, stem, ext);
     let path = file("results", "json");
     write_atomic(&path, serde_json::to_string_pretty(res)?.as_bytes())
         .with_context(|| format!("{}: cannot write", path.display()))?;
