@@ -350,3 +350,41 @@ fn keep_rows_before(csv: &Path, step: usize) -> Result<()> {
     std::fs::write(csv, kept.join("\n") + "\n")
         .with_context(|| format!("{}: cannot rewrite", csv.display()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ambient_nmp::diffusion::Prediction;
+    use ambient_nmp::recipe::Recipe;
+
+    fn shipped(name: &str) -> RunConfig {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("configs")
+            .join(name);
+        let text = std::fs::read_to_string(&path).unwrap();
+        toml::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}"))
+    }
+
+    #[test]
+    fn the_shipped_maze_planners_are_one_planner_under_three_recipes() {
+        let ambient = shipped("maze_ambient.toml");
+        let cotrain = shipped("maze_cotrain.toml");
+        let filter = shipped("maze_filter.toml");
+        assert!(matches!(ambient.train.recipe, Recipe::Ambient { .. }));
+        assert!(matches!(cotrain.train.recipe, Recipe::Cotrain { alpha } if alpha == 0.019));
+        assert_eq!(filter.train.recipe, Recipe::Filter);
+        assert!(filter.data.dq.is_empty());
+        assert_eq!(ambient.data.dq[0].sigma_tmin, 0.074);
+        // The recipes are compared on the same network, budget and optimiser: the
+        // default chosen in docs/RESULTS.md ("Choosing the maze default").
+        for other in [&cotrain, &filter] {
+            let same = TrainConfig {
+                recipe: ambient.train.recipe,
+                ..other.train.clone()
+            };
+            assert_eq!(same, ambient.train);
+        }
+        assert_eq!(ambient.train.prediction, Prediction::V);
+        assert_eq!(ambient.train.model.down_dims, [16, 32, 64]);
+    }
+}
