@@ -1,4 +1,5 @@
-//! Scenes for ambient: the paper's 2-D maze for a point robot.
+//! Scenes for ambient: the paper's 2-D maze for a point robot, and the 7-DoF Panda arm
+//! among shelves and bins ([`arm`]).
 //!
 //! A [`Maze`] is a set of axis-aligned wall boxes inside rectangular bounds, plus an
 //! obstacle padding (metres) that every planner respects. Padding grows each wall box
@@ -15,6 +16,7 @@
 //! ```
 
 pub mod aabb;
+pub mod arm;
 pub mod decomposition;
 pub mod error;
 pub mod generator;

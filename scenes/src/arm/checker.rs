@@ -1,0 +1,211 @@
+//! The arm's collision and clearance queries in f64: robot spheres against the scene's
+//! primitives, and sphere–sphere self-collision for the enabled link pairs.
+//!
+//! This is the reference path (exact for the sphere model); [`super::batch`] is the
+//! fast path and is tested against it.
+
+use nalgebra::{Isometry3, Vector3};
+use std::sync::Arc;
+
+use super::robot::Robot;
+use super::shape::Obstacle;
+
+/// One sphere's clearance at a configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SphereClearance {
+    /// Index into [`Robot::spheres`].
+    pub sphere: usize,
+    /// Link the sphere belongs to.
+    pub link: usize,
+    /// World centre (m).
+    pub center: Vector3<f64>,
+    /// Radius (m).
+    pub radius: f64,
+    /// Signed distance to the nearest obstacle (m; +∞ without obstacles).
+    pub environment: f64,
+    /// Index of that obstacle.
+    pub obstacle: Option<usize>,
+    /// Signed distance to the nearest sphere of an enabled self-collision link (m; +∞
+    /// when the link has no enabled pair).
+    pub self_collision: f64,
+    /// Index of that sphere.
+    pub other_sphere: Option<usize>,
+}
+
+impl SphereClearance {
+    /// The smaller of the environment and self clearances (m).
+    pub fn minimum(&self) -> f64 {
+        self.environment.min(self.self_collision)
+    }
+}
+
+/// Every sphere's clearance at one configuration: the detail behind
+/// [`ArmChecker::signed_distance`], for the viewer and penetration metrics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clearance {
+    pub spheres: Vec<SphereClearance>,
+}
+
+impl Clearance {
+    /// Minimum signed distance over all spheres (m): negative is penetration depth.
+    pub fn minimum(&self) -> f64 {
+        self.spheres
+            .iter()
+            .map(SphereClearance::minimum)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Minimum signed distance of each link's spheres (m), indexed by link; +∞ for links
+    /// without spheres.
+    pub fn per_link(&self, links: usize) -> Vec<f64> {
+        let mut out = vec![f64::INFINITY; links];
+        for s in &self.spheres {
+            out[s.link] = out[s.link].min(s.minimum());
+        }
+        out
+    }
+}
+
+/// A robot at a fixed base among fixed obstacles.
+///
+/// ```
+/// use ambient_scenes::arm::{ArmChecker, Obstacle, Robot, Shape, PANDA_HOME};
+/// use nalgebra::{Isometry3, Vector3};
+/// let wall = Obstacle {
+///     shape: Shape::Box { half_extents: [0.05, 1.0, 1.0] },
+///     pose: Isometry3::translation(1.0, 0.0, 0.5),
+/// };
+/// let checker = ArmChecker::new(Robot::panda(), Isometry3::identity(), vec![wall]);
+/// assert!(checker.is_free(&PANDA_HOME));
+/// assert!(checker.signed_distance(&PANDA_HOME) > 0.0);
+/// ```
+#[derive(Debug, Clone)]
+pub struct ArmChecker {
+    robot: Arc<Robot>,
+    base: Isometry3<f64>,
+    obstacles: Vec<Obstacle>,
+    /// Sphere index pairs of the enabled self-collision link pairs.
+    self_sphere_pairs: Vec<(usize, usize)>,
+}
+
+impl ArmChecker {
+    /// A checker for `robot` with its root at `base` among `obstacles` (world frame).
+    pub fn new(robot: Robot, base: Isometry3<f64>, obstacles: Vec<Obstacle>) -> Self {
+        let spheres = robot.spheres();
+        let mut self_sphere_pairs = Vec::new();
+        for &(a, b) in robot.self_collision_pairs() {
+            for (i, si) in spheres.iter().enumerate().filter(|(_, s)| s.link == a) {
+                for (j, _) in spheres.iter().enumerate().filter(|(_, s)| s.link == b) {
+                    debug_assert_eq!(si.link, a);
+                    self_sphere_pairs.push((i, j));
+                }
+            }
+        }
+        Self {
+            robot: Arc::new(robot),
+            base,
+            obstacles,
+            self_sphere_pairs,
+        }
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+    /// Pose of the robot's root link in the world.
+    pub fn base(&self) -> &Isometry3<f64> {
+        &self.base
+    }
+    /// The obstacles (world frame).
+    pub fn obstacles(&self) -> &[Obstacle] {
+        &self.obstacles
+    }
+    /// Sphere index pairs checked for self-collision.
+    pub fn self_sphere_pairs(&self) -> &[(usize, usize)] {
+        &self.self_sphere_pairs
+    }
+
+    /// Whether no sphere penetrates an obstacle or an enabled self-collision partner
+    /// (touching counts as free). Joint limits are not checked: see
+    /// [`Robot::within_limits`].
+    pub fn is_free(&self, q: &[f64]) -> bool {
+        let centers = self.robot.sphere_centers(&self.base, q);
+        let spheres = self.robot.spheres();
+        for (c, s) in centers.iter().zip(spheres) {
+            if self
+                .obstacles
+                .iter()
+                .any(|o| o.signed_distance(c) < s.radius)
+            {
+                return false;
+            }
+        }
+        self.self_sphere_pairs.iter().all(|&(i, j)| {
+            (centers[i] - centers[j]).norm_squared()
+                >= (spheres[i].radius + spheres[j].radius).powi(2)
+        })
+    }
+
+    /// Minimum signed distance (m) over the environment and self-collision pairs:
+    /// the clearance when positive, minus the deepest penetration when negative.
+    pub fn signed_distance(&self, q: &[f64]) -> f64 {
+        self.clearance(q).minimum()
+    }
+
+    /// Every sphere's clearance at `q`.
+    pub fn clearance(&self, q: &[f64]) -> Clearance {
+        let poses = self.robot.link_poses(&self.base, q);
+        self.clearance_from(&self.robot.sphere_centers_from(&poses))
+    }
+
+    /// Clearances from already computed world sphere centres.
+    pub fn clearance_from(&self, centers: &[Vector3<f64>]) -> Clearance {
+        let spheres = self.robot.spheres();
+        let mut out: Vec<SphereClearance> = centers
+            .iter()
+            .zip(spheres)
+            .enumerate()
+            .map(|(k, (c, s))| {
+                let (mut env, mut which) = (f64::INFINITY, None);
+                for (o, obstacle) in self.obstacles.iter().enumerate() {
+                    let d = obstacle.signed_distance(c) - s.radius;
+                    if d < env {
+                        env = d;
+                        which = Some(o);
+                    }
+                }
+                SphereClearance {
+                    sphere: k,
+                    link: s.link,
+                    center: *c,
+                    radius: s.radius,
+                    environment: env,
+                    obstacle: which,
+                    self_collision: f64::INFINITY,
+                    other_sphere: None,
+                }
+            })
+            .collect();
+        for &(i, j) in &self.self_sphere_pairs {
+            let d = (centers[i] - centers[j]).norm() - spheres[i].radius - spheres[j].radius;
+            for (a, b) in [(i, j), (j, i)] {
+                if d < out[a].self_collision {
+                    out[a].self_collision = d;
+                    out[a].other_sphere = Some(b);
+                }
+            }
+        }
+        Clearance { spheres: out }
+    }
+
+    /// The same robot and base among other obstacles.
+    pub fn with_obstacles(&self, obstacles: Vec<Obstacle>) -> Self {
+        Self {
+            robot: Arc::clone(&self.robot),
+            base: self.base,
+            obstacles,
+            self_sphere_pairs: self.self_sphere_pairs.clone(),
+        }
+    }
+}
