@@ -13,15 +13,23 @@
 //! [`super::checker`] is the reference.
 
 use nalgebra::Vector3;
+use std::mem::MaybeUninit;
 
 use super::checker::ArmChecker;
 use super::robot::JointMotion;
 use super::shape::Shape;
+use super::simd::{Portable, F8};
+#[cfg(target_arch = "x86_64")]
+use super::simd::Avx2;
 
 /// Configurations per block.
 pub const LANES: usize = 8;
+/// Most links, actuated joints and spheres a robot may have (checked when a
+/// [`super::Robot`] is read), so that a block's work fits in fixed stack buffers.
+pub const MAX_LINKS: usize = 32;
+pub const MAX_DOF: usize = 16;
+pub const MAX_SPHERES: usize = 256;
 
-type V = [f32; LANES];
 
 #[derive(Debug, Clone)]
 enum Motion {
@@ -90,15 +98,17 @@ enum Question {
 pub struct BatchChecker {
     dof: usize,
     links: Vec<LinkOp>,
-    /// Links checked against the environment, hand first.
+    /// Moving links checked against the environment, hand first.
     check_order: Vec<usize>,
     sphere_local: Vec<[f32; 3]>,
     sphere_radius: Vec<f32>,
     /// Sphere index of each entry of `sphere_local` in [`super::Robot::spheres`] order.
     sphere_index: Vec<usize>,
     prims: Vec<Prim>,
-    /// Enabled link pairs (link indices).
+    /// Enabled link pairs (link indices) of which at least one link moves.
     link_pairs: Vec<(usize, usize)>,
+    /// Links that no joint moves collide whatever the configuration.
+    static_collision: bool,
     avx2: bool,
 }
 
@@ -123,7 +133,8 @@ impl BatchChecker {
         let mut sphere_local = Vec::new();
         let mut sphere_radius = Vec::new();
         let mut sphere_index = Vec::new();
-        let mut links = Vec::new();
+        let mut links: Vec<LinkOp> = Vec::new();
+        let mut moving = Vec::new();
         for (l, link) in robot.links().iter().enumerate() {
             let start = sphere_local.len();
             let mine: Vec<(usize, &super::robot::Sphere)> = robot
@@ -138,12 +149,19 @@ impl BatchChecker {
                 sphere_index.push(*k);
             }
             // Bounding sphere: centre of the centres' bounding box, radius to cover all.
-            let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(-f64::INFINITY));
+            let (mut lo, mut hi) = (
+                Vector3::repeat(f64::INFINITY),
+                Vector3::repeat(-f64::INFINITY),
+            );
             for (_, s) in &mine {
                 lo = lo.inf(&s.center);
                 hi = hi.sup(&s.center);
             }
-            let center = if mine.is_empty() { Vector3::zeros() } else { 0.5 * (lo + hi) };
+            let center = if mine.is_empty() {
+                Vector3::zeros()
+            } else {
+                0.5 * (lo + hi)
+            };
             let radius = mine
                 .iter()
                 .map(|(_, s)| (s.center - center).norm() + s.radius)
@@ -160,20 +178,49 @@ impl BatchChecker {
                 JointMotion::Revolute { index, axis } => Motion::Revolute(index, f32x3(&axis)),
                 JointMotion::Prismatic { index, axis } => Motion::Prismatic(index, f32x3(&axis)),
             };
+            moving.push(
+                !matches!(motion, Motion::Fixed) || parent.is_some_and(|p: usize| moving[p]),
+            );
             links.push(LinkOp {
                 parent,
                 rot: rows(origin.rotation.to_rotation_matrix().matrix()),
                 trans: f32x3(&origin.translation.vector),
                 motion,
                 spheres: start..sphere_local.len(),
-                // Rounded up by 1e-5 m so f32 rounding never lets the bound miss.
                 bound_center: f32x3(&center),
+                // Rounded up by 1e-5 m so f32 rounding never lets the bound miss.
                 bound_radius: radius as f32 + 1e-5,
             });
         }
-        let mut check_order: Vec<usize> =
-            (0..links.len()).filter(|&l| !links[l].spheres.is_empty()).collect();
+        let mut check_order: Vec<usize> = (0..links.len())
+            .filter(|&l| moving[l] && !links[l].spheres.is_empty())
+            .collect();
         check_order.reverse();
+        // Static links: decide once, in f64, at any configuration.
+        let mid: Vec<f64> = robot
+            .lower()
+            .iter()
+            .zip(robot.upper())
+            .map(|(a, b)| 0.5 * (a + b))
+            .collect();
+        let clearance = checker.clearance(&mid);
+        let static_env = clearance
+            .spheres
+            .iter()
+            .any(|s| !moving[s.link] && s.environment < 0.0);
+        let spheres = robot.spheres();
+        let static_self = checker.self_sphere_pairs().iter().any(|&(i, j)| {
+            !moving[spheres[i].link]
+                && !moving[spheres[j].link]
+                && (clearance.spheres[i].center - clearance.spheres[j].center).norm()
+                    < spheres[i].radius + spheres[j].radius
+        });
+        let link_pairs = robot
+            .self_collision_pairs()
+            .iter()
+            .copied()
+            .filter(|&(a, b)| moving[a] || moving[b])
+            .collect();
         let prims = checker
             .obstacles()
             .iter()
@@ -207,7 +254,8 @@ impl BatchChecker {
             sphere_radius,
             sphere_index,
             prims,
-            link_pairs: robot.self_collision_pairs().to_vec(),
+            link_pairs,
+            static_collision: static_env || static_self,
             avx2,
         }
     }
@@ -215,6 +263,12 @@ impl BatchChecker {
     /// Whether the AVX2 + FMA kernel is in use.
     pub fn uses_avx2(&self) -> bool {
         self.avx2
+    }
+
+    /// The same checker forced onto the portable kernel (for testing it on AVX2 CPUs).
+    pub fn portable(mut self) -> Self {
+        self.avx2 = false;
+        self
     }
 
     /// Free flags for up to [`LANES`] configurations (same semantics as
@@ -234,8 +288,11 @@ impl BatchChecker {
     pub fn is_free_many<Q: AsRef<[f64]>>(&self, qs: &[Q]) -> Vec<bool> {
         let mut out = Vec::with_capacity(qs.len());
         for chunk in qs.chunks(LANES) {
-            let refs: Vec<&[f64]> = chunk.iter().map(|q| q.as_ref()).collect();
-            out.extend_from_slice(&self.is_free_block(&refs)[..chunk.len()]);
+            let mut refs: [&[f64]; LANES] = [&[]; LANES];
+            for (r, q) in refs.iter_mut().zip(chunk) {
+                *r = q.as_ref();
+            }
+            out.extend_from_slice(&self.is_free_block(&refs[..chunk.len()])[..chunk.len()]);
         }
         out
     }
@@ -243,13 +300,16 @@ impl BatchChecker {
     /// World sphere centres (f32) of up to [`LANES`] configurations: `[lane][sphere]`,
     /// spheres in [`super::Robot::spheres`] order. For checking this path's kinematics.
     pub fn sphere_centers_block(&self, qs: &[&[f64]]) -> Vec<Vec<[f32; 3]>> {
-        let (q, _) = self.load(qs);
-        let frames = self.forward(&q);
+        let (q, _) = self.load::<Portable>(qs);
+        let mut frames = [const { MaybeUninit::<Frame<Portable>>::uninit() }; MAX_LINKS];
+        self.forward(&q, &mut frames);
         let n = self.sphere_local.len();
         let mut out = vec![vec![[0.0f32; 3]; n]; qs.len()];
         for (l, op) in self.links.iter().enumerate() {
             for s in op.spheres.clone() {
-                let c = transform(&frames[l], &self.sphere_local[s]);
+                // SAFETY: `forward` wrote every link's frame.
+                let frame = unsafe { frames[l].assume_init_ref() };
+                let c = transform(frame, &self.sphere_local[s]).map(F8::to_array);
                 for (lane, row) in out.iter_mut().enumerate() {
                     row[self.sphere_index[s]] = [c[0][lane], c[1][lane], c[2][lane]];
                 }
@@ -268,25 +328,26 @@ impl BatchChecker {
             // SAFETY: the CPU supports AVX2 and FMA (checked in `new`).
             return unsafe { self.check_avx2(qs, question) };
         }
-        self.check(qs, question)
+        self.check::<Portable>(qs, question)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn check_avx2(&self, qs: &[&[f64]], question: Question) -> u8 {
-        self.check(qs, question)
+        self.check::<Avx2>(qs, question)
     }
 
     /// Joint values as lanes; missing lanes repeat the last configuration.
     #[inline(always)]
-    fn load(&self, qs: &[&[f64]]) -> (Vec<V>, u8) {
-        let mut q = vec![[0.0f32; LANES]; self.dof];
-        for lane in 0..LANES {
-            let src = qs[lane.min(qs.len() - 1)];
-            assert_eq!(src.len(), self.dof, "configuration length");
-            for (j, v) in src.iter().enumerate() {
-                q[j][lane] = *v as f32;
-            }
+    fn load<S: F8>(&self, qs: &[&[f64]]) -> ([S; MAX_DOF], u8) {
+        for q in qs {
+            assert_eq!(q.len(), self.dof, "configuration length");
+        }
+        let mut q = [S::splat(0.0); MAX_DOF];
+        for (j, v) in q.iter_mut().enumerate().take(self.dof) {
+            let lanes: [f32; LANES] =
+                std::array::from_fn(|lane| qs[lane.min(qs.len() - 1)][j] as f32);
+            *v = S::from_array(lanes);
         }
         let active = if qs.len() == LANES {
             u8::MAX
@@ -296,48 +357,65 @@ impl BatchChecker {
         (q, active)
     }
 
+    /// Every link's frame, written into `frames[..links]`.
     #[inline(always)]
-    fn forward(&self, q: &[V]) -> Vec<Frame> {
-        let mut frames: Vec<Frame> = Vec::with_capacity(self.links.len());
-        for op in &self.links {
+    fn forward<S: F8>(&self, q: &[S], frames: &mut [MaybeUninit<Frame<S>>; MAX_LINKS]) {
+        for (l, op) in self.links.iter().enumerate() {
             let mut f = match op.parent {
                 None => Frame::constant(&op.rot, &op.trans),
-                Some(p) => frames[p].compose_constant(&op.rot, &op.trans),
+                // SAFETY: a parent's index is smaller than its child's, so it is written.
+                Some(p) => unsafe { frames[p].assume_init_ref() }.compose_constant(&op.rot, &op.trans),
             };
             match op.motion {
                 Motion::Fixed => {}
-                Motion::RevoluteZ(j) => f.rotate_z(&q[j]),
-                Motion::Revolute(j, axis) => f.rotate_axis(&axis, &q[j]),
-                Motion::Prismatic(j, axis) => f.translate_axis(&axis, &q[j]),
+                Motion::RevoluteZ(j) => f.rotate_z(q[j]),
+                Motion::Revolute(j, axis) => f.rotate_axis(&axis, q[j]),
+                Motion::Prismatic(j, axis) => f.translate_axis(&axis, q[j]),
             }
-            frames.push(f);
+            frames[l].write(f);
         }
-        frames
     }
 
     /// The colliding lanes as a bit mask.
     #[inline(always)]
-    fn check(&self, qs: &[&[f64]], question: Question) -> u8 {
-        let (q, active) = self.load(qs);
-        let frames = self.forward(&q);
+    fn check<S: F8>(&self, qs: &[&[f64]], question: Question) -> u8 {
+        let (q, active) = self.load::<S>(qs);
+        if self.static_collision {
+            return active;
+        }
+        let mut frame_buf = [const { MaybeUninit::<Frame<S>>::uninit() }; MAX_LINKS];
+        self.forward(&q, &mut frame_buf);
+        // SAFETY: `forward` wrote the first `links.len()` frames.
+        let frames: &[Frame<S>] = unsafe {
+            std::slice::from_raw_parts(frame_buf.as_ptr().cast::<Frame<S>>(), self.links.len())
+        };
         let done = |hit: u8| match question {
             Question::EachLane => hit & active == active,
             Question::AnyLane => hit & active != 0,
         };
         let mut hit = 0u8;
-        // Sphere centres, computed once per link when first needed.
-        let mut centers: Vec<Option<Vec<[V; 3]>>> = vec![None; self.links.len()];
+        // Every sphere's centre: cheaper up front than computed on demand.
+        let mut center_buf = [const { MaybeUninit::<[S; 3]>::uninit() }; MAX_SPHERES];
+        for (l, op) in self.links.iter().enumerate() {
+            for s in op.spheres.clone() {
+                center_buf[s].write(transform(&frames[l], &self.sphere_local[s]));
+            }
+        }
+        // SAFETY: the spheres' ranges tile 0..sphere_local.len(), all written above.
+        let centers: &[[S; 3]] = unsafe {
+            std::slice::from_raw_parts(center_buf.as_ptr().cast::<[S; 3]>(), self.sphere_local.len())
+        };
         for &l in &self.check_order {
             let op = &self.links[l];
             let bound = transform(&frames[l], &op.bound_center);
+            let bound_r = S::splat(op.bound_radius);
             for prim in &self.prims {
-                let near = prim.collides(&bound, op.bound_radius) & active & !hit;
+                let near = prim.collides(&bound, bound_r) & active & !hit;
                 if near == 0 {
                     continue;
                 }
-                let cs = centers[l].get_or_insert_with(|| self.link_centers(&frames[l], op));
-                for (c, s) in cs.iter().zip(op.spheres.clone()) {
-                    hit |= prim.collides(c, self.sphere_radius[s]) & near;
+                for s in op.spheres.clone() {
+                    hit |= prim.collides(&centers[s], S::splat(self.sphere_radius[s])) & near;
                 }
                 if done(hit) {
                     return hit & active;
@@ -348,21 +426,23 @@ impl BatchChecker {
             let (oa, ob) = (&self.links[a], &self.links[b]);
             let ba = transform(&frames[a], &oa.bound_center);
             let bb = transform(&frames[b], &ob.bound_center);
-            let near = overlap(&ba, &bb, oa.bound_radius + ob.bound_radius) & active & !hit;
+            let near = overlap(&ba, &bb, S::splat(oa.bound_radius + ob.bound_radius))
+                & active
+                & !hit;
             if near == 0 {
                 continue;
             }
-            if centers[a].is_none() {
-                centers[a] = Some(self.link_centers(&frames[a], oa));
-            }
-            if centers[b].is_none() {
-                centers[b] = Some(self.link_centers(&frames[b], ob));
-            }
-            let (ca, cb) = (centers[a].as_ref().unwrap(), centers[b].as_ref().unwrap());
-            for (x, sa) in ca.iter().zip(oa.spheres.clone()) {
-                for (y, sb) in cb.iter().zip(ob.spheres.clone()) {
-                    let r = self.sphere_radius[sa] + self.sphere_radius[sb];
-                    hit |= overlap(x, y, r) & near;
+            // Each sphere of a against b's bound first, then against b's spheres.
+            for sa in oa.spheres.clone() {
+                let ra = self.sphere_radius[sa];
+                let close =
+                    overlap(&centers[sa], &bb, S::splat(ra + ob.bound_radius)) & near & !hit;
+                if close == 0 {
+                    continue;
+                }
+                for sb in ob.spheres.clone() {
+                    let r = S::splat(ra + self.sphere_radius[sb]);
+                    hit |= overlap(&centers[sa], &centers[sb], r) & close;
                 }
             }
             if done(hit) {
@@ -371,220 +451,178 @@ impl BatchChecker {
         }
         hit & active
     }
-
-    #[inline(always)]
-    fn link_centers(&self, frame: &Frame, op: &LinkOp) -> Vec<[V; 3]> {
-        op.spheres
-            .clone()
-            .map(|s| transform(frame, &self.sphere_local[s]))
-            .collect()
-    }
 }
 
 /// A rigid frame per lane: row-major rotation and translation.
 #[derive(Debug, Clone, Copy)]
-struct Frame {
-    r: [V; 9],
-    t: [V; 3],
+struct Frame<S> {
+    r: [S; 9],
+    t: [S; 3],
 }
 
-impl Frame {
+impl<S: F8> Frame<S> {
     #[inline(always)]
     fn constant(rot: &[f32; 9], trans: &[f32; 3]) -> Self {
         Frame {
-            r: rot.map(|v| [v; LANES]),
-            t: trans.map(|v| [v; LANES]),
+            r: rot.map(S::splat),
+            t: trans.map(S::splat),
         }
     }
 
     /// self · (rot, trans), with a lane-independent right factor.
     #[inline(always)]
     fn compose_constant(&self, rot: &[f32; 9], trans: &[f32; 3]) -> Self {
-        let mut r = [[0.0f32; LANES]; 9];
-        let mut t = self.t;
-        for i in 0..3 {
-            for j in 0..3 {
-                for l in 0..LANES {
-                    r[3 * i + j][l] = self.r[3 * i][l] * rot[j]
-                        + self.r[3 * i + 1][l] * rot[3 + j]
-                        + self.r[3 * i + 2][l] * rot[6 + j];
-                }
-            }
-            for l in 0..LANES {
-                t[i][l] += self.r[3 * i][l] * trans[0]
-                    + self.r[3 * i + 1][l] * trans[1]
-                    + self.r[3 * i + 2][l] * trans[2];
-            }
-        }
+        let r = std::array::from_fn(|k| {
+            let (i, j) = (k / 3, k % 3);
+            self.r[3 * i].mul_add(
+                S::splat(rot[j]),
+                self.r[3 * i + 1].mul_add(S::splat(rot[3 + j]), self.r[3 * i + 2].mul(S::splat(rot[6 + j]))),
+            )
+        });
+        let t = std::array::from_fn(|i| {
+            self.r[3 * i].mul_add(
+                S::splat(trans[0]),
+                self.r[3 * i + 1].mul_add(S::splat(trans[1]), self.r[3 * i + 2].mul_add(S::splat(trans[2]), self.t[i])),
+            )
+        });
         Frame { r, t }
     }
 
     /// self · Rz(q): columns 0 and 1 turn by q.
     #[inline(always)]
-    fn rotate_z(&mut self, q: &V) {
+    fn rotate_z(&mut self, q: S) {
         let (s, c) = sincos(q);
         for i in 0..3 {
             let (a, b) = (self.r[3 * i], self.r[3 * i + 1]);
-            for l in 0..LANES {
-                self.r[3 * i][l] = a[l] * c[l] + b[l] * s[l];
-                self.r[3 * i + 1][l] = b[l] * c[l] - a[l] * s[l];
-            }
+            self.r[3 * i] = a.mul_add(c, b.mul(s));
+            self.r[3 * i + 1] = b.mul_add(c, S::splat(0.0).sub(a.mul(s)));
         }
     }
 
     /// self · R(axis, q) (Rodrigues).
     #[inline(always)]
-    fn rotate_axis(&mut self, axis: &[f32; 3], q: &V) {
+    fn rotate_axis(&mut self, axis: &[f32; 3], q: S) {
         let (s, c) = sincos(q);
-        let [x, y, z] = *axis;
-        let mut m = [[0.0f32; LANES]; 9];
-        for l in 0..LANES {
-            let (s, c) = (s[l], c[l]);
-            let v = 1.0 - c;
-            let e = [
-                c + x * x * v,
-                x * y * v - z * s,
-                x * z * v + y * s,
-                y * x * v + z * s,
-                c + y * y * v,
-                y * z * v - x * s,
-                z * x * v - y * s,
-                z * y * v + x * s,
-                c + z * z * v,
-            ];
-            for k in 0..9 {
-                m[k][l] = e[k];
-            }
-        }
+        let [x, y, z] = axis.map(S::splat);
+        let v = S::splat(1.0).sub(c);
+        let m = [
+            c.add(x.mul(x).mul(v)),
+            x.mul(y).mul(v).sub(z.mul(s)),
+            x.mul(z).mul(v).add(y.mul(s)),
+            y.mul(x).mul(v).add(z.mul(s)),
+            c.add(y.mul(y).mul(v)),
+            y.mul(z).mul(v).sub(x.mul(s)),
+            z.mul(x).mul(v).sub(y.mul(s)),
+            z.mul(y).mul(v).add(x.mul(s)),
+            c.add(z.mul(z).mul(v)),
+        ];
         let old = self.r;
-        for i in 0..3 {
-            for j in 0..3 {
-                for l in 0..LANES {
-                    self.r[3 * i + j][l] = old[3 * i][l] * m[j][l]
-                        + old[3 * i + 1][l] * m[3 + j][l]
-                        + old[3 * i + 2][l] * m[6 + j][l];
-                }
-            }
-        }
+        self.r = std::array::from_fn(|k| {
+            let (i, j) = (k / 3, k % 3);
+            old[3 * i].mul_add(m[j], old[3 * i + 1].mul_add(m[3 + j], old[3 * i + 2].mul(m[6 + j])))
+        });
     }
 
     /// self · Trans(axis · q).
     #[inline(always)]
-    fn translate_axis(&mut self, axis: &[f32; 3], q: &V) {
+    fn translate_axis(&mut self, axis: &[f32; 3], q: S) {
         for i in 0..3 {
-            for l in 0..LANES {
-                let d = self.r[3 * i][l] * axis[0]
-                    + self.r[3 * i + 1][l] * axis[1]
-                    + self.r[3 * i + 2][l] * axis[2];
-                self.t[i][l] += d * q[l];
-            }
+            let d = self.r[3 * i].mul_add(
+                S::splat(axis[0]),
+                self.r[3 * i + 1].mul_add(S::splat(axis[1]), self.r[3 * i + 2].mul(S::splat(axis[2]))),
+            );
+            self.t[i] = d.mul_add(q, self.t[i]);
         }
     }
 }
 
 /// frame · p for a lane-independent point.
 #[inline(always)]
-fn transform(f: &Frame, p: &[f32; 3]) -> [V; 3] {
-    let mut out = f.t;
-    for (i, row) in out.iter_mut().enumerate() {
-        for l in 0..LANES {
-            row[l] += f.r[3 * i][l] * p[0] + f.r[3 * i + 1][l] * p[1] + f.r[3 * i + 2][l] * p[2];
-        }
-    }
-    out
+fn transform<S: F8>(f: &Frame<S>, p: &[f32; 3]) -> [S; 3] {
+    let [x, y, z] = p.map(S::splat);
+    std::array::from_fn(|i| f.r[3 * i].mul_add(x, f.r[3 * i + 1].mul_add(y, f.r[3 * i + 2].mul_add(z, f.t[i]))))
 }
 
-/// Lanes where the balls (a, ·) and (b, ·) with radii summing to `r` overlap.
+/// Lanes where balls at `a` and `b` whose radii sum to `r` overlap.
 #[inline(always)]
-fn overlap(a: &[V; 3], b: &[V; 3], r: f32) -> u8 {
-    let mut mask = 0u8;
-    for l in 0..LANES {
-        let dx = a[0][l] - b[0][l];
-        let dy = a[1][l] - b[1][l];
-        let dz = a[2][l] - b[2][l];
-        mask |= ((dx * dx + dy * dy + dz * dz < r * r) as u8) << l;
-    }
-    mask
+fn overlap<S: F8>(a: &[S; 3], b: &[S; 3], r: S) -> u8 {
+    let dx = a[0].sub(b[0]);
+    let dy = a[1].sub(b[1]);
+    let dz = a[2].sub(b[2]);
+    dx.mul_add(dx, dy.mul_add(dy, dz.mul(dz))).lt(r.mul(r)).mask()
 }
 
 impl Prim {
     /// Lanes where a ball of radius `r` at `c` penetrates the primitive.
     #[inline(always)]
-    fn collides(&self, c: &[V; 3], r: f32) -> u8 {
-        let mut p = [[0.0f32; LANES]; 3];
-        for (i, row) in p.iter_mut().enumerate() {
-            for l in 0..LANES {
-                let dx = c[0][l] - self.trans[0];
-                let dy = c[1][l] - self.trans[1];
-                let dz = c[2][l] - self.trans[2];
-                row[l] = self.rot[3 * i] * dx + self.rot[3 * i + 1] * dy + self.rot[3 * i + 2] * dz;
-            }
-        }
-        let r2 = r * r;
-        let mut mask = 0u8;
+    fn collides<S: F8>(&self, c: &[S; 3], r: S) -> u8 {
+        let d = [
+            c[0].sub(S::splat(self.trans[0])),
+            c[1].sub(S::splat(self.trans[1])),
+            c[2].sub(S::splat(self.trans[2])),
+        ];
+        let p: [S; 3] = std::array::from_fn(|i| {
+            d[0].mul_add(
+                S::splat(self.rot[3 * i]),
+                d[1].mul_add(S::splat(self.rot[3 * i + 1]), d[2].mul(S::splat(self.rot[3 * i + 2]))),
+            )
+        });
+        let zero = S::splat(0.0);
         match self.kind {
             Kind::Box(h) => {
-                for l in 0..LANES {
-                    let qx = (p[0][l].abs() - h[0]).max(0.0);
-                    let qy = (p[1][l].abs() - h[1]).max(0.0);
-                    let qz = (p[2][l].abs() - h[2]).max(0.0);
-                    mask |= ((qx * qx + qy * qy + qz * qz < r2) as u8) << l;
-                }
+                let qx = p[0].abs().sub(S::splat(h[0])).max(zero);
+                let qy = p[1].abs().sub(S::splat(h[1])).max(zero);
+                let qz = p[2].abs().sub(S::splat(h[2])).max(zero);
+                qx.mul_add(qx, qy.mul_add(qy, qz.mul(qz))).lt(r.mul(r)).mask()
             }
             Kind::Cylinder(radius, half) => {
-                for l in 0..LANES {
-                    let radial = (p[0][l] * p[0][l] + p[1][l] * p[1][l]).sqrt();
-                    let dr = (radial - radius).max(0.0);
-                    let dz = (p[2][l].abs() - half).max(0.0);
-                    mask |= ((dr * dr + dz * dz < r2) as u8) << l;
-                }
+                let radial = p[0].mul_add(p[0], p[1].mul(p[1])).sqrt();
+                let dr = radial.sub(S::splat(radius)).max(zero);
+                let dz = p[2].abs().sub(S::splat(half)).max(zero);
+                dr.mul_add(dr, dz.mul(dz)).lt(r.mul(r)).mask()
             }
             Kind::Capsule(radius, half) => {
-                let rr = (radius + r) * (radius + r);
-                for l in 0..LANES {
-                    let dz = p[2][l] - p[2][l].clamp(-half, half);
-                    let d2 = p[0][l] * p[0][l] + p[1][l] * p[1][l] + dz * dz;
-                    mask |= ((d2 < rr) as u8) << l;
-                }
+                let rr = r.add(S::splat(radius));
+                let dz = p[2].abs().sub(S::splat(half)).max(zero);
+                p[0].mul_add(p[0], p[1].mul_add(p[1], dz.mul(dz))).lt(rr.mul(rr)).mask()
             }
             Kind::Sphere(radius) => {
-                let rr = (radius + r) * (radius + r);
-                for l in 0..LANES {
-                    let d2 = p[0][l] * p[0][l] + p[1][l] * p[1][l] + p[2][l] * p[2][l];
-                    mask |= ((d2 < rr) as u8) << l;
-                }
+                let rr = r.add(S::splat(radius));
+                p[0].mul_add(p[0], p[1].mul_add(p[1], p[2].mul(p[2]))).lt(rr.mul(rr)).mask()
             }
         }
-        mask
     }
 }
 
-/// Lane-wise sine and cosine (f32, |error| < 2e-7 for |x| < 100), branch-free so that
-/// it vectorises: Cody–Waite reduction by π/2 and Cephes' minimax polynomials on
-/// [−π/4, π/4].
+/// Lane-wise sine and cosine (|error| < 3e-7 for |x| < 100), branch-free: Cody–Waite
+/// reduction by π/2 and Cephes' minimax polynomials on [−π/4, π/4].
 #[inline(always)]
-fn sincos(x: &V) -> (V, V) {
-    const TWO_OVER_PI: f32 = std::f32::consts::FRAC_2_PI;
+fn sincos<S: F8>(x: S) -> (S, S) {
     // π/2 split so that j · PIO2_HI is exact for small j.
     const PIO2_HI: f32 = 1.570_312_5;
     const PIO2_LO: f32 = 4.838_267_4e-4;
-    let mut s = [0.0f32; LANES];
-    let mut c = [0.0f32; LANES];
-    for l in 0..LANES {
-        let j = (x[l] * TWO_OVER_PI).round();
-        let r = (x[l] - j * PIO2_HI) - j * PIO2_LO;
-        let z = r * r;
-        let sp = r + r * z * (-1.666_665_5e-1 + z * (8.332_161e-3 + z * -1.951_529_6e-4));
-        let cp = 1.0 - 0.5 * z + z * z * (4.166_664_6e-2 + z * (-1.388_731_6e-3 + z * 2.443_315_7e-5));
-        let k = (j as i32) & 3;
-        // Quadrant k: (sin, cos) = (sp, cp), (cp, −sp), (−sp, −cp), (−cp, sp).
-        let swap = k & 1 == 1;
-        let (a, b) = if swap { (cp, sp) } else { (sp, cp) };
-        let sin_neg = k >= 2;
-        let cos_neg = k == 1 || k == 2;
-        s[l] = if sin_neg { -a } else { a };
-        c[l] = if cos_neg { -b } else { b };
-    }
+    let j = x.mul(S::splat(std::f32::consts::FRAC_2_PI)).round();
+    let r = x.sub(j.mul(S::splat(PIO2_HI))).sub(j.mul(S::splat(PIO2_LO)));
+    let z = r.mul(r);
+    let sp = z
+        .mul_add(S::splat(-1.951_529_6e-4), S::splat(8.332_161e-3))
+        .mul_add(z, S::splat(-1.666_665_5e-1))
+        .mul(z)
+        .mul_add(r, r);
+    let cp = z
+        .mul_add(S::splat(2.443_315_7e-5), S::splat(-1.388_731_6e-3))
+        .mul_add(z, S::splat(4.166_664_6e-2))
+        .mul(z.mul(z))
+        .add(S::splat(1.0).sub(S::splat(0.5).mul(z)));
+    // Quadrant k = j mod 4: (sin, cos) = (sp, cp), (cp, −sp), (−sp, −cp), (−cp, sp).
+    let odd = j.int_bit(0);
+    let high = j.int_bit(1);
+    let sign = S::splat(-0.0);
+    let a = S::select(odd, cp, sp);
+    let b = S::select(odd, sp, cp);
+    let s = a.xor(high.and(sign));
+    // cos is negated in quadrants 1 and 2: where bit0 xor bit1.
+    let c = b.xor(odd.xor(high).and(sign));
     (s, c)
 }
 
@@ -592,17 +630,35 @@ fn sincos(x: &V) -> (V, V) {
 mod tests {
     use super::*;
 
-    #[test]
-    fn sincos_matches_std() {
+    fn check_sincos<S: F8>() -> f32 {
         let mut worst = 0.0f32;
         for k in -4000..4000 {
             let base = k as f32 * 1e-3;
-            let x: V = std::array::from_fn(|l| base + l as f32 * 1.25e-4);
-            let (s, c) = sincos(&x);
+            let x: [f32; LANES] = std::array::from_fn(|l| base + l as f32 * 1.25e-4);
+            let (s, c) = sincos(S::from_array(x));
+            let (s, c) = (s.to_array(), c.to_array());
             for l in 0..LANES {
-                worst = worst.max((s[l] - x[l].sin()).abs()).max((c[l] - x[l].cos()).abs());
+                worst = worst
+                    .max((s[l] - x[l].sin()).abs())
+                    .max((c[l] - x[l].cos()).abs());
             }
         }
-        assert!(worst < 3e-7, "worst sincos error {worst}");
+        worst
+    }
+
+    #[test]
+    fn sincos_matches_std() {
+        let worst = check_sincos::<Portable>();
+        assert!(worst < 3e-7, "worst portable sincos error {worst}");
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            #[target_feature(enable = "avx2,fma")]
+            unsafe fn avx() -> f32 {
+                check_sincos::<Avx2>()
+            }
+            // SAFETY: features checked above.
+            let worst = unsafe { avx() };
+            assert!(worst < 3e-7, "worst AVX2 sincos error {worst}");
+        }
     }
 }

@@ -14,6 +14,7 @@
 //! ```
 
 pub mod batch;
+pub mod bench;
 pub mod checker;
 pub mod ik;
 pub mod kinematics;
@@ -23,6 +24,7 @@ pub mod robot;
 pub mod scene;
 pub mod shape;
 pub mod shelf;
+mod simd;
 pub mod srdf;
 
 pub use batch::{BatchChecker, LANES};

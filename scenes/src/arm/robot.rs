@@ -273,6 +273,16 @@ impl Robot {
                 motion,
             });
         }
+        use super::batch::{MAX_DOF, MAX_LINKS, MAX_SPHERES};
+        for (what, n, max) in [
+            ("links", links.len(), MAX_LINKS),
+            ("actuated joints", joint_names.len(), MAX_DOF),
+            ("collision spheres", spheres.len(), MAX_SPHERES),
+        ] {
+            if n > max {
+                return Err(bad("robot".into(), format!("{n} {what}"), &format!("at most {max} are supported")));
+            }
+        }
         let end_effector = links
             .iter()
             .position(|l| l.name == end_effector)
