@@ -23,6 +23,10 @@ enum Command {
     /// Write a scene file.
     #[command(subcommand)]
     Scene(cmd::scene::SceneCommand),
+    /// Collision flags and signed distances of arm configurations in an arm scene.
+    Collide(cmd::collide::CollideArgs),
+    /// Arm start/goal pairs by IK on targets in four classes.
+    Queries(cmd::queries::QueriesArgs),
     /// Generate paired D_p / D_q datasets.
     #[command(subcommand)]
     Generate(cmd::generate::GenerateCommand),
@@ -73,6 +77,8 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Scene(c) => cmd::scene::run(c),
         Command::Generate(c) => cmd::generate::run(c),
+        Command::Collide(a) => cmd::collide::run(a),
+        Command::Queries(a) => cmd::queries::run(a),
         Command::Dataset(c) => cmd::dataset::run(c),
         Command::Bench(c) => cmd::bench::run(c),
         Command::Demo(a) => cmd::demo::run(a),

@@ -2,12 +2,14 @@
 
 pub mod annotate;
 pub mod bench;
+pub mod collide;
 pub mod dataset;
 pub mod demo;
 pub mod eval;
 pub mod generate;
 pub mod plan;
 pub mod psd;
+pub mod queries;
 pub mod scene;
 pub mod sweep;
 pub mod train;

@@ -2,12 +2,14 @@
 //!
 //! - [`ompl`]: OMPL's RRT and RRTConnect, with OMPL's validity checker calling our
 //!   Rust checker.
+//! - [`drake_arm`]: Drake on an arm scene: reference kinematics, signed distances and IK.
 //! - [`gcs`]: Drake's `GcsTrajectoryOptimization` over the maze's free-space boxes.
 //! - [`worker`] and [`pool`]: the same planners in worker processes, so that both cores
 //!   are used despite the GIL and a C++ abort inside Drake ends one job, not the run.
 //!
 //! The Python halves live in `python/ambient_bridge/` and are compiled into the binary.
 
+pub mod drake_arm;
 pub mod gcs;
 pub mod ompl;
 pub mod pool;

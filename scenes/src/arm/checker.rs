@@ -86,6 +86,9 @@ pub struct ArmChecker {
     obstacles: Vec<Obstacle>,
     /// Sphere index pairs of the enabled self-collision link pairs.
     self_sphere_pairs: Vec<(usize, usize)>,
+    /// Per link: bounding sphere of its spheres (centre in the link frame, radius), for
+    /// culling in [`ArmChecker::contacts_within`].
+    link_bounds: Vec<(Vector3<f64>, f64)>,
 }
 
 impl ArmChecker {
@@ -101,11 +104,23 @@ impl ArmChecker {
                 }
             }
         }
+        let link_bounds = (0..robot.links().len())
+            .map(|l| {
+                let mine: Vec<_> = spheres.iter().filter(|s| s.link == l).collect();
+                if mine.is_empty() {
+                    return (Vector3::zeros(), -1.0);
+                }
+                let c = mine.iter().map(|s| s.center).sum::<Vector3<f64>>() / mine.len() as f64;
+                let r = mine.iter().map(|s| (s.center - c).norm() + s.radius).fold(0.0, f64::max);
+                (c, r)
+            })
+            .collect();
         Self {
             robot: Arc::new(robot),
             base,
             obstacles,
             self_sphere_pairs,
+            link_bounds,
         }
     }
 
@@ -206,6 +221,58 @@ impl ArmChecker {
             base: self.base,
             obstacles,
             self_sphere_pairs: self.self_sphere_pairs.clone(),
+            link_bounds: self.link_bounds.clone(),
         }
     }
+
+    /// The sphere–obstacle and sphere–sphere pairs closer than `threshold` (m) at the
+    /// given link poses and sphere centres: `(sphere, Some(obstacle), distance)` or
+    /// `(sphere, None, distance)` with `other` for self pairs. Links whose bounding
+    /// sphere is farther than `threshold` from an obstacle skip it, so this is much
+    /// cheaper than [`ArmChecker::clearance_from`] when little is near.
+    pub fn contacts_within(
+        &self,
+        poses: &[Isometry3<f64>],
+        centers: &[Vector3<f64>],
+        threshold: f64,
+    ) -> Vec<Contact> {
+        let spheres = self.robot.spheres();
+        let mut out = Vec::new();
+        for (l, (bc, br)) in self.link_bounds.iter().enumerate() {
+            if *br < 0.0 {
+                continue;
+            }
+            let c = (poses[l] * nalgebra::Point3::from(*bc)).coords;
+            for (o, obstacle) in self.obstacles.iter().enumerate() {
+                if obstacle.signed_distance(&c) - br >= threshold {
+                    continue;
+                }
+                for (k, s) in spheres.iter().enumerate().filter(|(_, s)| s.link == l) {
+                    let d = obstacle.signed_distance(&centers[k]) - s.radius;
+                    if d < threshold {
+                        out.push(Contact { sphere: k, obstacle: Some(o), other: None, distance: d });
+                    }
+                }
+            }
+        }
+        for &(i, j) in &self.self_sphere_pairs {
+            let d = (centers[i] - centers[j]).norm() - spheres[i].radius - spheres[j].radius;
+            if d < threshold {
+                out.push(Contact { sphere: i, obstacle: None, other: Some(j), distance: d });
+            }
+        }
+        out
+    }
+}
+
+/// A sphere closer than some threshold to an obstacle or to another robot sphere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact {
+    /// Index into [`Robot::spheres`].
+    pub sphere: usize,
+    pub obstacle: Option<usize>,
+    /// The other sphere of a self-collision pair.
+    pub other: Option<usize>,
+    /// Signed distance (m).
+    pub distance: f64,
 }

@@ -1,10 +1,11 @@
 //! Native inverse kinematics for an end-effector position with clearance:
 //! find q with FK_pos(q) = p, signed distance ≥ the clearance, inside the joint limits.
 //!
-//! Levenberg–Marquardt on stacked residuals — the position error, plus one row per
-//! sphere (or self-collision sphere pair) closer than the clearance target, built from
-//! the sphere's signed-distance gradient and its point Jacobian — with the step clamped
-//! to the joint limits, and seeded random restarts. Every returned solution is verified
+//! Each seeded random restart first reaches the position by Levenberg–Marquardt on the
+//! position error alone (no distance queries), then adds one row per sphere (or
+//! self-collision sphere pair) closer than the clearance target, built from the
+//! sphere's signed-distance gradient and its point Jacobian, and iterates until every
+//! sphere is clear; steps are clamped to the joint limits. Every returned solution is verified
 //! by the f64 checker: position error ≤ `position_tolerance`, clearance ≥ the asked
 //! clearance, inside the limits.
 
@@ -14,13 +15,16 @@ use serde::{Deserialize, Serialize};
 
 use super::checker::ArmChecker;
 
-/// IK parameters. Runtime grows linearly with `restarts × iterations`.
+/// IK parameters. Worst-case runtime grows with `restarts × (position_iterations +
+/// iterations)`; an easy target returns after one restart.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct IkConfig {
     /// Random initial configurations tried before giving up.
     pub restarts: usize,
-    /// Levenberg–Marquardt iterations per restart.
+    /// Levenberg–Marquardt iterations on the position alone, per restart (cheap).
+    pub position_iterations: usize,
+    /// Levenberg–Marquardt iterations with clearance rows, per restart.
     pub iterations: usize,
     /// Accepted end-effector position error (m).
     pub position_tolerance: f64,
@@ -37,8 +41,9 @@ pub struct IkConfig {
 impl Default for IkConfig {
     fn default() -> Self {
         Self {
-            restarts: 30,
-            iterations: 60,
+            restarts: 60,
+            position_iterations: 30,
+            iterations: 40,
             position_tolerance: 1e-3,
             clearance_margin: 0.004,
             clearance_weight: 1.0,
@@ -88,7 +93,7 @@ pub fn solve<R: Rng>(
             .zip(robot.upper())
             .map(|(lo, hi)| rng.gen_range(*lo..=*hi))
             .collect();
-        if let Some(q) = descend(checker, target, clearance, config, q0) {
+        if let Some(q) = attempt(checker, target, clearance, config, q0) {
             if let Some(sol) = verify(checker, target, clearance, config, q, restart + 1) {
                 return Some(sol);
             }
@@ -120,11 +125,12 @@ pub fn verify(
     })
 }
 
-/// Residuals and Jacobian rows at q: position (3 rows), then active clearance rows.
+/// Residuals and Jacobian rows at q: position (3 rows), then, when `goal_clearance`
+/// is given, one row per sphere pair closer than it. Returns whether none was.
 fn residuals(
     checker: &ArmChecker,
     target: &Vector3<f64>,
-    goal_clearance: f64,
+    goal_clearance: Option<f64>,
     weight: f64,
     q: &[f64],
 ) -> (DVector<f64>, DMatrix<f64>, bool) {
@@ -136,31 +142,30 @@ fn residuals(
     let mut r: Vec<f64> = (target - p).iter().copied().collect();
     let jp = robot.point_jacobian(&poses, ee, &p);
     let mut rows: Vec<Vec<f64>> = (0..3).map(|i| jp.row(i).iter().copied().collect()).collect();
-    let centers = robot.sphere_centers_from(&poses);
-    let report = checker.clearance_from(&centers);
-    let spheres = robot.spheres();
     let mut clear = true;
-    for s in &report.spheres {
-        if s.environment < goal_clearance {
+    if let Some(goal) = goal_clearance {
+        let centers = robot.sphere_centers_from(&poses);
+        let spheres = robot.spheres();
+        for c in checker.contacts_within(&poses, &centers, goal) {
             clear = false;
-            let o = &checker.obstacles()[s.obstacle.expect("finite distance has an obstacle")];
-            let (_, g) = o.signed_distance_and_gradient(&s.center);
-            let j = robot.point_jacobian(&poses, s.link, &s.center);
-            r.push(weight * (goal_clearance - s.environment));
-            rows.push((g.transpose() * &j).iter().map(|v| weight * v).collect());
-        }
-        if s.self_collision < goal_clearance {
-            let other = s.other_sphere.expect("finite distance has a partner");
-            // Each pair appears twice (once per sphere); keep it once.
-            if s.sphere < other {
-                clear = false;
-                let oc = centers[other];
-                let u = (s.center - oc).normalize();
-                let ja = robot.point_jacobian(&poses, s.link, &s.center);
-                let jb = robot.point_jacobian(&poses, spheres[other].link, &oc);
-                r.push(weight * (goal_clearance - s.self_collision));
-                rows.push((u.transpose() * (ja - jb)).iter().map(|v| weight * v).collect());
-            }
+            let s = &spheres[c.sphere];
+            let center = centers[c.sphere];
+            let j = robot.point_jacobian(&poses, s.link, &center);
+            let row = match (c.obstacle, c.other) {
+                (Some(o), _) => {
+                    let (_, g) = checker.obstacles()[o].signed_distance_and_gradient(&center);
+                    g.transpose() * &j
+                }
+                (None, Some(other)) => {
+                    let oc = centers[other];
+                    let u = (center - oc).normalize();
+                    let jb = robot.point_jacobian(&poses, spheres[other].link, &oc);
+                    u.transpose() * (j - jb)
+                }
+                (None, None) => unreachable!("a contact is with an obstacle or a sphere"),
+            };
+            r.push(weight * (goal - c.distance));
+            rows.push(row.iter().map(|v| weight * v).collect());
         }
     }
     let m = rows.len();
@@ -168,24 +173,26 @@ fn residuals(
     (DVector::from_vec(r), jac, clear)
 }
 
+/// Levenberg–Marquardt from `q` on the position alone (`goal_clearance` None) or with
+/// clearance rows; returns the final q and whether it converged.
 fn descend(
     checker: &ArmChecker,
     target: &Vector3<f64>,
-    clearance: f64,
+    goal_clearance: Option<f64>,
     config: &IkConfig,
     mut q: Vec<f64>,
-) -> Option<Vec<f64>> {
+    iterations: usize,
+) -> (Vec<f64>, bool) {
     let robot = checker.robot();
     let n = robot.dof();
-    let goal = clearance + config.clearance_margin;
     let w = config.clearance_weight;
     let mut lambda = config.damping;
-    let (mut r, mut jac, mut clear) = residuals(checker, target, goal, w, &q);
+    let (mut r, mut jac, mut clear) = residuals(checker, target, goal_clearance, w, &q);
     let mut cost = r.norm_squared();
-    for _ in 0..config.iterations {
-        let pos_err = r.rows(0, 3).norm();
-        if clear && pos_err <= 0.5 * config.position_tolerance {
-            return Some(q);
+    let converged = |r: &DVector<f64>, clear: bool| clear && r.rows(0, 3).norm() <= 0.5 * config.position_tolerance;
+    for _ in 0..iterations {
+        if converged(&r, clear) {
+            return (q, true);
         }
         let jt = jac.transpose();
         let a = &jt * &jac + DMatrix::identity(n, n) * lambda;
@@ -202,7 +209,7 @@ fn descend(
         let trial: Vec<f64> = (0..n)
             .map(|i| (q[i] + dq[i]).clamp(robot.lower()[i], robot.upper()[i]))
             .collect();
-        let (r2, j2, c2) = residuals(checker, target, goal, w, &trial);
+        let (r2, j2, c2) = residuals(checker, target, goal_clearance, w, &trial);
         let cost2 = r2.norm_squared();
         if cost2 < cost {
             q = trial;
@@ -215,6 +222,24 @@ fn descend(
             }
         }
     }
-    let pos_err = r.rows(0, 3).norm();
-    (clear && pos_err <= config.position_tolerance).then_some(q)
+    let ok = converged(&r, clear);
+    (q, ok)
+}
+
+/// One restart: reach the position first (cheap: no distance queries), then push the
+/// spheres out to the clearance while holding the position.
+fn attempt(
+    checker: &ArmChecker,
+    target: &Vector3<f64>,
+    clearance: f64,
+    config: &IkConfig,
+    q0: Vec<f64>,
+) -> Option<Vec<f64>> {
+    let (q, reached) = descend(checker, target, None, config, q0, config.position_iterations);
+    if !reached {
+        return None;
+    }
+    let goal = clearance + config.clearance_margin;
+    let (q, ok) = descend(checker, target, Some(goal), config, q, config.iterations);
+    ok.then_some(q)
 }

@@ -16,6 +16,7 @@
 pub mod batch;
 pub mod bench;
 pub mod checker;
+pub mod files;
 pub mod ik;
 pub mod kinematics;
 pub mod mbm;
