@@ -23,6 +23,46 @@ pub enum BenchCommand {
     Nearest(NearestBenchArgs),
     /// The diffusion planner: training step and DDIM sampling, Rust vs PyTorch.
     Nmp(NmpBenchArgs),
+    /// Arm collision checks per second on MotionBenchMaker scenes, f64 and batched.
+    ArmCollision(ArmCollisionBenchArgs),
+    /// Native IK vs Drake IK per target class on a shelf scene.
+    Ik(IkBenchArgs),
+}
+
+#[derive(Args)]
+pub struct ArmCollisionBenchArgs {
+    /// MotionBenchMaker problems file.
+    #[arg(long, default_value = "scenes/assets/mbm/panda_mbm.json")]
+    problems: PathBuf,
+    /// Cylinder model of the scenes.
+    #[arg(long, default_value = "vamp", value_parser = ["exact", "capsule", "vamp"])]
+    cylinders: String,
+    /// Uniform random configurations per scene.
+    #[arg(long, default_value_t = 2000)]
+    per_scene: usize,
+    /// Timed passes per path (median reported).
+    #[arg(long, default_value_t = 7)]
+    repeats: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Write the figures as JSON here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct IkBenchArgs {
+    /// Arm scene; omitted, the shipped default shelf scene.
+    #[arg(long)]
+    scene: Option<PathBuf>,
+    /// Targets per class.
+    #[arg(long, default_value_t = 25)]
+    per_class: usize,
+    #[arg(long, default_value_t = 3)]
+    seed: u64,
+    /// Write the figures as JSON here.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -131,11 +171,106 @@ impl<C: MotionValidator<2>> MotionValidator<2> for Counting<'_, C> {
     }
 }
 
+fn arm_collision(a: ArmCollisionBenchArgs) -> Result<()> {
+    use ambient_scenes::arm::mbm::{load_problems, CylinderModel};
+    let model = CylinderModel::parse(&a.cylinders).expect("clap checks the value");
+    let scenes: Vec<_> = load_problems(&a.problems, model)?
+        .into_iter()
+        .filter(|p| p.valid)
+        .map(|p| p.scene)
+        .collect();
+    let r = ambient_scenes::arm::bench::collision_throughput(&scenes, a.per_scene, a.seed, a.repeats);
+    println!(
+        "{} scenes x {} configurations ({:.1} % free), one core, AVX2 {}",
+        scenes.len(),
+        a.per_scene,
+        100.0 * r.free_fraction,
+        r.avx2
+    );
+    println!("| path | configs/s |\n|---|---:|");
+    for (name, v) in [
+        ("f64 reference, one at a time", r.scalar_f64_per_s),
+        ("batched, one per block", r.batched_single_per_s),
+        ("batched, blocks of 8, label per lane", r.batched_each_per_s),
+        ("batched, blocks of 8, any-collides", r.batched_any_per_s),
+    ] {
+        println!("| {name} | {:.2} M |", v / 1e6);
+    }
+    if let Some(out) = &a.out {
+        super::ensure_parent(out)?;
+        ambient_scenes::arm::files::write_json_atomic(out, &r)?;
+    }
+    Ok(())
+}
+
+fn ik(a: IkBenchArgs) -> Result<()> {
+    use ambient_planners::bridge::drake_arm::{DrakeArm, DrakeIkConfig};
+    use ambient_scenes::arm::{bench, ik::IkConfig, ArmScene, TargetClass};
+    let scene = match &a.scene {
+        Some(p) => ArmScene::load(p)?,
+        None => ArmScene::default_shelf(),
+    };
+    let targets = bench::ik_targets(&scene, a.per_class, a.seed);
+    let (native, _) = bench::native_ik(&scene, &targets, &IkConfig::default(), a.seed);
+    let drake = DrakeArm::new(&scene)?;
+    let cfg = DrakeIkConfig::default();
+    // Per class: (targets, solved and verified by our checker, total seconds, solved times).
+    let mut rows: Vec<(usize, usize, f64, Vec<f64>)> = vec![(0, 0, 0.0, Vec::new()); 4];
+    for (k, (class, p)) in targets.iter().enumerate() {
+        let c = TargetClass::ALL.iter().position(|x| x == class).expect("a class");
+        let t = Instant::now();
+        let r = drake.solve_ik(*p, scene.clearance(), k as u64, &cfg)?;
+        let dt = t.elapsed().as_secs_f64() * 1e3;
+        let ok = r.q.as_ref().is_some_and(|q| {
+            let e = scene.robot().end_effector_position(scene.base(), q);
+            let err = (0..3).map(|i| (e[i] - p[i]).powi(2)).sum::<f64>().sqrt();
+            err <= 1e-3 && scene.checker().signed_distance(q) >= scene.clearance() - 1e-6
+        });
+        rows[c].0 += 1;
+        rows[c].2 += dt;
+        if ok {
+            rows[c].1 += 1;
+            rows[c].3.push(dt);
+        }
+    }
+    println!("| class | targets | native solved | Drake solved | native ms/solved | Drake ms/solved | ratio |");
+    println!("|---|---:|---:|---:|---:|---:|---:|");
+    let mut json = Vec::new();
+    for n in &native {
+        let c = TargetClass::ALL.iter().position(|x| *x == n.class).expect("a class");
+        let (targets, solved, total, _) = &rows[c];
+        let drake_ms = if *solved > 0 { total / *solved as f64 } else { f64::INFINITY };
+        println!(
+            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.0}x |",
+            n.class.name(),
+            targets,
+            n.solved,
+            solved,
+            n.ms_per_solved,
+            drake_ms,
+            drake_ms / n.ms_per_solved
+        );
+        json.push(serde_json::json!({
+            "class": n.class.name(), "targets": targets,
+            "native_solved": n.solved, "drake_solved": solved,
+            "native_ms_per_solved": n.ms_per_solved, "drake_ms_per_solved": drake_ms,
+            "native_median_ms": n.median_ms,
+        }));
+    }
+    if let Some(out) = &a.out {
+        super::ensure_parent(out)?;
+        ambient_scenes::arm::files::write_json_atomic(out, &json)?;
+    }
+    Ok(())
+}
+
 pub fn run(c: BenchCommand) -> Result<()> {
     match c {
         BenchCommand::Rrt(a) => rrt(a),
         BenchCommand::Nearest(a) => nearest(a),
         BenchCommand::Nmp(a) => nmp(a),
+        BenchCommand::ArmCollision(a) => arm_collision(a),
+        BenchCommand::Ik(a) => ik(a),
     }
 }
 
