@@ -10,7 +10,8 @@ use rand::{Rng, SeedableRng};
 use std::path::PathBuf;
 
 fn mbm(model: CylinderModel) -> Vec<ArmScene> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/assets/mbm/panda_mbm.json");
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/assets/mbm/panda_mbm.json");
     let problems = load_problems(&path, model).unwrap();
     // One problem of each scenario.
     let mut seen = std::collections::BTreeSet::new();
@@ -25,7 +26,11 @@ fn random_configs(scene: &ArmScene, n: usize, seed: u64) -> Vec<Vec<f64>> {
     let r = scene.robot();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     (0..n)
-        .map(|_| (0..r.dof()).map(|i| rng.gen_range(r.lower()[i]..=r.upper()[i])).collect())
+        .map(|_| {
+            (0..r.dof())
+                .map(|i| rng.gen_range(r.lower()[i]..=r.upper()[i]))
+                .collect()
+        })
         .collect()
 }
 
@@ -67,7 +72,10 @@ fn signed_distances_match_drake() {
         }
     }
     // Random configurations in clutter: both signs must be exercised.
-    assert!(negative > total / 10 && negative < total * 9 / 10, "{negative} of {total} penetrating");
+    assert!(
+        negative > total / 10 && negative < total * 9 / 10,
+        "{negative} of {total} penetrating"
+    );
     assert!(worst < 1e-6, "largest signed-distance difference {worst} m");
 }
 
@@ -87,16 +95,30 @@ fn native_ik_solves_what_drake_solves_and_both_verify() {
             native_solved[c] += 1;
             // Independent re-verification of our solution by Drake.
             let frames = drake.link_poses(q).unwrap();
-            let err = (0..3).map(|i| (frames[ee][i][3] - p[i]).powi(2)).sum::<f64>().sqrt();
+            let err = (0..3)
+                .map(|i| (frames[ee][i][3] - p[i]).powi(2))
+                .sum::<f64>()
+                .sqrt();
             let (d, _) = drake.signed_distance(q, 1.0).unwrap();
-            assert!(err <= 1e-3 + 1e-9, "target {k}: Drake measures position error {err}");
-            assert!(d >= scene.clearance() - 1e-9, "target {k}: Drake measures clearance {d}");
+            assert!(
+                err <= 1e-3 + 1e-9,
+                "target {k}: Drake measures position error {err}"
+            );
+            assert!(
+                d >= scene.clearance() - 1e-9,
+                "target {k}: Drake measures clearance {d}"
+            );
         }
-        let r = drake.solve_ik(*p, scene.clearance(), k as u64, &cfg).unwrap();
+        let r = drake
+            .solve_ik(*p, scene.clearance(), k as u64, &cfg)
+            .unwrap();
         if let Some(q) = r.q {
             // Drake's success re-verified by our checker (its constraint is sampled at
             // its own tolerances).
-            let err = { let e = scene.robot().end_effector_position(scene.base(), &q); (0..3).map(|i| (e[i] - p[i]).powi(2)).sum::<f64>().sqrt() };
+            let err = {
+                let e = scene.robot().end_effector_position(scene.base(), &q);
+                (0..3).map(|i| (e[i] - p[i]).powi(2)).sum::<f64>().sqrt()
+            };
             if err <= 1e-3 && scene.checker().signed_distance(&q) >= scene.clearance() - 1e-6 {
                 drake_solved[c] += 1;
             }

@@ -22,17 +22,33 @@ fn rng(seed: u64) -> rand_chacha::ChaCha8Rng {
 
 fn random_pose(r: &mut rand_chacha::ChaCha8Rng) -> Isometry3<f64> {
     Isometry3::from_parts(
-        Vector3::new(r.gen_range(-0.3..0.3), r.gen_range(-0.3..0.3), r.gen_range(-0.3..0.3)).into(),
-        UnitQuaternion::from_euler_angles(r.gen_range(-3.0..3.0), r.gen_range(-1.5..1.5), r.gen_range(-3.0..3.0)),
+        Vector3::new(
+            r.gen_range(-0.3..0.3),
+            r.gen_range(-0.3..0.3),
+            r.gen_range(-0.3..0.3),
+        )
+        .into(),
+        UnitQuaternion::from_euler_angles(
+            r.gen_range(-3.0..3.0),
+            r.gen_range(-1.5..1.5),
+            r.gen_range(-3.0..3.0),
+        ),
     )
 }
 
 /// parry's signed distance of a ball to a convex shape: distance when apart, minus
 /// the penetration depth from its contact query when overlapping.
-fn parry_signed(ball: f64, at: &Vector3<f64>, shape: &dyn pshape::Shape, pose: &Isometry3<f64>) -> f64 {
+fn parry_signed(
+    ball: f64,
+    at: &Vector3<f64>,
+    shape: &dyn pshape::Shape,
+    pose: &Isometry3<f64>,
+) -> f64 {
     let b = pshape::Ball::new(ball);
     let bp = Isometry3::translation(at.x, at.y, at.z);
-    let c = query::contact(&bp, &b, pose, shape, 10.0).unwrap().expect("within prediction");
+    let c = query::contact(&bp, &b, pose, shape, 10.0)
+        .unwrap()
+        .expect("within prediction");
     c.dist
 }
 
@@ -45,24 +61,47 @@ fn sphere_primitive_distances_match_parry() {
         let pose = random_pose(&mut r);
         let (ours, theirs): (Shape, Box<dyn pshape::Shape>) = match k % 4 {
             0 => {
-                let h = [r.gen_range(0.02..0.3), r.gen_range(0.02..0.3), r.gen_range(0.02..0.3)];
-                (Shape::Box { half_extents: h }, Box::new(pshape::Cuboid::new(h.into())))
+                let h = [
+                    r.gen_range(0.02..0.3),
+                    r.gen_range(0.02..0.3),
+                    r.gen_range(0.02..0.3),
+                ];
+                (
+                    Shape::Box { half_extents: h },
+                    Box::new(pshape::Cuboid::new(h.into())),
+                )
             }
             1 => {
                 let (rad, len) = (r.gen_range(0.02..0.2), r.gen_range(0.05..0.5));
                 // parry's cylinder is along y: rotate ours (along z) to match.
-                (Shape::Cylinder { radius: rad, length: len }, Box::new(pshape::Cylinder::new(0.5 * len, rad)))
+                (
+                    Shape::Cylinder {
+                        radius: rad,
+                        length: len,
+                    },
+                    Box::new(pshape::Cylinder::new(0.5 * len, rad)),
+                )
             }
             2 => {
                 let (rad, len) = (r.gen_range(0.02..0.2), r.gen_range(0.05..0.5));
                 (
-                    Shape::Capsule { radius: rad, length: len },
-                    Box::new(pshape::Capsule::new(Point3::new(0.0, 0.0, -0.5 * len), Point3::new(0.0, 0.0, 0.5 * len), rad)),
+                    Shape::Capsule {
+                        radius: rad,
+                        length: len,
+                    },
+                    Box::new(pshape::Capsule::new(
+                        Point3::new(0.0, 0.0, -0.5 * len),
+                        Point3::new(0.0, 0.0, 0.5 * len),
+                        rad,
+                    )),
                 )
             }
             _ => {
                 let rad = r.gen_range(0.02..0.3);
-                (Shape::Sphere { radius: rad }, Box::new(pshape::Ball::new(rad)))
+                (
+                    Shape::Sphere { radius: rad },
+                    Box::new(pshape::Ball::new(rad)),
+                )
             }
         };
         // parry's cylinder axis is y; ours is z.
@@ -73,7 +112,11 @@ fn sphere_primitive_distances_match_parry() {
         };
         let radius = r.gen_range(0.01..0.1);
         let c = pose.translation.vector
-            + Vector3::new(r.gen_range(-0.25..0.25), r.gen_range(-0.25..0.25), r.gen_range(-0.25..0.25));
+            + Vector3::new(
+                r.gen_range(-0.25..0.25),
+                r.gen_range(-0.25..0.25),
+                r.gen_range(-0.25..0.25),
+            );
         let o = Obstacle { shape: ours, pose };
         let d = o.signed_distance(&c) - radius;
         let p = parry_signed(radius, &c, theirs.as_ref(), &parry_pose);
@@ -82,7 +125,10 @@ fn sphere_primitive_distances_match_parry() {
         // The gradient is a unit vector pointing to increasing distance.
         let (_, g) = o.signed_distance_and_gradient(&c);
         let step = o.signed_distance(&(c + 1e-6 * g)) - o.signed_distance(&c);
-        assert!((g.norm() - 1.0).abs() < 1e-9 && step > 0.0, "gradient at case {k}");
+        assert!(
+            (g.norm() - 1.0).abs() < 1e-9 && step > 0.0,
+            "gradient at case {k}"
+        );
     }
     assert!(inside > 600, "only {inside} penetrating cases");
     eprintln!("{inside} of 4000 penetrating; largest difference {worst:e} m");
@@ -98,7 +144,11 @@ fn batched_kinematics_and_labels_match_the_f64_reference() {
     let portable = BatchChecker::new(checker).portable();
     let mut r = rng(11);
     let configs: Vec<Vec<f64>> = (0..4000)
-        .map(|_| (0..7).map(|i| r.gen_range(robot.lower()[i]..=robot.upper()[i])).collect())
+        .map(|_| {
+            (0..7)
+                .map(|i| r.gen_range(robot.lower()[i]..=robot.upper()[i]))
+                .collect()
+        })
         .collect();
     let mut worst = 0.0f64;
     for block in configs.chunks(8).take(100) {
@@ -124,7 +174,10 @@ fn batched_kinematics_and_labels_match_the_f64_reference() {
             assert_eq!(*y, exact, "portable path at {q:?}");
         }
     }
-    assert!(free > 200 && free < 3800, "{free} of 4000 free: both labels exercised");
+    assert!(
+        free > 200 && free < 3800,
+        "{free} of 4000 free: both labels exercised"
+    );
     // Partial blocks and the any-collides question.
     for k in 1..8 {
         let refs: Vec<&[f64]> = configs[..k].iter().map(|q| q.as_slice()).collect();
@@ -137,21 +190,35 @@ fn batched_kinematics_and_labels_match_the_f64_reference() {
 #[test]
 fn shelf_generator_is_deterministic_and_keeps_its_invariants() {
     for seed in [0u64, 1, 2, 5] {
-        let cfg = ShelfConfig { seed, ..ShelfConfig::default() };
+        let cfg = ShelfConfig {
+            seed,
+            ..ShelfConfig::default()
+        };
         let a = ArmScene::generate_shelf(&cfg).unwrap();
         let b = ArmScene::generate_shelf(&cfg).unwrap();
         assert_eq!(a.to_json(), b.to_json(), "seed {seed} not deterministic");
         assert_eq!(a.content_hash(), b.content_hash());
         let spec = a.spec();
-        let count = |p: &str| spec.obstacles.iter().filter(|o| o.name.starts_with(p)).count();
+        let count = |p: &str| {
+            spec.obstacles
+                .iter()
+                .filter(|o| o.name.starts_with(p))
+                .count()
+        };
         let objects = count("object_");
-        assert!((3..=10).contains(&objects), "seed {seed}: {objects} objects");
+        assert!(
+            (3..=10).contains(&objects),
+            "seed {seed}: {objects} objects"
+        );
         let bins = count("bin_") / 5;
         assert!((1..=2).contains(&bins), "seed {seed}: {bins} bins");
         let levels = count("shelf_board_") - 1;
         let columns = count("shelf_wall_") - 1;
         assert!((2..=4).contains(&levels) && (1..=3).contains(&columns));
-        assert_eq!(a.points_of_interest(TargetClass::ShelfCavity).len(), levels * columns);
+        assert_eq!(
+            a.points_of_interest(TargetClass::ShelfCavity).len(),
+            levels * columns
+        );
         assert_eq!(a.points_of_interest(TargetClass::BinInterior).len(), bins);
         // Home is free with the clearance; every class has a reachable target.
         assert!(a.checker().signed_distance(&PANDA_HOME) >= a.clearance());
@@ -160,17 +227,28 @@ fn shelf_generator_is_deterministic_and_keeps_its_invariants() {
         for poi in &spec.points_of_interest {
             let c = poi.point_at([0.0; 3]);
             for o in &a.checker().obstacles()[..] {
-                assert!(o.signed_distance(&c) > 0.0, "seed {seed}: {} centre inside an obstacle", poi.name);
+                assert!(
+                    o.signed_distance(&c) > 0.0,
+                    "seed {seed}: {} centre inside an obstacle",
+                    poi.name
+                );
             }
         }
         // Round trip through the file format.
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("s.json");
         a.save(&path).unwrap();
-        assert_eq!(ArmScene::load(&path).unwrap().content_hash(), a.content_hash());
+        assert_eq!(
+            ArmScene::load(&path).unwrap().content_hash(),
+            a.content_hash()
+        );
     }
     let s0 = ArmScene::default_shelf();
-    let s1 = ArmScene::generate_shelf(&ShelfConfig { seed: 1, ..ShelfConfig::default() }).unwrap();
+    let s1 = ArmScene::generate_shelf(&ShelfConfig {
+        seed: 1,
+        ..ShelfConfig::default()
+    })
+    .unwrap();
     assert_ne!(s0.content_hash(), s1.content_hash());
 }
 
@@ -181,7 +259,10 @@ fn ik_solutions_verify_and_queries_are_reproducible() {
     let cfg = IkConfig::default();
     for class in TargetClass::ALL {
         let p = ambient_scenes::arm::queries::sample_target(&scene, class, &mut r).unwrap();
-        assert!(scene.points_of_interest(class).iter().any(|poi| poi.contains(&p)));
+        assert!(scene
+            .points_of_interest(class)
+            .iter()
+            .any(|poi| poi.contains(&p)));
         if let Some(sol) = ik::solve(scene.checker(), &p, scene.clearance(), &cfg, &mut r) {
             let e = scene.robot().end_effector_position(scene.base(), &sol.q);
             assert!((e - p).norm() <= 1e-3);
@@ -193,7 +274,11 @@ fn ik_solutions_verify_and_queries_are_reproducible() {
     let a = sample_queries(&scene, 6, 4, &qcfg);
     let b = sample_queries(&scene, 3, 4, &qcfg);
     assert_eq!(a.len(), 6);
-    assert_eq!(&a[..3], &b[..], "a prefix of a longer run is the same queries");
+    assert_eq!(
+        &a[..3],
+        &b[..],
+        "a prefix of a longer run is the same queries"
+    );
     for q in &a {
         scene.check_query_configuration(&q.start, "start").unwrap();
         scene.check_query_configuration(&q.goal, "goal").unwrap();
@@ -216,7 +301,10 @@ fn ik_solutions_verify_and_queries_are_reproducible() {
     bad.queries[1].start[3] = 1.0; // joint 4's upper limit is 0.0873 rad
     ambient_scenes::arm::files::write_json_atomic(&path, &bad).unwrap();
     let msg = QueryFile::load(&path, &scene).unwrap_err().to_string();
-    assert!(msg.contains("queries[1].start") && msg.contains("panda_joint4") && msg.contains("limits"), "{msg}");
+    assert!(
+        msg.contains("queries[1].start") && msg.contains("panda_joint4") && msg.contains("limits"),
+        "{msg}"
+    );
 }
 
 fn expect_err<T: std::fmt::Debug, E: std::fmt::Display>(r: Result<T, E>, parts: &[&str]) {
@@ -231,48 +319,116 @@ fn bad_input_gets_one_clear_error() {
     let u = Path::new("r.urdf");
     let s = Path::new("r.srdf");
     // URDF: not XML, a mesh collision, a missing parent link, an unknown end effector.
-    expect_err(Robot::from_urdf_srdf("<robot", u, PANDA_SRDF, s, "panda_hand"), &["r.urdf"]);
-    let meshy = PANDA_URDF.replacen("<sphere radius=\"0.08\"></sphere>", "<mesh filename=\"x.obj\"></mesh>", 1);
-    expect_err(Robot::from_urdf_srdf(&meshy, u, PANDA_SRDF, s, "panda_hand"), &["r.urdf", "link[panda_link0].collision[0]", "spheres"]);
-    let orphan = PANDA_URDF.replacen("<parent link=\"panda_link0\">", "<parent link=\"nowhere\">", 1);
-    expect_err(Robot::from_urdf_srdf(&orphan, u, PANDA_SRDF, s, "panda_hand"), &["joint[panda_joint1].parent", "nowhere"]);
-    expect_err(Robot::from_urdf_srdf(PANDA_URDF, u, PANDA_SRDF, s, "gripper"), &["end_effector", "gripper"]);
+    expect_err(
+        Robot::from_urdf_srdf("<robot", u, PANDA_SRDF, s, "panda_hand"),
+        &["r.urdf"],
+    );
+    let meshy = PANDA_URDF.replacen(
+        "<sphere radius=\"0.08\"></sphere>",
+        "<mesh filename=\"x.obj\"></mesh>",
+        1,
+    );
+    expect_err(
+        Robot::from_urdf_srdf(&meshy, u, PANDA_SRDF, s, "panda_hand"),
+        &["r.urdf", "link[panda_link0].collision[0]", "spheres"],
+    );
+    let orphan = PANDA_URDF.replacen(
+        "<parent link=\"panda_link0\">",
+        "<parent link=\"nowhere\">",
+        1,
+    );
+    expect_err(
+        Robot::from_urdf_srdf(&orphan, u, PANDA_SRDF, s, "panda_hand"),
+        &["joint[panda_joint1].parent", "nowhere"],
+    );
+    expect_err(
+        Robot::from_urdf_srdf(PANDA_URDF, u, PANDA_SRDF, s, "gripper"),
+        &["end_effector", "gripper"],
+    );
     // SRDF: malformed, unknown link, missing attribute.
-    expect_err(Robot::from_urdf_srdf(PANDA_URDF, u, "<robot><x", s, "panda_hand"), &["r.srdf"]);
-    let unknown = r#"<robot name="p"><disable_collisions link1="panda_link0" link2="ghost"/></robot>"#;
-    expect_err(Robot::from_urdf_srdf(PANDA_URDF, u, unknown, s, "panda_hand"), &["r.srdf", "disable_collisions[0].link2", "ghost"]);
+    expect_err(
+        Robot::from_urdf_srdf(PANDA_URDF, u, "<robot><x", s, "panda_hand"),
+        &["r.srdf"],
+    );
+    let unknown =
+        r#"<robot name="p"><disable_collisions link1="panda_link0" link2="ghost"/></robot>"#;
+    expect_err(
+        Robot::from_urdf_srdf(PANDA_URDF, u, unknown, s, "panda_hand"),
+        &["r.srdf", "disable_collisions[0].link2", "ghost"],
+    );
     let missing = r#"<robot name="p"><disable_collisions link1="panda_link0"/></robot>"#;
-    expect_err(Robot::from_urdf_srdf(PANDA_URDF, u, missing, s, "panda_hand"), &["disable_collisions[0].link2", "missing"]);
+    expect_err(
+        Robot::from_urdf_srdf(PANDA_URDF, u, missing, s, "panda_hand"),
+        &["disable_collisions[0].link2", "missing"],
+    );
     // Scene files.
     let good = ArmScene::default_shelf().to_json();
     let p = Path::new("scene.json");
     expect_err(ArmScene::from_json("{", p), &["scene.json"]);
     let neg = good.replacen("\"radius\": ", "\"radius\": -", 1);
     if neg != good {
-        expect_err(ArmScene::from_json(&neg, p), &["scene.json", "shape.radius", "-"]);
+        expect_err(
+            ArmScene::from_json(&neg, p),
+            &["scene.json", "shape.radius", "-"],
+        );
     }
-    let quat = good.replacen("\"quat_xyzw\": [\n        0.0,", "\"quat_xyzw\": [\n        3.0,", 1);
-    expect_err(ArmScene::from_json(&quat, p), &["scene.json", "robot.base", "quaternion"]);
+    let quat = good.replacen(
+        "\"quat_xyzw\": [\n        0.0,",
+        "\"quat_xyzw\": [\n        3.0,",
+        1,
+    );
+    expect_err(
+        ArmScene::from_json(&quat, p),
+        &["scene.json", "robot.base", "quaternion"],
+    );
     let model = good.replacen("\"model\": \"panda\"", "\"model\": \"ur5\"", 1);
     expect_err(ArmScene::from_json(&model, p), &["robot.model", "ur5"]);
     // MotionBenchMaker problems: wrong joint count, wrong robot.
     let mbm = r#"{"robot": "panda", "joints": ["panda_joint1","panda_joint2","panda_joint3","panda_joint4","panda_joint5","panda_joint6","panda_joint7"],
       "problems": {"cage": [{"problem": "cage", "index": 3, "valid": true, "start": [0,0,0], "goals": [[0,0,0,0,0,0,0]]}]}}"#;
-    expect_err(parse_problems(mbm, Path::new("p.json"), CylinderModel::Exact), &["p.json", "problems.cage[0].start", "7 finite"]);
-    expect_err(parse_problems(&mbm.replace("\"panda\"", "\"fetch\""), Path::new("p.json"), CylinderModel::Exact), &["robot", "fetch"]);
+    expect_err(
+        parse_problems(mbm, Path::new("p.json"), CylinderModel::Exact),
+        &["p.json", "problems.cage[0].start", "7 finite"],
+    );
+    expect_err(
+        parse_problems(
+            &mbm.replace("\"panda\"", "\"fetch\""),
+            Path::new("p.json"),
+            CylinderModel::Exact,
+        ),
+        &["robot", "fetch"],
+    );
     // Configuration lists: wrong length, not numbers (NaN is not JSON).
     let robot = Robot::panda();
-    expect_err(parse_configs("[[0,0,0,0,0,0,0],[1,2]]", Path::new("c.json"), &robot), &["c.json", "[1]", "2 values"]);
-    expect_err(parse_configs("[[0,0,0,0,0,0,NaN]]", Path::new("c.json"), &robot), &["c.json"]);
+    expect_err(
+        parse_configs("[[0,0,0,0,0,0,0],[1,2]]", Path::new("c.json"), &robot),
+        &["c.json", "[1]", "2 values"],
+    );
+    expect_err(
+        parse_configs("[[0,0,0,0,0,0,NaN]]", Path::new("c.json"), &robot),
+        &["c.json"],
+    );
     // A configuration with NaN or outside the limits, checked as a query end.
     let scene = ArmScene::default_shelf();
     let mut q = PANDA_HOME.to_vec();
     q[1] = f64::NAN;
-    expect_err(scene.check_query_configuration(&q, "--start"), &["--start[1]", "panda_joint2", "not finite"]);
+    expect_err(
+        scene.check_query_configuration(&q, "--start"),
+        &["--start[1]", "panda_joint2", "not finite"],
+    );
     q[1] = 5.0;
-    expect_err(scene.check_query_configuration(&q, "--start"), &["--start[1]", "limits"]);
-    expect_err(scene.check_query_configuration(&q[..3], "--goal"), &["--goal", "3 values"]);
+    expect_err(
+        scene.check_query_configuration(&q, "--start"),
+        &["--start[1]", "limits"],
+    );
+    expect_err(
+        scene.check_query_configuration(&q[..3], "--goal"),
+        &["--goal", "3 values"],
+    );
     // Shelf config with a reversed range.
-    let cfg = ShelfConfig { depth: [0.4, 0.2], ..ShelfConfig::default() };
+    let cfg = ShelfConfig {
+        depth: [0.4, 0.2],
+        ..ShelfConfig::default()
+    };
     expect_err(ArmScene::generate_shelf(&cfg), &["depth", "min <= max"]);
 }

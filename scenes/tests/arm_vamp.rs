@@ -36,7 +36,11 @@ fn labels_agree_with_vamp_on_motionbenchmaker() {
     let mut batch_mismatch = 0usize;
     let mut scenes = 0;
     for p in &problems {
-        let Some(t) = truth.problems.get(&p.scenario).and_then(|v| v.iter().find(|t| t.index == p.index)) else {
+        let Some(t) = truth
+            .problems
+            .get(&p.scenario)
+            .and_then(|v| v.iter().find(|t| t.index == p.index))
+        else {
             assert!(!p.valid, "{} {} has no labels", p.scenario, p.index);
             continue;
         };
@@ -61,10 +65,20 @@ fn labels_agree_with_vamp_on_motionbenchmaker() {
     }
     assert_eq!(scenes, 399);
     let rate = agree as f64 / total as f64;
-    eprintln!("VAMP agreement {agree}/{total} = {rate:.5}; far disagreements {}", far.len());
+    eprintln!(
+        "VAMP agreement {agree}/{total} = {rate:.5}; far disagreements {}",
+        far.len()
+    );
     assert!(rate >= 0.999, "agreement {rate}");
-    assert!(far.is_empty(), "disagreements more than 1 mm from contact: {:?}", &far[..far.len().min(5)]);
-    assert_eq!(batch_mismatch, 0, "batched and f64 paths disagree away from contact");
+    assert!(
+        far.is_empty(),
+        "disagreements more than 1 mm from contact: {:?}",
+        &far[..far.len().min(5)]
+    );
+    assert_eq!(
+        batch_mismatch, 0,
+        "batched and f64 paths disagree away from contact"
+    );
 }
 
 #[test]
@@ -77,11 +91,16 @@ fn self_collision_free_fraction_matches_vamp() {
     let n = 20_000;
     let free = (0..n)
         .filter(|_| {
-            let q: Vec<f64> = (0..7).map(|i| rng.gen_range(robot.lower()[i]..=robot.upper()[i])).collect();
+            let q: Vec<f64> = (0..7)
+                .map(|i| rng.gen_range(robot.lower()[i]..=robot.upper()[i]))
+                .collect();
             checker.is_free(&q)
         })
         .count();
     let frac = free as f64 / n as f64;
     // 3 standard errors of a 20,000-sample proportion is about 0.6 points.
-    assert!((frac - 0.905).abs() < 0.01, "self-collision-free fraction {frac}");
+    assert!(
+        (frac - 0.905).abs() < 0.01,
+        "self-collision-free fraction {frac}"
+    );
 }

@@ -179,7 +179,8 @@ fn arm_collision(a: ArmCollisionBenchArgs) -> Result<()> {
         .filter(|p| p.valid)
         .map(|p| p.scene)
         .collect();
-    let r = ambient_scenes::arm::bench::collision_throughput(&scenes, a.per_scene, a.seed, a.repeats);
+    let r =
+        ambient_scenes::arm::bench::collision_throughput(&scenes, a.per_scene, a.seed, a.repeats);
     println!(
         "{} scenes x {} configurations ({:.1} % free), one core, AVX2 {}",
         scenes.len(),
@@ -217,7 +218,10 @@ fn ik(a: IkBenchArgs) -> Result<()> {
     // Per class: (targets, solved and verified by our checker, total seconds, solved times).
     let mut rows: Vec<(usize, usize, f64, Vec<f64>)> = vec![(0, 0, 0.0, Vec::new()); 4];
     for (k, (class, p)) in targets.iter().enumerate() {
-        let c = TargetClass::ALL.iter().position(|x| x == class).expect("a class");
+        let c = TargetClass::ALL
+            .iter()
+            .position(|x| x == class)
+            .expect("a class");
         let t = Instant::now();
         let r = drake.solve_ik(*p, scene.clearance(), k as u64, &cfg)?;
         let dt = t.elapsed().as_secs_f64() * 1e3;
@@ -237,9 +241,16 @@ fn ik(a: IkBenchArgs) -> Result<()> {
     println!("|---|---:|---:|---:|---:|---:|---:|");
     let mut json = Vec::new();
     for n in &native {
-        let c = TargetClass::ALL.iter().position(|x| *x == n.class).expect("a class");
+        let c = TargetClass::ALL
+            .iter()
+            .position(|x| *x == n.class)
+            .expect("a class");
         let (targets, solved, total, _) = &rows[c];
-        let drake_ms = if *solved > 0 { total / *solved as f64 } else { f64::INFINITY };
+        let drake_ms = if *solved > 0 {
+            total / *solved as f64
+        } else {
+            f64::INFINITY
+        };
         println!(
             "| {} | {} | {} | {} | {:.2} | {:.2} | {:.0}x |",
             n.class.name(),

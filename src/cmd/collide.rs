@@ -45,18 +45,32 @@ pub fn run(a: CollideArgs) -> Result<()> {
         .iter()
         .zip(&fast)
         .zip(&signed_distance)
-        .map(|((q, &f), &d)| if d.abs() < 1e-4 { checker.is_free(q) } else { f })
+        .map(|((q, &f), &d)| {
+            if d.abs() < 1e-4 {
+                checker.is_free(q)
+            } else {
+                f
+            }
+        })
         .collect();
     let out = Output {
         scene: scene.name().into(),
         scene_hash: scene.content_hash().into(),
         free,
         signed_distance,
-        within_limits: configs.iter().map(|q| scene.robot().within_limits(q)).collect(),
+        within_limits: configs
+            .iter()
+            .map(|q| scene.robot().within_limits(q))
+            .collect(),
     };
     super::ensure_parent(&a.out)?;
     write_json_atomic(&a.out, &out)?;
     let n_free = out.free.iter().filter(|f| **f).count();
-    println!("{}: {} of {} configurations free", a.out.display(), n_free, configs.len());
+    println!(
+        "{}: {} of {} configurations free",
+        a.out.display(),
+        n_free,
+        configs.len()
+    );
     Ok(())
 }

@@ -35,7 +35,9 @@ pub fn run(a: QueriesArgs) -> Result<()> {
     }
     let cfg = ArmQueryConfig::default();
     let bar = ProgressBar::new(a.n as u64);
-    bar.set_style(ProgressStyle::with_template("queries {bar:30} {pos}/{len} {eta}").expect("template"));
+    bar.set_style(
+        ProgressStyle::with_template("queries {bar:30} {pos}/{len} {eta}").expect("template"),
+    );
     // Query i draws from its own stream: the result does not depend on the threads.
     let queries: Vec<_> = (0..a.n as u64)
         .into_par_iter()

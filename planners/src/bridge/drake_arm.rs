@@ -70,7 +70,10 @@ impl DrakeArm {
         let disabled = srdf::disabled_collisions(PANDA_SRDF, "<embedded panda.srdf>".as_ref())
             .map_err(|e| BridgeError::Python(e.to_string()))?;
         let spec = scene.spec();
-        let base = (spec.robot.base.position.to_vec(), spec.robot.base.quat_xyzw.to_vec());
+        let base = (
+            spec.robot.base.position.to_vec(),
+            spec.robot.base.quat_xyzw.to_vec(),
+        );
         let obstacles: Vec<(String, String, Vec<f64>, Vec<f64>)> = spec
             .obstacles
             .iter()
@@ -125,7 +128,11 @@ impl DrakeArm {
 
     /// Drake's minimum signed distance (m) over all unfiltered geometry pairs closer
     /// than `max_distance`, and how many pairs it reported.
-    pub fn signed_distance(&self, q: &[f64], max_distance: f64) -> Result<(f64, usize), BridgeError> {
+    pub fn signed_distance(
+        &self,
+        q: &[f64],
+        max_distance: f64,
+    ) -> Result<(f64, usize), BridgeError> {
         Ok(Python::with_gil(|py| {
             self.arm
                 .call_method1(py, "signed_distance", (q.to_vec(), max_distance))
@@ -162,6 +169,10 @@ impl DrakeArm {
                 )
                 .and_then(|r| r.extract(py))
         })?;
-        Ok(DrakeIkResult { q, restarts, seconds })
+        Ok(DrakeIkResult {
+            q,
+            restarts,
+            seconds,
+        })
     }
 }

@@ -18,9 +18,9 @@ use std::mem::MaybeUninit;
 use super::checker::ArmChecker;
 use super::robot::JointMotion;
 use super::shape::Shape;
-use super::simd::{Portable, F8};
 #[cfg(target_arch = "x86_64")]
 use super::simd::Avx2;
+use super::simd::{Portable, F8};
 
 /// Configurations per block.
 pub const LANES: usize = 8;
@@ -29,7 +29,6 @@ pub const LANES: usize = 8;
 pub const MAX_LINKS: usize = 32;
 pub const MAX_DOF: usize = 16;
 pub const MAX_SPHERES: usize = 256;
-
 
 #[derive(Debug, Clone)]
 enum Motion {
@@ -178,9 +177,8 @@ impl BatchChecker {
                 JointMotion::Revolute { index, axis } => Motion::Revolute(index, f32x3(&axis)),
                 JointMotion::Prismatic { index, axis } => Motion::Prismatic(index, f32x3(&axis)),
             };
-            moving.push(
-                !matches!(motion, Motion::Fixed) || parent.is_some_and(|p: usize| moving[p]),
-            );
+            moving
+                .push(!matches!(motion, Motion::Fixed) || parent.is_some_and(|p: usize| moving[p]));
             links.push(LinkOp {
                 parent,
                 rot: rows(origin.rotation.to_rotation_matrix().matrix()),
@@ -364,7 +362,9 @@ impl BatchChecker {
             let mut f = match op.parent {
                 None => Frame::constant(&op.rot, &op.trans),
                 // SAFETY: a parent's index is smaller than its child's, so it is written.
-                Some(p) => unsafe { frames[p].assume_init_ref() }.compose_constant(&op.rot, &op.trans),
+                Some(p) => {
+                    unsafe { frames[p].assume_init_ref() }.compose_constant(&op.rot, &op.trans)
+                }
             };
             match op.motion {
                 Motion::Fixed => {}
@@ -403,7 +403,10 @@ impl BatchChecker {
         }
         // SAFETY: the spheres' ranges tile 0..sphere_local.len(), all written above.
         let centers: &[[S; 3]] = unsafe {
-            std::slice::from_raw_parts(center_buf.as_ptr().cast::<[S; 3]>(), self.sphere_local.len())
+            std::slice::from_raw_parts(
+                center_buf.as_ptr().cast::<[S; 3]>(),
+                self.sphere_local.len(),
+            )
         };
         for &l in &self.check_order {
             let op = &self.links[l];
@@ -426,9 +429,8 @@ impl BatchChecker {
             let (oa, ob) = (&self.links[a], &self.links[b]);
             let ba = transform(&frames[a], &oa.bound_center);
             let bb = transform(&frames[b], &ob.bound_center);
-            let near = overlap(&ba, &bb, S::splat(oa.bound_radius + ob.bound_radius))
-                & active
-                & !hit;
+            let near =
+                overlap(&ba, &bb, S::splat(oa.bound_radius + ob.bound_radius)) & active & !hit;
             if near == 0 {
                 continue;
             }
@@ -476,13 +478,19 @@ impl<S: F8> Frame<S> {
             let (i, j) = (k / 3, k % 3);
             self.r[3 * i].mul_add(
                 S::splat(rot[j]),
-                self.r[3 * i + 1].mul_add(S::splat(rot[3 + j]), self.r[3 * i + 2].mul(S::splat(rot[6 + j]))),
+                self.r[3 * i + 1].mul_add(
+                    S::splat(rot[3 + j]),
+                    self.r[3 * i + 2].mul(S::splat(rot[6 + j])),
+                ),
             )
         });
         let t = std::array::from_fn(|i| {
             self.r[3 * i].mul_add(
                 S::splat(trans[0]),
-                self.r[3 * i + 1].mul_add(S::splat(trans[1]), self.r[3 * i + 2].mul_add(S::splat(trans[2]), self.t[i])),
+                self.r[3 * i + 1].mul_add(
+                    S::splat(trans[1]),
+                    self.r[3 * i + 2].mul_add(S::splat(trans[2]), self.t[i]),
+                ),
             )
         });
         Frame { r, t }
@@ -519,7 +527,10 @@ impl<S: F8> Frame<S> {
         let old = self.r;
         self.r = std::array::from_fn(|k| {
             let (i, j) = (k / 3, k % 3);
-            old[3 * i].mul_add(m[j], old[3 * i + 1].mul_add(m[3 + j], old[3 * i + 2].mul(m[6 + j])))
+            old[3 * i].mul_add(
+                m[j],
+                old[3 * i + 1].mul_add(m[3 + j], old[3 * i + 2].mul(m[6 + j])),
+            )
         });
     }
 
@@ -529,7 +540,8 @@ impl<S: F8> Frame<S> {
         for i in 0..3 {
             let d = self.r[3 * i].mul_add(
                 S::splat(axis[0]),
-                self.r[3 * i + 1].mul_add(S::splat(axis[1]), self.r[3 * i + 2].mul(S::splat(axis[2]))),
+                self.r[3 * i + 1]
+                    .mul_add(S::splat(axis[1]), self.r[3 * i + 2].mul(S::splat(axis[2]))),
             );
             self.t[i] = d.mul_add(q, self.t[i]);
         }
@@ -540,7 +552,12 @@ impl<S: F8> Frame<S> {
 #[inline(always)]
 fn transform<S: F8>(f: &Frame<S>, p: &[f32; 3]) -> [S; 3] {
     let [x, y, z] = p.map(S::splat);
-    std::array::from_fn(|i| f.r[3 * i].mul_add(x, f.r[3 * i + 1].mul_add(y, f.r[3 * i + 2].mul_add(z, f.t[i]))))
+    std::array::from_fn(|i| {
+        f.r[3 * i].mul_add(
+            x,
+            f.r[3 * i + 1].mul_add(y, f.r[3 * i + 2].mul_add(z, f.t[i])),
+        )
+    })
 }
 
 /// Lanes where balls at `a` and `b` whose radii sum to `r` overlap.
@@ -549,7 +566,9 @@ fn overlap<S: F8>(a: &[S; 3], b: &[S; 3], r: S) -> u8 {
     let dx = a[0].sub(b[0]);
     let dy = a[1].sub(b[1]);
     let dz = a[2].sub(b[2]);
-    dx.mul_add(dx, dy.mul_add(dy, dz.mul(dz))).lt(r.mul(r)).mask()
+    dx.mul_add(dx, dy.mul_add(dy, dz.mul(dz)))
+        .lt(r.mul(r))
+        .mask()
 }
 
 impl Prim {
@@ -564,7 +583,10 @@ impl Prim {
         let p: [S; 3] = std::array::from_fn(|i| {
             d[0].mul_add(
                 S::splat(self.rot[3 * i]),
-                d[1].mul_add(S::splat(self.rot[3 * i + 1]), d[2].mul(S::splat(self.rot[3 * i + 2]))),
+                d[1].mul_add(
+                    S::splat(self.rot[3 * i + 1]),
+                    d[2].mul(S::splat(self.rot[3 * i + 2])),
+                ),
             )
         });
         let zero = S::splat(0.0);
@@ -573,7 +595,9 @@ impl Prim {
                 let qx = p[0].abs().sub(S::splat(h[0])).max(zero);
                 let qy = p[1].abs().sub(S::splat(h[1])).max(zero);
                 let qz = p[2].abs().sub(S::splat(h[2])).max(zero);
-                qx.mul_add(qx, qy.mul_add(qy, qz.mul(qz))).lt(r.mul(r)).mask()
+                qx.mul_add(qx, qy.mul_add(qy, qz.mul(qz)))
+                    .lt(r.mul(r))
+                    .mask()
             }
             Kind::Cylinder(radius, half) => {
                 let radial = p[0].mul_add(p[0], p[1].mul(p[1])).sqrt();
@@ -584,11 +608,15 @@ impl Prim {
             Kind::Capsule(radius, half) => {
                 let rr = r.add(S::splat(radius));
                 let dz = p[2].abs().sub(S::splat(half)).max(zero);
-                p[0].mul_add(p[0], p[1].mul_add(p[1], dz.mul(dz))).lt(rr.mul(rr)).mask()
+                p[0].mul_add(p[0], p[1].mul_add(p[1], dz.mul(dz)))
+                    .lt(rr.mul(rr))
+                    .mask()
             }
             Kind::Sphere(radius) => {
                 let rr = r.add(S::splat(radius));
-                p[0].mul_add(p[0], p[1].mul_add(p[1], p[2].mul(p[2]))).lt(rr.mul(rr)).mask()
+                p[0].mul_add(p[0], p[1].mul_add(p[1], p[2].mul(p[2])))
+                    .lt(rr.mul(rr))
+                    .mask()
             }
         }
     }
@@ -602,7 +630,9 @@ fn sincos<S: F8>(x: S) -> (S, S) {
     const PIO2_HI: f32 = 1.570_312_5;
     const PIO2_LO: f32 = 4.838_267_4e-4;
     let j = x.mul(S::splat(std::f32::consts::FRAC_2_PI)).round();
-    let r = x.sub(j.mul(S::splat(PIO2_HI))).sub(j.mul(S::splat(PIO2_LO)));
+    let r = x
+        .sub(j.mul(S::splat(PIO2_HI)))
+        .sub(j.mul(S::splat(PIO2_LO)));
     let z = r.mul(r);
     let sp = z
         .mul_add(S::splat(-1.951_529_6e-4), S::splat(8.332_161e-3))

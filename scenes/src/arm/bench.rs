@@ -35,14 +35,23 @@ pub struct CollisionThroughput {
 /// Times every path on `per_scene` uniform random configurations (within the joint
 /// limits) in each scene; `seed` fixes the configurations. Each rate is the median of
 /// `repeats` timed passes after one untimed pass.
-pub fn collision_throughput(scenes: &[ArmScene], per_scene: usize, seed: u64, repeats: usize) -> CollisionThroughput {
+pub fn collision_throughput(
+    scenes: &[ArmScene],
+    per_scene: usize,
+    seed: u64,
+    repeats: usize,
+) -> CollisionThroughput {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let work: Vec<(BatchChecker, Vec<Vec<f64>>)> = scenes
         .iter()
         .map(|s| {
             let r = s.robot();
             let qs = (0..per_scene)
-                .map(|_| (0..r.dof()).map(|i| rng.gen_range(r.lower()[i]..=r.upper()[i])).collect())
+                .map(|_| {
+                    (0..r.dof())
+                        .map(|i| rng.gen_range(r.lower()[i]..=r.upper()[i]))
+                        .collect()
+                })
                 .collect();
             (BatchChecker::new(s.checker()), qs)
         })
@@ -69,7 +78,11 @@ pub fn collision_throughput(scenes: &[ArmScene], per_scene: usize, seed: u64, re
     });
     let (_, t_single) = time(&mut || {
         work.iter()
-            .map(|(b, qs)| qs.iter().filter(|q| b.is_free_block(&[q.as_slice()])[0]).count())
+            .map(|(b, qs)| {
+                qs.iter()
+                    .filter(|q| b.is_free_block(&[q.as_slice()])[0])
+                    .count()
+            })
             .sum()
     });
     let (_, t_each) = time(&mut || {
@@ -141,7 +154,13 @@ pub fn native_ik(
     for (k, (class, p)) in targets.iter().enumerate() {
         let mut rng = crate::seed::derived_rng(seed, &[0x1C, k as u64]);
         let t = Instant::now();
-        let sol = ik::solve(scene.checker(), &(*p).into(), scene.clearance(), config, &mut rng);
+        let sol = ik::solve(
+            scene.checker(),
+            &(*p).into(),
+            scene.clearance(),
+            config,
+            &mut rng,
+        );
         let dt = t.elapsed().as_secs_f64() * 1e3;
         times.push((*class, dt, sol.is_some()));
         solutions.push(sol.map(|s| s.q));
@@ -149,18 +168,27 @@ pub fn native_ik(
     let results = TargetClass::ALL
         .into_iter()
         .filter_map(|class| {
-            let mine: Vec<&(TargetClass, f64, bool)> = times.iter().filter(|(c, _, _)| *c == class).collect();
+            let mine: Vec<&(TargetClass, f64, bool)> =
+                times.iter().filter(|(c, _, _)| *c == class).collect();
             if mine.is_empty() {
                 return None;
             }
             let total: f64 = mine.iter().map(|(_, t, _)| t).sum();
-            let mut solved: Vec<f64> = mine.iter().filter(|(_, _, ok)| *ok).map(|(_, t, _)| *t).collect();
+            let mut solved: Vec<f64> = mine
+                .iter()
+                .filter(|(_, _, ok)| *ok)
+                .map(|(_, t, _)| *t)
+                .collect();
             solved.sort_by(f64::total_cmp);
             Some(IkClassResult {
                 class,
                 targets: mine.len(),
                 solved: solved.len(),
-                ms_per_solved: if solved.is_empty() { f64::INFINITY } else { total / solved.len() as f64 },
+                ms_per_solved: if solved.is_empty() {
+                    f64::INFINITY
+                } else {
+                    total / solved.len() as f64
+                },
                 median_ms: solved.get(solved.len() / 2).copied().unwrap_or(f64::NAN),
             })
         })

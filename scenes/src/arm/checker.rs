@@ -111,7 +111,10 @@ impl ArmChecker {
                     return (Vector3::zeros(), -1.0);
                 }
                 let c = mine.iter().map(|s| s.center).sum::<Vector3<f64>>() / mine.len() as f64;
-                let r = mine.iter().map(|s| (s.center - c).norm() + s.radius).fold(0.0, f64::max);
+                let r = mine
+                    .iter()
+                    .map(|s| (s.center - c).norm() + s.radius)
+                    .fold(0.0, f64::max);
                 (c, r)
             })
             .collect();
@@ -250,7 +253,12 @@ impl ArmChecker {
                 for (k, s) in spheres.iter().enumerate().filter(|(_, s)| s.link == l) {
                     let d = obstacle.signed_distance(&centers[k]) - s.radius;
                     if d < threshold {
-                        out.push(Contact { sphere: k, obstacle: Some(o), other: None, distance: d });
+                        out.push(Contact {
+                            sphere: k,
+                            obstacle: Some(o),
+                            other: None,
+                            distance: d,
+                        });
                     }
                 }
             }
@@ -258,7 +266,12 @@ impl ArmChecker {
         for &(i, j) in &self.self_sphere_pairs {
             let d = (centers[i] - centers[j]).norm() - spheres[i].radius - spheres[j].radius;
             if d < threshold {
-                out.push(Contact { sphere: i, obstacle: None, other: Some(j), distance: d });
+                out.push(Contact {
+                    sphere: i,
+                    obstacle: None,
+                    other: Some(j),
+                    distance: d,
+                });
             }
         }
         out

@@ -35,7 +35,10 @@ pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), Sce
 pub fn parse_configs(text: &str, path: &Path, robot: &Robot) -> Result<Vec<Vec<f64>>, SceneError> {
     let configs: Vec<Vec<f64>> = serde_json::from_str(text).map_err(|e| SceneError::Parse {
         path: path.to_path_buf(),
-        message: format!("{e} (expected a JSON array of {}-element arrays)", robot.dof()),
+        message: format!(
+            "{e} (expected a JSON array of {}-element arrays)",
+            robot.dof()
+        ),
     })?;
     for (i, q) in configs.iter().enumerate() {
         if q.len() != robot.dof() {
@@ -43,7 +46,11 @@ pub fn parse_configs(text: &str, path: &Path, robot: &Robot) -> Result<Vec<Vec<f
                 path: path.to_path_buf(),
                 field: format!("[{i}]"),
                 value: format!("{q:?}"),
-                reason: format!("has {} values, the robot has {} joints", q.len(), robot.dof()),
+                reason: format!(
+                    "has {} values, the robot has {} joints",
+                    q.len(),
+                    robot.dof()
+                ),
             });
         }
     }
@@ -150,11 +157,19 @@ pub struct QueryFile {
 
 impl QueryFile {
     /// Bundles sampled queries with their provenance and summary.
-    pub fn new(scene: &super::ArmScene, seed: u64, config: ArmQueryConfig, requested: usize, queries: Vec<ArmQuery>) -> Self {
+    pub fn new(
+        scene: &super::ArmScene,
+        seed: u64,
+        config: ArmQueryConfig,
+        requested: usize,
+        queries: Vec<ArmQuery>,
+    ) -> Self {
         let mut ends_per_class = std::collections::BTreeMap::new();
         for q in &queries {
             for end in [&q.start_end, &q.goal_end] {
-                *ends_per_class.entry(end.class.name().to_string()).or_insert(0) += 1;
+                *ends_per_class
+                    .entry(end.class.name().to_string())
+                    .or_insert(0) += 1;
             }
         }
         let free = queries.iter().filter(|q| q.straight_line_free).count();
@@ -168,7 +183,11 @@ impl QueryFile {
             summary: QuerySummary {
                 requested,
                 sampled: queries.len(),
-                straight_line_free_fraction: if queries.is_empty() { 0.0 } else { free as f64 / queries.len() as f64 },
+                straight_line_free_fraction: if queries.is_empty() {
+                    0.0
+                } else {
+                    free as f64 / queries.len() as f64
+                },
                 ends_per_class,
             },
             queries,
@@ -189,12 +208,14 @@ impl QueryFile {
         for (i, q) in file.queries.iter().enumerate() {
             for (name, v) in [("start", &q.start), ("goal", &q.goal)] {
                 let what = format!("queries[{i}].{name}");
-                scene.check_query_configuration(v, &what).map_err(|reason| SceneError::Invalid {
-                    path: path.to_path_buf(),
-                    field: what.clone(),
-                    value: format!("{v:?}"),
-                    reason,
-                })?;
+                scene
+                    .check_query_configuration(v, &what)
+                    .map_err(|reason| SceneError::Invalid {
+                        path: path.to_path_buf(),
+                        field: what.clone(),
+                        value: format!("{v:?}"),
+                        reason,
+                    })?;
             }
         }
         Ok(file)

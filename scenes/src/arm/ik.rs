@@ -125,12 +125,12 @@ pub fn verify(
     })
 }
 
-/// Residuals and Jacobian rows at q: position (3 rows), then, when `goal_clearance`
-/// is given, one row per sphere pair closer than it. Returns whether none was.
+/// Residuals and Jacobian rows at q: position (3 rows), then one row per sphere pair
+/// closer than `goal_clearance`. Returns whether none was.
 fn residuals(
     checker: &ArmChecker,
     target: &Vector3<f64>,
-    goal_clearance: Option<f64>,
+    goal_clearance: f64,
     weight: f64,
     q: &[f64],
 ) -> (DVector<f64>, DMatrix<f64>, bool) {
@@ -141,9 +141,12 @@ fn residuals(
     let p = poses[ee].translation.vector;
     let mut r: Vec<f64> = (target - p).iter().copied().collect();
     let jp = robot.point_jacobian(&poses, ee, &p);
-    let mut rows: Vec<Vec<f64>> = (0..3).map(|i| jp.row(i).iter().copied().collect()).collect();
+    let mut rows: Vec<Vec<f64>> = (0..3)
+        .map(|i| jp.row(i).iter().copied().collect())
+        .collect();
     let mut clear = true;
-    if let Some(goal) = goal_clearance {
+    {
+        let goal = goal_clearance;
         let centers = robot.sphere_centers_from(&poses);
         let spheres = robot.spheres();
         for c in checker.contacts_within(&poses, &centers, goal) {
@@ -173,12 +176,12 @@ fn residuals(
     (DVector::from_vec(r), jac, clear)
 }
 
-/// Levenberg–Marquardt from `q` on the position alone (`goal_clearance` None) or with
-/// clearance rows; returns the final q and whether it converged.
+/// Levenberg–Marquardt from `q` on the position and the clearance rows; returns the
+/// final q and whether it converged.
 fn descend(
     checker: &ArmChecker,
     target: &Vector3<f64>,
-    goal_clearance: Option<f64>,
+    goal_clearance: f64,
     config: &IkConfig,
     mut q: Vec<f64>,
     iterations: usize,
@@ -189,7 +192,9 @@ fn descend(
     let mut lambda = config.damping;
     let (mut r, mut jac, mut clear) = residuals(checker, target, goal_clearance, w, &q);
     let mut cost = r.norm_squared();
-    let converged = |r: &DVector<f64>, clear: bool| clear && r.rows(0, 3).norm() <= 0.5 * config.position_tolerance;
+    let converged = |r: &DVector<f64>, clear: bool| {
+        clear && r.rows(0, 3).norm() <= 0.5 * config.position_tolerance
+    };
     for _ in 0..iterations {
         if converged(&r, clear) {
             return (q, true);
@@ -226,6 +231,58 @@ fn descend(
     (q, ok)
 }
 
+/// Damped least squares on the position alone, in task space: dq = Jᵀ (J Jᵀ + λ I)⁻¹ e,
+/// a 3 × 3 solve per step. Returns the final q and whether it reached half the
+/// position tolerance.
+fn reach(
+    checker: &ArmChecker,
+    target: &Vector3<f64>,
+    config: &IkConfig,
+    mut q: Vec<f64>,
+) -> (Vec<f64>, bool) {
+    let robot = checker.robot();
+    let ee = robot.end_effector();
+    let mut lambda = config.damping;
+    let error = |q: &[f64]| {
+        let poses = robot.link_poses(checker.base(), q);
+        let p = poses[ee].translation.vector;
+        (target - p, poses)
+    };
+    let (mut e, mut poses) = error(&q);
+    for _ in 0..config.position_iterations {
+        if e.norm() <= 0.5 * config.position_tolerance {
+            return (q, true);
+        }
+        let p = poses[ee].translation.vector;
+        let j = robot.point_jacobian(&poses, ee, &p);
+        let a = &j * j.transpose() + nalgebra::Matrix3::identity() * lambda;
+        let Some(inv) = a.try_inverse() else {
+            lambda *= 10.0;
+            continue;
+        };
+        let mut dq = j.transpose() * (inv * e);
+        let big = dq.amax();
+        if big > config.max_step {
+            dq *= config.max_step / big;
+        }
+        let trial: Vec<f64> = (0..q.len())
+            .map(|i| (q[i] + dq[i]).clamp(robot.lower()[i], robot.upper()[i]))
+            .collect();
+        let (e2, poses2) = error(&trial);
+        if e2.norm() < e.norm() {
+            (q, e, poses) = (trial, e2, poses2);
+            lambda = (lambda * 0.3).max(1e-9);
+        } else {
+            lambda *= 4.0;
+            if lambda > 1e4 {
+                break;
+            }
+        }
+    }
+    let ok = e.norm() <= 0.5 * config.position_tolerance;
+    (q, ok)
+}
+
 /// One restart: reach the position first (cheap: no distance queries), then push the
 /// spheres out to the clearance while holding the position.
 fn attempt(
@@ -235,11 +292,11 @@ fn attempt(
     config: &IkConfig,
     q0: Vec<f64>,
 ) -> Option<Vec<f64>> {
-    let (q, reached) = descend(checker, target, None, config, q0, config.position_iterations);
+    let (q, reached) = reach(checker, target, config, q0);
     if !reached {
         return None;
     }
     let goal = clearance + config.clearance_margin;
-    let (q, ok) = descend(checker, target, Some(goal), config, q, config.iterations);
+    let (q, ok) = descend(checker, target, goal, config, q, config.iterations);
     ok.then_some(q)
 }

@@ -6,7 +6,10 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::scene::{ArmScene, ArmSceneSpec, ObstacleSpec, RobotSpec, SceneSource, ARM_SCENE_FORMAT, ARM_SCENE_FORMAT_VERSION};
+use super::scene::{
+    ArmScene, ArmSceneSpec, ObstacleSpec, RobotSpec, SceneSource, ARM_SCENE_FORMAT,
+    ARM_SCENE_FORMAT_VERSION,
+};
 use super::shape::{Pose, Shape};
 use crate::error::SceneError;
 
@@ -111,7 +114,10 @@ pub struct MbmInstance {
 /// println!("{} problems", problems.len());
 /// # Ok::<(), ambient_scenes::SceneError>(())
 /// ```
-pub fn load_problems(path: &Path, cylinders: CylinderModel) -> Result<Vec<MbmInstance>, SceneError> {
+pub fn load_problems(
+    path: &Path,
+    cylinders: CylinderModel,
+) -> Result<Vec<MbmInstance>, SceneError> {
     let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
         path: path.to_path_buf(),
         source,
@@ -120,7 +126,11 @@ pub fn load_problems(path: &Path, cylinders: CylinderModel) -> Result<Vec<MbmIns
 }
 
 /// Parses problems JSON; `path` names the source in errors.
-pub fn parse_problems(text: &str, path: &Path, cylinders: CylinderModel) -> Result<Vec<MbmInstance>, SceneError> {
+pub fn parse_problems(
+    text: &str,
+    path: &Path,
+    cylinders: CylinderModel,
+) -> Result<Vec<MbmInstance>, SceneError> {
     let file: MbmFile = serde_json::from_str(text).map_err(|e| SceneError::Parse {
         path: path.to_path_buf(),
         message: e.to_string(),
@@ -132,50 +142,90 @@ pub fn parse_problems(text: &str, path: &Path, cylinders: CylinderModel) -> Resu
         reason: reason.to_string(),
     };
     if file.robot != "panda" {
-        return Err(bad("robot".into(), format!("{:?}", file.robot), "only \"panda\" problems are supported"));
+        return Err(bad(
+            "robot".into(),
+            format!("{:?}", file.robot),
+            "only \"panda\" problems are supported",
+        ));
     }
     let robot = super::robot::Robot::panda();
     if file.joints != robot.joint_names() {
-        return Err(bad("joints".into(), format!("{:?}", file.joints), "must be panda_joint1..panda_joint7 in order"));
+        return Err(bad(
+            "joints".into(),
+            format!("{:?}", file.joints),
+            "must be panda_joint1..panda_joint7 in order",
+        ));
     }
     let mut out = Vec::new();
     for (scenario, problems) in &file.problems {
         for (k, p) in problems.iter().enumerate() {
             let at = |f: &str| format!("problems.{scenario}[{k}].{f}");
             if p.problem != *scenario {
-                return Err(bad(at("problem"), format!("{:?}", p.problem), "differs from its scenario key"));
+                return Err(bad(
+                    at("problem"),
+                    format!("{:?}", p.problem),
+                    "differs from its scenario key",
+                ));
             }
-            for (name, q) in std::iter::once(("start", &p.start)).chain(p.goals.first().map(|g| ("goals[0]", g))) {
+            for (name, q) in
+                std::iter::once(("start", &p.start)).chain(p.goals.first().map(|g| ("goals[0]", g)))
+            {
                 if q.len() != 7 || !q.iter().all(|v| v.is_finite()) {
-                    return Err(bad(at(name), format!("{q:?}"), "needs 7 finite joint values (rad)"));
+                    return Err(bad(
+                        at(name),
+                        format!("{q:?}"),
+                        "needs 7 finite joint values (rad)",
+                    ));
                 }
             }
-            let goal = p.goals.first().ok_or_else(|| bad(at("goals"), "[]".into(), "needs one goal"))?;
+            let goal = p
+                .goals
+                .first()
+                .ok_or_else(|| bad(at("goals"), "[]".into(), "needs one goal"))?;
             let mut obstacles = Vec::new();
             for b in &p.boxes {
                 obstacles.push(ObstacleSpec {
                     name: b.name.clone(),
-                    shape: Shape::Box { half_extents: b.half_extents },
-                    pose: Pose { position: b.position, quat_xyzw: normalized(b.orientation_quat_xyzw) },
+                    shape: Shape::Box {
+                        half_extents: b.half_extents,
+                    },
+                    pose: Pose {
+                        position: b.position,
+                        quat_xyzw: normalized(b.orientation_quat_xyzw),
+                    },
                 });
             }
             for c in &p.cylinders {
                 let shape = match (cylinders, scenario.as_str()) {
-                    (CylinderModel::Exact, _) => Shape::Cylinder { radius: c.radius, length: c.length },
-                    (CylinderModel::Vamp, "box") => Shape::Box { half_extents: [c.radius, c.radius, 0.5 * c.length] },
-                    _ => Shape::Capsule { radius: c.radius, length: c.length },
+                    (CylinderModel::Exact, _) => Shape::Cylinder {
+                        radius: c.radius,
+                        length: c.length,
+                    },
+                    (CylinderModel::Vamp, "box") => Shape::Box {
+                        half_extents: [c.radius, c.radius, 0.5 * c.length],
+                    },
+                    _ => Shape::Capsule {
+                        radius: c.radius,
+                        length: c.length,
+                    },
                 };
                 obstacles.push(ObstacleSpec {
                     name: c.name.clone(),
                     shape,
-                    pose: Pose { position: c.position, quat_xyzw: normalized(c.orientation_quat_xyzw) },
+                    pose: Pose {
+                        position: c.position,
+                        quat_xyzw: normalized(c.orientation_quat_xyzw),
+                    },
                 });
             }
             for s in &p.spheres {
                 obstacles.push(ObstacleSpec {
                     name: s.name.clone(),
                     shape: Shape::Sphere { radius: s.radius },
-                    pose: Pose { position: s.position, quat_xyzw: [0.0, 0.0, 0.0, 1.0] },
+                    pose: Pose {
+                        position: s.position,
+                        quat_xyzw: [0.0, 0.0, 0.0, 1.0],
+                    },
                 });
             }
             let spec = ArmSceneSpec {
@@ -189,13 +239,21 @@ pub fn parse_problems(text: &str, path: &Path, cylinders: CylinderModel) -> Resu
                     index: p.index,
                     cylinders: cylinders.name().into(),
                 }),
-                robot: RobotSpec { model: "panda".into(), base: Pose::IDENTITY },
+                robot: RobotSpec {
+                    model: "panda".into(),
+                    base: Pose::IDENTITY,
+                },
                 clearance: 0.0,
                 obstacles,
                 points_of_interest: Vec::new(),
             };
             let scene = ArmScene::from_spec(spec, path).map_err(|e| match e {
-                SceneError::Invalid { field, value, reason, .. } => bad(at(&field), value, &reason),
+                SceneError::Invalid {
+                    field,
+                    value,
+                    reason,
+                    ..
+                } => bad(at(&field), value, &reason),
                 other => other,
             })?;
             out.push(MbmInstance {

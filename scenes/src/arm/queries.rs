@@ -62,7 +62,11 @@ pub struct ArmQuery {
 
 /// A target point of `class` in `scene`, or `None` if the scene has no such volume (or
 /// no free-space point was found in 100 draws).
-pub fn sample_target<R: Rng>(scene: &ArmScene, class: TargetClass, rng: &mut R) -> Option<Vector3<f64>> {
+pub fn sample_target<R: Rng>(
+    scene: &ArmScene,
+    class: TargetClass,
+    rng: &mut R,
+) -> Option<Vector3<f64>> {
     let pois = scene.points_of_interest(class);
     if pois.is_empty() {
         return None;
@@ -93,7 +97,12 @@ pub fn sample_target<R: Rng>(scene: &ArmScene, class: TargetClass, rng: &mut R) 
 /// Whether the straight joint-space segment a→b is free, checked at configurations at
 /// most `resolution` apart (both ends included).
 pub fn segment_is_free(scene: &ArmScene, a: &[f64], b: &[f64], resolution: f64) -> bool {
-    let len = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>().sqrt();
+    let len = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt();
     let n = ((len / resolution).ceil() as usize).max(1);
     let configs: Vec<Vec<f64>> = (0..=n)
         .map(|k| {
@@ -144,14 +153,24 @@ pub fn sample_end<R: Rng>(scene: &ArmScene, cfg: &ArmQueryConfig, rng: &mut R) -
 /// let qs = sample_queries(&scene, 4, 0, &ArmQueryConfig::default());
 /// assert_eq!(qs.len(), 4);
 /// ```
-pub fn sample_queries(scene: &ArmScene, n: usize, seed: u64, cfg: &ArmQueryConfig) -> Vec<ArmQuery> {
+pub fn sample_queries(
+    scene: &ArmScene,
+    n: usize,
+    seed: u64,
+    cfg: &ArmQueryConfig,
+) -> Vec<ArmQuery> {
     (0..n as u64)
         .filter_map(|i| sample_query(scene, seed, i, cfg))
         .collect()
 }
 
 /// Query `index` of the stream `seed`, or `None` if no end could be found.
-pub fn sample_query(scene: &ArmScene, seed: u64, index: u64, cfg: &ArmQueryConfig) -> Option<ArmQuery> {
+pub fn sample_query(
+    scene: &ArmScene,
+    seed: u64,
+    index: u64,
+    cfg: &ArmQueryConfig,
+) -> Option<ArmQuery> {
     let mut rng = derived_rng(seed, &[0xA4, index]);
     let start_end = sample_end(scene, cfg, &mut rng)?;
     let goal_end = sample_end(scene, cfg, &mut rng)?;

@@ -126,7 +126,11 @@ impl Robot {
             .map(|(i, l)| (l.name.as_str(), i))
             .collect();
         if link_index.len() != model.links.len() {
-            return Err(bad("robot.link.name".into(), "".into(), "duplicate link names"));
+            return Err(bad(
+                "robot.link.name".into(),
+                "".into(),
+                "duplicate link names",
+            ));
         }
         // Parent joint of each URDF link.
         let mut parent_joint: Vec<Option<usize>> = vec![None; model.links.len()];
@@ -143,14 +147,21 @@ impl Robot {
                 ));
             }
             if parent_joint[child].replace(j).is_some() {
-                return Err(bad(field("child"), joint.child.link.clone(), "link has two parents"));
+                return Err(bad(
+                    field("child"),
+                    joint.child.link.clone(),
+                    "link has two parents",
+                ));
             }
         }
         let roots: Vec<usize> = (0..model.links.len())
             .filter(|&i| parent_joint[i].is_none())
             .collect();
         if roots.len() != 1 {
-            let names: Vec<&str> = roots.iter().map(|&i| model.links[i].name.as_str()).collect();
+            let names: Vec<&str> = roots
+                .iter()
+                .map(|&i| model.links[i].name.as_str())
+                .collect();
             return Err(bad(
                 "robot.link".into(),
                 format!("{names:?}"),
@@ -205,7 +216,11 @@ impl Robot {
             k += 1;
         }
         if order.len() != model.links.len() {
-            return Err(bad("robot.joint".into(), "".into(), "the joints form a cycle"));
+            return Err(bad(
+                "robot.joint".into(),
+                "".into(),
+                "the joints form a cycle",
+            ));
         }
         let mut position = vec![0usize; model.links.len()];
         for (new, &old) in order.iter().enumerate() {
@@ -216,19 +231,30 @@ impl Robot {
         for (new, &old) in order.iter().enumerate() {
             let urdf_link = &model.links[old];
             let (parent, joint_name, origin, motion) = match parent_joint[old] {
-                None => (None, String::new(), Isometry3::identity(), JointMotion::Fixed),
+                None => (
+                    None,
+                    String::new(),
+                    Isometry3::identity(),
+                    JointMotion::Fixed,
+                ),
                 Some(j) => {
                     let joint = &model.joints[j];
                     let field = |f: &str| format!("joint[{}].{f}", joint.name);
-                    let origin = pose(&joint.origin.xyz.0, &joint.origin.rpy.0)
-                        .ok_or_else(|| bad(field("origin"), format!("{:?}", joint.origin), "not finite"))?;
+                    let origin =
+                        pose(&joint.origin.xyz.0, &joint.origin.rpy.0).ok_or_else(|| {
+                            bad(field("origin"), format!("{:?}", joint.origin), "not finite")
+                        })?;
                     let motion = match dof_of_joint[j] {
                         None => JointMotion::Fixed,
                         Some(index) => {
                             let a = Vector3::from(joint.axis.xyz.0);
                             let norm = a.norm();
                             if !(norm.is_finite() && norm > 1e-9) {
-                                return Err(bad(field("axis"), format!("{:?}", joint.axis.xyz.0), "needs a non-zero finite axis"));
+                                return Err(bad(
+                                    field("axis"),
+                                    format!("{:?}", joint.axis.xyz.0),
+                                    "needs a non-zero finite axis",
+                                ));
                             }
                             let axis = a / norm;
                             if matches!(joint.joint_type, urdf_rs::JointType::Prismatic) {
@@ -280,7 +306,11 @@ impl Robot {
             ("collision spheres", spheres.len(), MAX_SPHERES),
         ] {
             if n > max {
-                return Err(bad("robot".into(), format!("{n} {what}"), &format!("at most {max} are supported")));
+                return Err(bad(
+                    "robot".into(),
+                    format!("{n} {what}"),
+                    &format!("at most {max} are supported"),
+                ));
             }
         }
         let end_effector = links
@@ -377,8 +407,7 @@ impl Robot {
     /// Whether `q` lies inside the joint limits (inclusive).
     pub fn within_limits(&self, q: &[f64]) -> bool {
         q.len() == self.dof()
-            && q
-                .iter()
+            && q.iter()
                 .zip(self.lower.iter().zip(&self.upper))
                 .all(|(v, (lo, hi))| *v >= *lo && *v <= *hi)
     }
@@ -389,7 +418,11 @@ impl Robot {
         if q.len() != self.dof() {
             return Err(ConfigurationError {
                 what: what.into(),
-                reason: format!("has {} values, the robot has {} joints", q.len(), self.dof()),
+                reason: format!(
+                    "has {} values, the robot has {} joints",
+                    q.len(),
+                    self.dof()
+                ),
             });
         }
         for (i, v) in q.iter().enumerate() {

@@ -96,7 +96,10 @@ impl PointOfInterest {
 
     /// The world point at local coordinates `u` ∈ [−1, 1]³ of the volume.
     pub fn point_at(&self, u: [f64; 3]) -> Vector3<f64> {
-        let iso = self.pose.isometry().expect("checked when the scene was built");
+        let iso = self
+            .pose
+            .isometry()
+            .expect("checked when the scene was built");
         let local = Point3::new(
             u[0] * self.half_extents[0],
             u[1] * self.half_extents[1],
@@ -209,9 +212,10 @@ impl ArmScene {
                     format!("obstacle {:?}: must be finite and > 0 (m)", o.name),
                 ));
             }
-            let pose = o.pose.isometry().map_err(|e| {
-                bad(format!("obstacles[{k}].pose"), format!("{:?}", o.pose), e)
-            })?;
+            let pose = o
+                .pose
+                .isometry()
+                .map_err(|e| bad(format!("obstacles[{k}].pose"), format!("{:?}", o.pose), e))?;
             obstacles.push(Obstacle {
                 shape: o.shape,
                 pose,
@@ -226,7 +230,11 @@ impl ArmScene {
                 ));
             }
             p.pose.isometry().map_err(|e| {
-                bad(format!("points_of_interest[{k}].pose"), format!("{:?}", p.pose), e)
+                bad(
+                    format!("points_of_interest[{k}].pose"),
+                    format!("{:?}", p.pose),
+                    e,
+                )
             })?;
         }
         let checker = ArmChecker::new(robot, base, obstacles);

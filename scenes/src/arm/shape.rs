@@ -41,7 +41,12 @@ impl Pose {
     /// The pose as an isometry, or why it is not one (non-finite values, or a
     /// quaternion whose norm is not 1 within 1e-6).
     pub fn isometry(&self) -> Result<Isometry3<f64>, String> {
-        if !self.position.iter().chain(&self.quat_xyzw).all(|v| v.is_finite()) {
+        if !self
+            .position
+            .iter()
+            .chain(&self.quat_xyzw)
+            .all(|v| v.is_finite())
+        {
             return Err("values must be finite".into());
         }
         let [x, y, z, w] = self.quat_xyzw;

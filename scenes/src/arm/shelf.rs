@@ -148,7 +148,11 @@ impl ShelfConfig {
         ];
         for (name, r) in ranges {
             if !(r[0].is_finite() && r[1].is_finite() && r[0] <= r[1]) {
-                return Err((name.into(), format!("{r:?}"), "needs finite min <= max".into()));
+                return Err((
+                    name.into(),
+                    format!("{r:?}"),
+                    "needs finite min <= max".into(),
+                ));
             }
         }
         for (name, r) in [
@@ -158,17 +162,33 @@ impl ShelfConfig {
             ("bins", self.bins),
         ] {
             if r[0] > r[1] || r[1] > 16 {
-                return Err((name.into(), format!("{r:?}"), "needs min <= max <= 16".into()));
+                return Err((
+                    name.into(),
+                    format!("{r:?}"),
+                    "needs min <= max <= 16".into(),
+                ));
             }
         }
         if self.levels[0] == 0 || self.columns[0] == 0 {
-            return Err(("levels/columns".into(), "0".into(), "a shelf has at least one cavity".into()));
+            return Err((
+                "levels/columns".into(),
+                "0".into(),
+                "a shelf has at least one cavity".into(),
+            ));
         }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
-            return Err(("clearance".into(), self.clearance.to_string(), "must be >= 0".into()));
+            return Err((
+                "clearance".into(),
+                self.clearance.to_string(),
+                "must be >= 0".into(),
+            ));
         }
         if self.max_attempts == 0 || self.validation_targets == 0 {
-            return Err(("max_attempts/validation_targets".into(), "0".into(), "must be >= 1".into()));
+            return Err((
+                "max_attempts/validation_targets".into(),
+                "0".into(),
+                "must be >= 1".into(),
+            ));
         }
         Ok(())
     }
@@ -202,7 +222,13 @@ struct Builder {
 }
 
 impl Builder {
-    fn add(&mut self, name: String, shape: Shape, frame: &Isometry3<f64>, local: [f64; 3]) -> usize {
+    fn add(
+        &mut self,
+        name: String,
+        shape: Shape,
+        frame: &Isometry3<f64>,
+        local: [f64; 3],
+    ) -> usize {
         let pose = frame * Isometry3::translation(local[0], local[1], local[2]);
         self.obstacles.push(ObstacleSpec {
             name,
@@ -212,7 +238,14 @@ impl Builder {
         self.obstacles.len() - 1
     }
 
-    fn poi(&mut self, name: String, class: TargetClass, frame: &Isometry3<f64>, local: [f64; 3], half: [f64; 3]) {
+    fn poi(
+        &mut self,
+        name: String,
+        class: TargetClass,
+        frame: &Isometry3<f64>,
+        local: [f64; 3],
+        half: [f64; 3],
+    ) {
         if half.iter().all(|h| *h > 0.0) {
             let pose = frame * Isometry3::translation(local[0], local[1], local[2]);
             self.pois.push(PointOfInterest {
@@ -406,7 +439,14 @@ fn sample(cfg: &ShelfConfig, rng: &mut ChaCha8Rng) -> ArmSceneSpec {
         } else {
             let r = uniform(rng, cfg.cylinder_radius);
             let len = uniform(rng, cfg.cylinder_height);
-            (Shape::Cylinder { radius: r, length: len }, 0.5 * len, r)
+            (
+                Shape::Cylinder {
+                    radius: r,
+                    length: len,
+                },
+                0.5 * len,
+                r,
+            )
         };
         if 2.0 * half_height + 0.02 > s.headroom || footprint >= s.half[0].min(s.half[1]) {
             continue;
@@ -520,7 +560,11 @@ impl ArmScene {
             let mut rng = derived_rng(cfg.seed, &[0x5E1F, attempt]);
             let spec = sample(cfg, &mut rng);
             let scene = ArmScene::from_spec(spec, Path::new("<generated>"))?;
-            match rejection(&scene, cfg, crate::seed::derive_seed(cfg.seed, &[0x1C, attempt])) {
+            match rejection(
+                &scene,
+                cfg,
+                crate::seed::derive_seed(cfg.seed, &[0x1C, attempt]),
+            ) {
                 None => return Ok(scene),
                 Some(why) => last = why,
             }
@@ -532,4 +576,3 @@ impl ArmScene {
         ))
     }
 }
-

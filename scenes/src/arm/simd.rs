@@ -223,8 +223,14 @@ mod avx2 {
         fn int_bit(self, bit: i32) -> Self {
             unsafe {
                 let i = _mm256_cvtps_epi32(self.0);
-                let b = _mm256_and_si256(_mm256_srlv_epi32(i, _mm256_set1_epi32(bit)), _mm256_set1_epi32(1));
-                Avx2(_mm256_castsi256_ps(_mm256_cmpeq_epi32(b, _mm256_set1_epi32(1))))
+                let b = _mm256_and_si256(
+                    _mm256_srlv_epi32(i, _mm256_set1_epi32(bit)),
+                    _mm256_set1_epi32(1),
+                );
+                Avx2(_mm256_castsi256_ps(_mm256_cmpeq_epi32(
+                    b,
+                    _mm256_set1_epi32(1),
+                )))
             }
         }
     }
