@@ -128,3 +128,49 @@ fn native_ik_solves_what_drake_solves_and_both_verify() {
     let (n, d): (usize, usize) = (native_solved.iter().sum(), drake_solved.iter().sum());
     assert!(n >= d, "native IK solved {n} targets, Drake {d}");
 }
+
+#[test]
+fn drake_ik_in_worker_processes_matches_in_process() {
+    use ambient_planners::bridge::pool::{PoolConfig, WorkerCommand, WorkerPool};
+    use ambient_planners::bridge::protocol::{WorkerInit, WorkerRequest};
+    let scene = ArmScene::default_shelf();
+    let cfg = DrakeIkConfig::default();
+    let targets = bench::ik_targets(&scene, 1, 8);
+    let init = WorkerInit::DrakeIk {
+        scene: Box::new(scene.spec().clone()),
+        config: cfg.clone(),
+        clearance: scene.clearance(),
+    };
+    let cmd = WorkerCommand {
+        program: env!("CARGO_BIN_EXE_ambient-bridge-worker").into(),
+        args: vec![],
+    };
+    let pool = WorkerPool::new(
+        cmd,
+        &init,
+        PoolConfig {
+            workers: 2,
+            ..PoolConfig::default()
+        },
+    );
+    let jobs: Vec<WorkerRequest> = targets
+        .iter()
+        .enumerate()
+        .map(|(k, (_, p))| WorkerRequest {
+            id: k as u64,
+            start: vec![],
+            goal: p.to_vec(),
+            seed: k as u32,
+            horizon: 0,
+        })
+        .collect();
+    let answers = pool.run(&jobs, &|| {}).unwrap();
+    let drake = DrakeArm::new(&scene).unwrap();
+    for ((k, (_, p)), a) in targets.iter().enumerate().zip(&answers) {
+        let direct = drake
+            .solve_ik(*p, scene.clearance(), k as u64, &cfg)
+            .unwrap();
+        let a = a.as_ref().unwrap();
+        assert_eq!(a.path.first().cloned(), direct.q, "target {k}");
+    }
+}

@@ -432,3 +432,10 @@ fn bad_input_gets_one_clear_error() {
     };
     expect_err(ArmScene::generate_shelf(&cfg), &["depth", "min <= max"]);
 }
+
+#[test]
+fn the_shipped_default_shelf_is_the_generated_one() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/shelf-seed0.json");
+    let shipped = ArmScene::load(&path).unwrap();
+    assert_eq!(shipped.to_json(), ArmScene::default_shelf().to_json());
+}

@@ -205,7 +205,9 @@ fn arm_collision(a: ArmCollisionBenchArgs) -> Result<()> {
 }
 
 fn ik(a: IkBenchArgs) -> Result<()> {
-    use ambient_planners::bridge::drake_arm::{DrakeArm, DrakeIkConfig};
+    use ambient_planners::bridge::drake_arm::DrakeIkConfig;
+    use ambient_planners::bridge::pool::{PoolConfig, WorkerCommand, WorkerPool};
+    use ambient_planners::bridge::protocol::{WorkerInit, WorkerRequest};
     use ambient_scenes::arm::{bench, ik::IkConfig, ArmScene, TargetClass};
     let scene = match &a.scene {
         Some(p) => ArmScene::load(p)?,
@@ -213,28 +215,52 @@ fn ik(a: IkBenchArgs) -> Result<()> {
     };
     let targets = bench::ik_targets(&scene, a.per_class, a.seed);
     let (native, _) = bench::native_ik(&scene, &targets, &IkConfig::default(), a.seed);
-    let drake = DrakeArm::new(&scene)?;
+    // Drake runs in a worker process (one, for a single-core comparison), so that a
+    // solver abort fails one target rather than the benchmark.
     let cfg = DrakeIkConfig::default();
-    // Per class: (targets, solved and verified by our checker, total seconds, solved times).
-    let mut rows: Vec<(usize, usize, f64, Vec<f64>)> = vec![(0, 0, 0.0, Vec::new()); 4];
-    for (k, (class, p)) in targets.iter().enumerate() {
+    let init = WorkerInit::DrakeIk {
+        scene: Box::new(scene.spec().clone()),
+        config: cfg.clone(),
+        clearance: scene.clearance(),
+    };
+    let pool = WorkerPool::new(
+        WorkerCommand::current_exe(&["bridge-worker"])?,
+        &init,
+        PoolConfig {
+            workers: 1,
+            ..PoolConfig::default()
+        },
+    );
+    let jobs: Vec<WorkerRequest> = targets
+        .iter()
+        .enumerate()
+        .map(|(k, (_, p))| WorkerRequest {
+            id: k as u64,
+            start: Vec::new(),
+            goal: p.to_vec(),
+            seed: k as u32,
+            horizon: 0,
+        })
+        .collect();
+    let answers = pool.run(&jobs, &|| {})?;
+    // Per class: (targets, solved and verified by our checker, total ms).
+    let mut rows: Vec<(usize, usize, f64)> = vec![(0, 0, 0.0); 4];
+    for ((class, p), answer) in targets.iter().zip(&answers) {
         let c = TargetClass::ALL
             .iter()
             .position(|x| x == class)
             .expect("a class");
-        let t = Instant::now();
-        let r = drake.solve_ik(*p, scene.clearance(), k as u64, &cfg)?;
-        let dt = t.elapsed().as_secs_f64() * 1e3;
-        let ok = r.q.as_ref().is_some_and(|q| {
-            let e = scene.robot().end_effector_position(scene.base(), q);
-            let err = (0..3).map(|i| (e[i] - p[i]).powi(2)).sum::<f64>().sqrt();
-            err <= 1e-3 && scene.checker().signed_distance(q) >= scene.clearance() - 1e-6
-        });
         rows[c].0 += 1;
-        rows[c].2 += dt;
-        if ok {
+        // A worker failure (a crash, a timeout) counts as unsolved.
+        let Ok(solved) = answer else { continue };
+        rows[c].2 += solved.solve_time_s * 1e3;
+        let Some(q) = solved.path.first() else {
+            continue;
+        };
+        let e = scene.robot().end_effector_position(scene.base(), q);
+        let err = (0..3).map(|i| (e[i] - p[i]).powi(2)).sum::<f64>().sqrt();
+        if err <= 1e-3 && scene.checker().signed_distance(q) >= scene.clearance() - 1e-6 {
             rows[c].1 += 1;
-            rows[c].3.push(dt);
         }
     }
     println!("| class | targets | native solved | Drake solved | native ms/solved | Drake ms/solved | ratio |");
@@ -245,7 +271,7 @@ fn ik(a: IkBenchArgs) -> Result<()> {
             .iter()
             .position(|x| *x == n.class)
             .expect("a class");
-        let (targets, solved, total, _) = &rows[c];
+        let (targets, solved, total) = &rows[c];
         let drake_ms = if *solved > 0 {
             total / *solved as f64
         } else {

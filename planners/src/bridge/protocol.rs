@@ -1,9 +1,11 @@
 //! The line-delimited JSON protocol between a [`super::pool::WorkerPool`] and its
 //! worker processes: one [`WorkerInit`], then [`WorkerRequest`]s answered in order.
 
+use ambient_scenes::arm::ArmSceneSpec;
 use ambient_scenes::maze::MazeSpec;
 use serde::{Deserialize, Serialize};
 
+use super::drake_arm::DrakeIkConfig;
 use super::gcs::GcsConfig;
 use super::ompl::OmplConfig;
 
@@ -21,6 +23,16 @@ pub enum WorkerInit {
     Gcs {
         scene: Box<MazeSpec>,
         config: GcsConfig,
+    },
+    /// Drake IK on an arm scene: each request's `goal` is the end-effector target
+    /// (m, world frame), `start` is empty, `seed` seeds the random initial guesses; the
+    /// answer's `path` is `[q]`, Drake's solution (verify it with our checker), or empty
+    /// when Drake found none; `solve_time_s` counts either way.
+    DrakeIk {
+        scene: Box<ArmSceneSpec>,
+        config: DrakeIkConfig,
+        /// Clearance (m) of the minimum-distance constraint.
+        clearance: f64,
     },
 }
 

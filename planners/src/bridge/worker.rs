@@ -8,8 +8,10 @@ use std::io::{BufRead, Write};
 use std::os::fd::FromRawFd;
 use std::sync::Arc;
 
+use ambient_scenes::arm::ArmScene;
 use ambient_scenes::Maze;
 
+use super::drake_arm::{DrakeArm, DrakeIkConfig};
 use super::gcs::GcsPlanner;
 use super::ompl::{maze_checkers, OmplPlanner};
 use super::protocol::{WorkerInit, WorkerRequest, WorkerResponse};
@@ -17,6 +19,7 @@ use super::protocol::{WorkerInit, WorkerRequest, WorkerResponse};
 enum Backend {
     Ompl(OmplPlanner),
     Gcs(GcsPlanner),
+    DrakeIk(Box<DrakeArm>, DrakeIkConfig, f64),
 }
 
 /// Builds the backend an init message asks for.
@@ -37,6 +40,17 @@ fn build(init: WorkerInit) -> Result<Backend, String> {
                 .map(Backend::Gcs)
                 .map_err(|e| e.to_string())
         }
+        WorkerInit::DrakeIk {
+            scene,
+            config,
+            clearance,
+        } => {
+            let scene =
+                ArmScene::from_spec(*scene, "<worker init>".as_ref()).map_err(|e| e.to_string())?;
+            DrakeArm::new(&scene)
+                .map(|arm| Backend::DrakeIk(Box::new(arm), config, clearance))
+                .map_err(|e| e.to_string())
+        }
     }
 }
 
@@ -55,6 +69,23 @@ fn answer(backend: &Backend, req: WorkerRequest) -> WorkerResponse {
             },
             Err(e) => failed(e.to_string()),
         },
+        Backend::DrakeIk(arm, config, clearance) => {
+            let Ok(target) = <[f64; 3]>::try_from(req.goal.as_slice()) else {
+                return failed("Drake IK needs a 3-D target in `goal`".into());
+            };
+            match arm.solve_ik(target, *clearance, u64::from(req.seed), config) {
+                // No solution is still an answer: its time counts in benchmarks.
+                Ok(r) => WorkerResponse::Solved {
+                    id,
+                    path: r.q.into_iter().collect(),
+                    times: Vec::new(),
+                    dense: Vec::new(),
+                    solve_time_s: r.seconds,
+                    checks: r.restarts as u64,
+                },
+                Err(e) => failed(e.to_string()),
+            }
+        }
         Backend::Gcs(p) => {
             if req.start.len() != 2 || req.goal.len() != 2 || req.horizon < 2 {
                 return failed("GCS needs 2-D start/goal and horizon >= 2".into());
@@ -117,6 +148,7 @@ pub fn serve_stdio() -> i32 {
     let name = match backend {
         Backend::Ompl(_) => "ompl",
         Backend::Gcs(_) => "gcs",
+        Backend::DrakeIk(..) => "drake_ik",
     };
     if !send(&WorkerResponse::Ready {
         backend: name.into(),

@@ -45,7 +45,7 @@ impl Default for IkConfig {
             position_iterations: 30,
             iterations: 40,
             position_tolerance: 1e-3,
-            clearance_margin: 0.004,
+            clearance_margin: 0.001,
             clearance_weight: 1.0,
             damping: 1e-3,
             max_step: 0.4,

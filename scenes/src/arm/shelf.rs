@@ -541,7 +541,8 @@ pub fn rejection(scene: &ArmScene, cfg: &ShelfConfig, seed: u64) -> Option<Strin
 }
 
 impl ArmScene {
-    /// The shipped default shelf scene (generator seed 0).
+    /// The shipped default shelf scene (generator seed 0), also shipped as
+    /// `scenes/assets/shelf-seed0.json`.
     pub fn default_shelf() -> Self {
         Self::generate_shelf(&ShelfConfig::default()).expect("the default shelf scene generates")
     }
