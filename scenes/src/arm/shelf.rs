@@ -341,7 +341,7 @@ fn sample(cfg: &ShelfConfig, rng: &mut ChaCha8Rng) -> ArmSceneSpec {
         &shelf,
         [depth + 0.5 * t, 0.0, base + 0.5 * wall_h],
     );
-    for k in 0..levels {
+    for (k, &board) in boards.iter().enumerate().take(levels) {
         let z0 = base + k as f64 * (lh + t) + t;
         for i in 0..columns {
             let y = -0.5 * width + t + (i as f64 + 0.5) * cw + i as f64 * t;
@@ -357,7 +357,7 @@ fn sample(cfg: &ShelfConfig, rng: &mut ChaCha8Rng) -> ArmSceneSpec {
                 frame: shelf * Isometry3::translation(0.5 * depth, y, z0),
                 half: [0.5 * depth - 0.02, 0.5 * cw - 0.02],
                 headroom: lh,
-                obstacle: Some(boards[k]),
+                obstacle: Some(board),
             });
         }
     }
@@ -367,14 +367,14 @@ fn sample(cfg: &ShelfConfig, rng: &mut ChaCha8Rng) -> ArmSceneSpec {
     let side0: f64 = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
     for j in 0..n_bins {
         let side = if j == 0 { side0 } else { -side0 };
-        let baz = az + side * uniform(rng, cfg.bin_offset_azimuth);
+        let bin_az = az + side * uniform(rng, cfg.bin_offset_azimuth);
         let bd = uniform(rng, cfg.bin_distance);
         let size = uniform(rng, cfg.bin_size);
         let h = uniform(rng, cfg.bin_height);
         let w = uniform(rng, cfg.bin_wall);
         let frame = Isometry3::from_parts(
-            nalgebra::Translation3::new(bd * baz.cos(), bd * baz.sin(), 0.0),
-            nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, baz),
+            nalgebra::Translation3::new(bd * bin_az.cos(), bd * bin_az.sin(), 0.0),
+            nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, bin_az),
         );
         let half = 0.5 * size;
         let floor = b.add(
