@@ -13,11 +13,7 @@ impl Maze {
     /// # Ok::<(), ambient_scenes::SceneError>(())
     /// ```
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_json(&text, path)
+        Self::from_json(&read_text(path)?, path)
     }
 
     /// Parses scene JSON; `path` names the source in errors.
@@ -36,12 +32,26 @@ impl Maze {
 
     /// Writes the scene atomically (temporary file, then rename).
     pub fn save(&self, path: &Path) -> Result<(), SceneError> {
-        let err = |source| SceneError::Write {
-            path: path.to_path_buf(),
-            source,
-        };
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, self.to_json() + "\n").map_err(err)?;
-        std::fs::rename(&tmp, path).map_err(err)
+        write_text_atomic(path, &(self.to_json() + "\n"))
     }
+}
+
+/// The text of `path`, or a [`SceneError::Read`] naming it.
+pub(crate) fn read_text(path: &Path) -> Result<String, SceneError> {
+    std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Writes `text` to `path` through a temporary file and a rename, so that a reader
+/// never sees half a file.
+pub(crate) fn write_text_atomic(path: &Path, text: &str) -> Result<(), SceneError> {
+    let err = |source| SceneError::Write {
+        path: path.to_path_buf(),
+        source,
+    };
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, text).map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(err)
 }

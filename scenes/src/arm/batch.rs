@@ -97,8 +97,9 @@ enum Question {
 pub struct BatchChecker {
     dof: usize,
     links: Vec<LinkOp>,
-    /// Moving links checked against the environment, hand first.
-    check_order: Vec<usize>,
+    /// Moving links checked against the environment, hand first, each with the
+    /// obstacles it can reach at all.
+    check_order: Vec<(usize, Vec<usize>)>,
     sphere_local: Vec<[f32; 3]>,
     sphere_radius: Vec<f32>,
     /// Sphere index of each entry of `sphere_local` in [`super::Robot::spheres`] order.
@@ -190,8 +191,27 @@ impl BatchChecker {
                 bound_radius: radius as f32 + 1e-5,
             });
         }
-        let mut check_order: Vec<usize> = (0..links.len())
+        let reach = link_reach(robot, &links, &moving);
+        // Where the first moving joint turns: fixed whatever the configuration.
+        let anchor_poses = robot.link_poses(
+            checker.base(),
+            &robot
+                .lower()
+                .iter()
+                .zip(robot.upper())
+                .map(|(a, b)| 0.5 * (a + b))
+                .collect::<Vec<_>>(),
+        );
+        let mut check_order: Vec<(usize, Vec<usize>)> = (0..links.len())
             .filter(|&l| moving[l] && !links[l].spheres.is_empty())
+            .map(|l| {
+                let (anchor, radius) = reach[l];
+                let o = anchor_poses[anchor].translation.vector;
+                let prims = (0..checker.obstacles().len())
+                    .filter(|&k| checker.obstacles()[k].signed_distance(&o) <= radius + 1e-6)
+                    .collect();
+                (l, prims)
+            })
             .collect();
         check_order.reverse();
         // Static links: decide once, in f64, at any configuration.
@@ -408,11 +428,20 @@ impl BatchChecker {
                 self.sphere_local.len(),
             )
         };
-        for &l in &self.check_order {
-            let op = &self.links[l];
-            let bound = transform(&frames[l], &op.bound_center);
+        // Every link's bounding-sphere centre, shared by the environment and self checks.
+        let mut bound_buf = [const { MaybeUninit::<[S; 3]>::uninit() }; MAX_LINKS];
+        for (l, op) in self.links.iter().enumerate() {
+            bound_buf[l].write(transform(&frames[l], &op.bound_center));
+        }
+        // SAFETY: written for every link just above.
+        let bounds: &[[S; 3]] = unsafe {
+            std::slice::from_raw_parts(bound_buf.as_ptr().cast::<[S; 3]>(), self.links.len())
+        };
+        for (l, reachable) in &self.check_order {
+            let op = &self.links[*l];
+            let bound = bounds[*l];
             let bound_r = S::splat(op.bound_radius);
-            for prim in &self.prims {
+            for prim in reachable.iter().map(|&k| &self.prims[k]) {
                 let near = prim.collides(&bound, bound_r) & active & !hit;
                 if near == 0 {
                     continue;
@@ -427,8 +456,7 @@ impl BatchChecker {
         }
         for &(a, b) in &self.link_pairs {
             let (oa, ob) = (&self.links[a], &self.links[b]);
-            let ba = transform(&frames[a], &oa.bound_center);
-            let bb = transform(&frames[b], &ob.bound_center);
+            let (ba, bb) = (&bounds[a], &bounds[b]);
             let near =
                 overlap(&ba, &bb, S::splat(oa.bound_radius + ob.bound_radius)) & active & !hit;
             if near == 0 {
@@ -438,7 +466,7 @@ impl BatchChecker {
             for sa in oa.spheres.clone() {
                 let ra = self.sphere_radius[sa];
                 let close =
-                    overlap(&centers[sa], &bb, S::splat(ra + ob.bound_radius)) & near & !hit;
+                    overlap(&centers[sa], bb, S::splat(ra + ob.bound_radius)) & near & !hit;
                 if close == 0 {
                     continue;
                 }
@@ -453,6 +481,37 @@ impl BatchChecker {
         }
         hit & active
     }
+}
+
+/// For each link: the first moving link on its chain (whose frame origin no
+/// configuration moves) and the largest distance (m) from that origin any point of the
+/// link's spheres can reach: the lengths of the joint offsets after it plus the link's
+/// bounding sphere. Infinite past a prismatic joint.
+fn link_reach(robot: &super::Robot, links: &[LinkOp], moving: &[bool]) -> Vec<(usize, f64)> {
+    let mut out: Vec<(usize, f64)> = Vec::with_capacity(links.len());
+    for (l, link) in robot.links().iter().enumerate() {
+        let (anchor, mut length) = match link.parent {
+            None => (l, 0.0),
+            Some(p) if !moving[p] => (l, 0.0),
+            Some(p) => {
+                let (a, len) = out[p];
+                // out[p] includes p's bound; take the chain length alone.
+                let chain = len - bound_extent(&links[p]);
+                (a, chain + link.origin.translation.vector.norm())
+            }
+        };
+        if matches!(link.motion, JointMotion::Prismatic { .. }) && link.parent.is_some() {
+            length = f64::INFINITY;
+        }
+        out.push((anchor, length + bound_extent(&links[l])));
+    }
+    out
+}
+
+/// Distance from a link's frame origin to the far side of its bounding sphere (m).
+fn bound_extent(op: &LinkOp) -> f64 {
+    let c = op.bound_center;
+    ((c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) as f64).sqrt() + op.bound_radius as f64
 }
 
 /// A rigid frame per lane: row-major rotation and translation.

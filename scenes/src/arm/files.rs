@@ -13,14 +13,8 @@ use crate::error::SceneError;
 /// Writes `value` as pretty JSON to `path` through a temporary file and a rename, so a
 /// reader never sees half a file.
 pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<(), SceneError> {
-    let err = |source| SceneError::Write {
-        path: path.to_path_buf(),
-        source,
-    };
     let text = serde_json::to_string_pretty(value).expect("plain data serialises");
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, text + "\n").map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(err)
+    crate::io::write_text_atomic(path, &(text + "\n"))
 }
 
 /// Reads a JSON array of configurations (radians) and checks each: the robot's
@@ -59,10 +53,7 @@ pub fn parse_configs(text: &str, path: &Path, robot: &Robot) -> Result<Vec<Vec<f
 
 /// Reads a configuration list file (see [`parse_configs`]).
 pub fn load_configs(path: &Path, robot: &Robot) -> Result<Vec<Vec<f64>>, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::io::read_text(path)?;
     parse_configs(&text, path, robot)
 }
 
@@ -87,10 +78,7 @@ pub struct ProblemSet {
 impl ProblemSet {
     /// Reads `problems.json`.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::io::read_text(path)?;
         serde_json::from_str(&text).map_err(|e| SceneError::Parse {
             path: path.to_path_buf(),
             message: e.to_string(),
@@ -197,10 +185,7 @@ impl QueryFile {
     /// Reads a query file and checks every start and goal against `scene`: the
     /// robot's length, finite, inside the joint limits, clear by the scene's clearance.
     pub fn load(path: &Path, scene: &super::ArmScene) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::io::read_text(path)?;
         let file: QueryFile = serde_json::from_str(&text).map_err(|e| SceneError::Parse {
             path: path.to_path_buf(),
             message: e.to_string(),

@@ -118,10 +118,7 @@ pub fn load_problems(
     path: &Path,
     cylinders: CylinderModel,
 ) -> Result<Vec<MbmInstance>, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let text = crate::io::read_text(path)?;
     parse_problems(&text, path, cylinders)
 }
 

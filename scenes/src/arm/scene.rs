@@ -248,10 +248,7 @@ impl ArmScene {
 
     /// Reads and validates a scene file.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::io::read_text(path)?;
         Self::from_json(&text, path)
     }
 
@@ -271,13 +268,7 @@ impl ArmScene {
 
     /// Writes the scene atomically (temporary file, then rename).
     pub fn save(&self, path: &Path) -> Result<(), SceneError> {
-        let err = |source| SceneError::Write {
-            path: path.to_path_buf(),
-            source,
-        };
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, self.to_json() + "\n").map_err(err)?;
-        std::fs::rename(&tmp, path).map_err(err)
+        crate::io::write_text_atomic(path, &(self.to_json() + "\n"))
     }
 
     /// The serialised form.
