@@ -465,8 +465,7 @@ impl BatchChecker {
             // Each sphere of a against b's bound first, then against b's spheres.
             for sa in oa.spheres.clone() {
                 let ra = self.sphere_radius[sa];
-                let close =
-                    overlap(&centers[sa], bb, S::splat(ra + ob.bound_radius)) & near & !hit;
+                let close = overlap(&centers[sa], bb, S::splat(ra + ob.bound_radius)) & near & !hit;
                 if close == 0 {
                     continue;
                 }
