@@ -457,8 +457,7 @@ impl BatchChecker {
         for &(a, b) in &self.link_pairs {
             let (oa, ob) = (&self.links[a], &self.links[b]);
             let (ba, bb) = (&bounds[a], &bounds[b]);
-            let near =
-                overlap(&ba, &bb, S::splat(oa.bound_radius + ob.bound_radius)) & active & !hit;
+            let near = overlap(ba, bb, S::splat(oa.bound_radius + ob.bound_radius)) & active & !hit;
             if near == 0 {
                 continue;
             }
