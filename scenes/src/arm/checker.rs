@@ -97,9 +97,8 @@ impl ArmChecker {
         let spheres = robot.spheres();
         let mut self_sphere_pairs = Vec::new();
         for &(a, b) in robot.self_collision_pairs() {
-            for (i, si) in spheres.iter().enumerate().filter(|(_, s)| s.link == a) {
+            for (i, _) in spheres.iter().enumerate().filter(|(_, s)| s.link == a) {
                 for (j, _) in spheres.iter().enumerate().filter(|(_, s)| s.link == b) {
-                    debug_assert_eq!(si.link, a);
                     self_sphere_pairs.push((i, j));
                 }
             }

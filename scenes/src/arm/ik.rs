@@ -26,6 +26,9 @@ pub struct IkConfig {
     pub position_iterations: usize,
     /// Levenberg–Marquardt iterations with clearance rows, per restart.
     pub iterations: usize,
+    /// A restart whose clearance phase has not lowered its cost by 1 % in this many
+    /// iterations is abandoned (0: never). Cuts the time spent on unreachable targets.
+    pub stall_iterations: usize,
     /// Accepted end-effector position error (m).
     pub position_tolerance: f64,
     /// Extra clearance (m) aimed for while iterating, so that verification passes.
@@ -44,6 +47,7 @@ impl Default for IkConfig {
             restarts: 60,
             position_iterations: 30,
             iterations: 40,
+            stall_iterations: 8,
             position_tolerance: 1e-3,
             clearance_margin: 0.001,
             clearance_weight: 1.0,
@@ -195,9 +199,18 @@ fn descend(
     let converged = |r: &DVector<f64>, clear: bool| {
         clear && r.rows(0, 3).norm() <= 0.5 * config.position_tolerance
     };
+    let (mut best, mut since_best) = (cost, 0usize);
     for _ in 0..iterations {
         if converged(&r, clear) {
             return (q, true);
+        }
+        if cost < 0.99 * best {
+            (best, since_best) = (cost, 0);
+        } else {
+            since_best += 1;
+            if config.stall_iterations > 0 && since_best > config.stall_iterations {
+                break;
+            }
         }
         let jt = jac.transpose();
         let a = &jt * &jac + DMatrix::identity(n, n) * lambda;
