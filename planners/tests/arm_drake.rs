@@ -156,13 +156,7 @@ fn drake_ik_in_worker_processes_matches_in_process() {
     let jobs: Vec<WorkerRequest> = targets
         .iter()
         .enumerate()
-        .map(|(k, (_, p))| WorkerRequest {
-            id: k as u64,
-            start: vec![],
-            goal: p.to_vec(),
-            seed: k as u32,
-            horizon: 0,
-        })
+        .map(|(k, (_, p))| WorkerRequest::ik_target(k as u64, *p, k as u32))
         .collect();
     let answers = pool.run(&jobs, &|| {}).unwrap();
     let drake = DrakeArm::new(&scene).unwrap();

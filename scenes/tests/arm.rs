@@ -178,6 +178,24 @@ fn batched_kinematics_and_labels_match_the_f64_reference() {
         free > 200 && free < 3800,
         "{free} of 4000 free: both labels exercised"
     );
+    // The per-link detail and the culled contacts agree with the overall distance.
+    for q in &configs[..50] {
+        let per_link = checker.clearance(q).per_link(robot.links().len());
+        let d = checker.signed_distance(q);
+        assert_eq!(per_link.iter().copied().fold(f64::INFINITY, f64::min), d);
+        let poses = robot.link_poses(scene.base(), q);
+        let centers = robot.sphere_centers_from(&poses);
+        let near = checker.contacts_within(&poses, &centers, 0.05);
+        let closest = near
+            .iter()
+            .map(|c| c.distance)
+            .fold(f64::INFINITY, f64::min);
+        if d < 0.05 {
+            assert_eq!(closest, d, "contacts_within misses the closest pair");
+        } else {
+            assert!(near.is_empty());
+        }
+    }
     // Partial blocks and the any-collides question.
     for k in 1..8 {
         let refs: Vec<&[f64]> = configs[..k].iter().map(|q| q.as_slice()).collect();

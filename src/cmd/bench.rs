@@ -234,13 +234,7 @@ fn ik(a: IkBenchArgs) -> Result<()> {
     let jobs: Vec<WorkerRequest> = targets
         .iter()
         .enumerate()
-        .map(|(k, (_, p))| WorkerRequest {
-            id: k as u64,
-            start: Vec::new(),
-            goal: p.to_vec(),
-            seed: k as u32,
-            horizon: 0,
-        })
+        .map(|(k, (_, p))| WorkerRequest::ik_target(k as u64, *p, k as u32))
         .collect();
     let answers = pool.run(&jobs, &|| {})?;
     // Per class: (targets, solved and verified by our checker, total ms).

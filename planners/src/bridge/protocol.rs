@@ -48,6 +48,20 @@ pub struct WorkerRequest {
     pub horizon: usize,
 }
 
+impl WorkerRequest {
+    /// A Drake IK request ([`WorkerInit::DrakeIk`]): the end-effector `target` (m)
+    /// travels in `goal`.
+    pub fn ik_target(id: u64, target: [f64; 3], seed: u32) -> Self {
+        Self {
+            id,
+            start: Vec::new(),
+            goal: target.to_vec(),
+            seed,
+            horizon: 0,
+        }
+    }
+}
+
 /// A worker's answer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case")]

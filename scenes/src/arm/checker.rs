@@ -216,20 +216,8 @@ impl ArmChecker {
         Clearance { spheres: out }
     }
 
-    /// The same robot and base among other obstacles.
-    pub fn with_obstacles(&self, obstacles: Vec<Obstacle>) -> Self {
-        Self {
-            robot: Arc::clone(&self.robot),
-            base: self.base,
-            obstacles,
-            self_sphere_pairs: self.self_sphere_pairs.clone(),
-            link_bounds: self.link_bounds.clone(),
-        }
-    }
-
     /// The sphere–obstacle and sphere–sphere pairs closer than `threshold` (m) at the
-    /// given link poses and sphere centres: `(sphere, Some(obstacle), distance)` or
-    /// `(sphere, None, distance)` with `other` for self pairs. Links whose bounding
+    /// given link poses and sphere centres, each a [`Contact`] (self pairs once). Links whose bounding
     /// sphere is farther than `threshold` from an obstacle skip it, so this is much
     /// cheaper than [`ArmChecker::clearance_from`] when little is near.
     pub fn contacts_within(

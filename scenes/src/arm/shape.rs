@@ -29,15 +29,6 @@ impl Pose {
         quat_xyzw: [0.0, 0.0, 0.0, 1.0],
     };
 
-    /// A pose at `position` rotated by `yaw` (rad) about +z.
-    pub fn from_position_yaw(position: [f64; 3], yaw: f64) -> Self {
-        let (s, c) = (0.5 * yaw).sin_cos();
-        Pose {
-            position,
-            quat_xyzw: [0.0, 0.0, s, c],
-        }
-    }
-
     /// The pose as an isometry, or why it is not one (non-finite values, or a
     /// quaternion whose norm is not 1 within 1e-6).
     pub fn isometry(&self) -> Result<Isometry3<f64>, String> {
@@ -177,18 +168,6 @@ impl Shape {
             }
         }
     }
-
-    /// Half extents of an axis-aligned box (shape frame) that contains the shape.
-    pub fn local_half_extents(&self) -> Vector3<f64> {
-        match *self {
-            Shape::Box { half_extents } => Vector3::from(half_extents),
-            Shape::Cylinder { radius, length } => Vector3::new(radius, radius, 0.5 * length),
-            Shape::Capsule { radius, length } => {
-                Vector3::new(radius, radius, 0.5 * length + radius)
-            }
-            Shape::Sphere { radius } => Vector3::repeat(radius),
-        }
-    }
 }
 
 fn sign(v: f64) -> f64 {
@@ -219,14 +198,5 @@ impl Obstacle {
         let local = self.pose.inverse_transform_point(&Point3::from(*p)).coords;
         let (d, g) = self.shape.signed_distance_and_gradient(&local);
         (d, self.pose.rotation * g)
-    }
-
-    /// World axis-aligned bounds `(min, max)` containing the obstacle.
-    pub fn world_aabb(&self) -> (Vector3<f64>, Vector3<f64>) {
-        let h = self.shape.local_half_extents();
-        let r = self.pose.rotation.to_rotation_matrix();
-        let m = r.matrix().abs() * h;
-        let c = self.pose.translation.vector;
-        (c - m, c + m)
     }
 }
