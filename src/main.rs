@@ -42,6 +42,8 @@ enum Command {
     Annotate(cmd::annotate::AnnotateArgs),
     /// Sample plans from a trained checkpoint.
     Plan(cmd::plan::PlanArgs),
+    /// Plan one arm query with RRTConnect (native or OMPL), optionally simplified.
+    PlanClassical(cmd::plan_classical::PlanClassicalArgs),
     /// Train and evaluate a grid of recipes; write the table and the Pareto plot.
     Sweep(cmd::sweep::SweepArgs),
     /// Power spectral density of datasets' plans and its power-law slope.
@@ -84,6 +86,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Demo(a) => cmd::demo::run(a),
         Command::Train(a) => cmd::train::run(a),
         Command::Plan(a) => cmd::plan::run(a),
+        Command::PlanClassical(a) => cmd::plan_classical::run(a),
         Command::Eval(a) => cmd::eval::run(a),
         Command::Psd(a) => cmd::psd::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),

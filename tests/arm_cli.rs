@@ -187,3 +187,204 @@ fn motionbenchmaker_import_reproduces_vamp_labels() {
         &["missing.json"],
     );
 }
+
+/// The first `per` problems of each scenario of the shipped MBM file.
+fn mbm_subset(dir: &std::path::Path, per: usize) -> PathBuf {
+    let mut file = read(&mbm_problems());
+    for (_, list) in file["problems"].as_object_mut().unwrap() {
+        list.as_array_mut().unwrap().truncate(per);
+    }
+    let path = dir.join("subset.json");
+    std::fs::write(&path, file.to_string()).unwrap();
+    path
+}
+
+#[test]
+fn mbm_benchmark_and_classical_planning() {
+    let dir = tempfile::tempdir().unwrap();
+    let truth = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes/assets/mbm/panda_mbm_vamp_truth.json");
+    // Native RRTConnect with simplification on every valid problem.
+    let report = dir.path().join("native.json");
+    let out = run_ok(&[
+        "bench",
+        "mbm",
+        "--problems",
+        s(&mbm_problems()),
+        "--simplify",
+        "--seed",
+        "2",
+        "--vamp-truth",
+        s(&truth),
+        "--out",
+        s(&report),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("399 / 399 solved"), "{stdout}");
+    assert!(stdout.contains("VAMP on the same 399 problems"), "{stdout}");
+    let r = read(&report);
+    assert_eq!(r["planner"], "native-rrt-connect");
+    assert_eq!(r["config"]["seed"], 2);
+    let problems = ambient_scenes::arm::mbm::load_problems(
+        &mbm_problems(),
+        ambient_scenes::arm::mbm::CylinderModel::Vamp,
+    )
+    .unwrap();
+    let rows = r["problems"].as_array().unwrap();
+    assert_eq!(rows.len(), 399);
+    for (row, p) in rows.iter().zip(problems.iter().filter(|p| p.valid)) {
+        assert_eq!(row["scenario"], p.scenario.as_str());
+        let path: Vec<Vec<f64>> = serde_json::from_value(row["path"].clone()).unwrap();
+        assert_eq!(path[0], p.start);
+        assert_eq!(path[path.len() - 1], p.goal);
+        assert!(row["length"].as_f64().unwrap() <= row["raw_length"].as_f64().unwrap());
+        assert!(row["simplify_us"].as_f64().unwrap() > 0.0);
+    }
+    assert!(r["vamp"]["plan_median_ratio"].as_f64().unwrap() > 0.0);
+
+    // OMPL's RRTConnect on a subset: the same problems solved.
+    let subset = mbm_subset(dir.path(), 3);
+    let ompl = dir.path().join("ompl.json");
+    let out = run_ok(&[
+        "bench",
+        "mbm",
+        "--problems",
+        s(&subset),
+        "--planner",
+        "ompl-rrt-connect",
+        "--vamp-truth",
+        "none",
+        "--out",
+        s(&ompl),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("12 / 12 solved"));
+    let o = read(&ompl);
+    assert!(o["problems"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|p| p["callbacks"].as_u64().unwrap() > 0));
+    assert!(o.get("vamp").is_none());
+
+    // One query of an imported scene through `plan-classical`, timed and resampled.
+    let mbm = dir.path().join("mbm");
+    run_ok(&[
+        "scene",
+        "mbm",
+        "--problems",
+        s(&subset),
+        "--cylinders",
+        "vamp",
+        "--out",
+        s(&mbm),
+    ]);
+    let set = ambient_scenes::arm::files::ProblemSet::load(&mbm.join("problems.json")).unwrap();
+    let entry = set
+        .problems
+        .iter()
+        .find(|p| p.valid && p.scenario == "cage")
+        .unwrap();
+    let scene_path = mbm.join(&entry.scene);
+    let join = |q: &[f64]| {
+        q.iter()
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let (start, goal) = (join(&entry.start), join(&entry.goal));
+    let plan = dir.path().join("plan.json");
+    run_ok(&[
+        "plan-classical",
+        "--scene",
+        s(&scene_path),
+        "--start",
+        &start,
+        "--goal",
+        &goal,
+        "--simplify",
+        "--horizon",
+        "32",
+        "--seed",
+        "5",
+        "--out",
+        s(&plan),
+    ]);
+    let f = read(&plan);
+    assert_eq!(f["format"], "ambient-plan/arm");
+    let waypoints: Vec<Vec<f64>> = serde_json::from_value(f["waypoints"].clone()).unwrap();
+    let times: Vec<f64> = serde_json::from_value(f["times"].clone()).unwrap();
+    let path: Vec<Vec<f64>> = serde_json::from_value(f["path"].clone()).unwrap();
+    assert_eq!((waypoints.len(), times.len()), (32, 32));
+    assert!(times.windows(2).all(|w| w[1] > w[0]));
+    assert_eq!((&waypoints[0], &waypoints[31]), (&entry.start, &entry.goal));
+    let scene = ArmScene::load(&scene_path).unwrap();
+    let arm =
+        ambient_planners::arm_validity::ArmValidity::new(scene.checker(), 1.0 / 32.0).unwrap();
+    assert!(path
+        .windows(2)
+        .all(|w| arm.check_motion_slice(&w[0], &w[1])));
+    // Same seed, same plan.
+    let again = dir.path().join("again.json");
+    run_ok(&[
+        "plan-classical",
+        "--scene",
+        s(&scene_path),
+        "--start",
+        &start,
+        "--goal",
+        &goal,
+        "--simplify",
+        "--horizon",
+        "32",
+        "--seed",
+        "5",
+        "--out",
+        s(&again),
+    ]);
+    assert_eq!(read(&again)["path"], f["path"]);
+
+    // Bad input: one clear error, nothing written.
+    let bad = dir.path().join("bad.json");
+    run_err(
+        &[
+            "plan-classical",
+            "--scene",
+            s(&scene_path),
+            "--start",
+            "0,0,0",
+            "--goal",
+            &goal,
+            "--out",
+            s(&bad),
+        ],
+        &["--start", "3 values"],
+    );
+    run_err(
+        &[
+            "plan-classical",
+            "--scene",
+            s(&scene_path),
+            "--start",
+            &start,
+            "--goal",
+            &goal,
+            "--horizon",
+            "1",
+            "--out",
+            s(&bad),
+        ],
+        &["--horizon"],
+    );
+    run_err(
+        &[
+            "bench",
+            "mbm",
+            "--problems",
+            s(&dir.path().join("missing.json")),
+            "--out",
+            s(&bad),
+        ],
+        &["missing.json"],
+    );
+    assert!(!bad.exists());
+}

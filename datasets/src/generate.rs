@@ -741,6 +741,7 @@ pub fn generate_maze_datasets(
                 })),
                 _ => Box::new(RrtConnect::new(RrtConnectConfig {
                     range: cfg.dq.range,
+                    ..Default::default()
                 })),
             };
             let solver = NativeSolver {

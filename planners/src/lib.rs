@@ -25,13 +25,17 @@
 //! # Ok::<(), PlanError>(())
 //! ```
 
+pub mod arm_plan;
+pub mod arm_validity;
 pub mod bridge;
+pub mod mbm_bench;
 pub mod nearest;
 pub mod plan;
 pub mod problem;
 pub mod python_env;
 pub mod rrt;
 pub mod rrt_connect;
+pub mod shortcut;
 pub mod space;
 pub mod time_param;
 pub mod validity;
@@ -41,7 +45,7 @@ pub mod prelude {
     pub use crate::plan::Plan;
     pub use crate::problem::{Path, PlanError, Planner, Termination};
     pub use crate::rrt::{Rrt, RrtConfig};
-    pub use crate::rrt_connect::{RrtConnect, RrtConnectConfig};
+    pub use crate::rrt_connect::{DynamicDomain, RrtConnect, RrtConnectConfig};
     pub use crate::space::{BoxSpace, SpaceInformation};
     pub use crate::validity::{
         DiscreteMotionValidator, MazeValidity, MotionValidator, StateValidityChecker,

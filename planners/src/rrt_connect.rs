@@ -1,6 +1,7 @@
 //! RRTConnect / BiRRT (Kuffner & LaValle 2000): two trees, one from the start and one
 //! from the goal, each greedily connecting to the other's new states, as OMPL's
-//! `RRTConnect`.
+//! `RRTConnect`, with VAMP's three options for fast arm planning (a direct first try,
+//! tree balancing and dynamic-domain sampling), all off by default.
 
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -11,12 +12,65 @@ use crate::problem::{check_endpoints, Path, PlanError, Planner, Termination};
 use crate::rrt::trace;
 use crate::space::SpaceInformation;
 
-/// RRTConnect parameters.
+/// RRTConnect parameters. The default is OMPL's planner; [`RrtConnectConfig::arm`] is
+/// VAMP's settings for the Panda.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RrtConnectConfig {
     /// Longest edge added per extension (m or rad); 0 means 0.2 × maximum extent.
+    /// Longer edges mean fewer nearest-neighbour searches but longer motion checks that
+    /// fail more often.
     pub range: f64,
+    /// Check the straight start → goal motion before growing any tree, returning it
+    /// when free (VAMP does; OMPL does not). Costs one motion check on hard problems and
+    /// saves the whole search on easy ones.
+    pub direct_first: bool,
+    /// Grow the tree with fewer states each iteration (ties alternate) instead of
+    /// strictly alternating: keeps a tree trapped in a narrow region from being starved.
+    pub balance: bool,
+    /// Dynamic-domain sampling; `None` samples the whole space for every extension.
+    pub dynamic_domain: Option<DynamicDomain>,
+}
+
+/// Dynamic-domain sampling (Yershova, Jaillet, Siméon & LaValle 2005), as VAMP runs it:
+/// a sample is skipped when it lies farther than the nearest state's domain radius.
+/// Every state starts unbounded; a failed extension from it sets its radius to `radius`
+/// (or shrinks an existing one by `alpha`, not below `min_radius`), a successful one
+/// grows a bounded radius by `alpha`. Skipped samples cost a nearest-neighbour search
+/// but no collision checks, which is the point near obstacles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DynamicDomain {
+    /// Radius given to a state after its first failed extension (m or rad).
+    pub radius: f64,
+    /// Relative growth (success) or shrinkage (failure) of a bounded radius.
+    pub alpha: f64,
+    /// Smallest radius (m or rad).
+    pub min_radius: f64,
+}
+
+impl Default for DynamicDomain {
+    /// VAMP's defaults: radius 4, alpha 1e-4, minimum radius 1 (rad).
+    fn default() -> Self {
+        Self {
+            radius: 4.0,
+            alpha: 1e-4,
+            min_radius: 1.0,
+        }
+    }
+}
+
+impl RrtConnectConfig {
+    /// VAMP's RRTConnect settings for a 7-DoF arm, as its MotionBenchMaker figures were
+    /// measured: range 1 rad, direct first try, balanced trees, dynamic domain.
+    pub fn arm() -> Self {
+        Self {
+            range: 1.0,
+            direct_first: true,
+            balance: true,
+            dynamic_domain: Some(DynamicDomain::default()),
+        }
+    }
 }
 
 /// The RRTConnect planner. Returns the raw joined branches, not simplified.
@@ -34,10 +88,14 @@ impl RrtConnect {
 struct Tree<const D: usize> {
     nodes: Nearest<D>,
     parent: Vec<usize>,
+    /// Dynamic-domain radius per state; infinite until an extension from it fails.
+    radius: Vec<f64>,
 }
 
 #[derive(PartialEq)]
 enum Grow {
+    /// The sample lay outside the nearest state's dynamic domain: nothing was checked.
+    Skipped,
     Trapped,
     Advanced,
     Reached,
@@ -50,13 +108,28 @@ impl<const D: usize> Tree<D> {
         Self {
             nodes,
             parent: vec![usize::MAX],
+            radius: vec![f64::INFINITY],
         }
     }
 
-    /// One step of at most `range` from the nearest node towards `target`.
-    fn grow(&mut self, si: &SpaceInformation<'_, D>, target: &[f64; D], range: f64) -> Grow {
+    fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// One step of at most `range` from the nearest node towards `target`, under
+    /// `domain` when given.
+    fn grow(
+        &mut self,
+        si: &SpaceInformation<'_, D>,
+        target: &[f64; D],
+        range: f64,
+        domain: Option<&DynamicDomain>,
+    ) -> Grow {
         let near = self.nodes.nearest(target).expect("tree holds its root");
         let d = self.nodes.distance_to(near, target);
+        if domain.is_some() && d > self.radius[near] {
+            return Grow::Skipped;
+        }
         let (new, reach) = if d > range {
             (
                 si.space
@@ -67,10 +140,25 @@ impl<const D: usize> Tree<D> {
             (*target, true)
         };
         if !si.motion.check_motion(self.nodes.get(near), &new) {
+            if let Some(dd) = domain {
+                let r = &mut self.radius[near];
+                *r = if r.is_infinite() {
+                    dd.radius
+                } else {
+                    (*r * (1.0 - dd.alpha)).max(dd.min_radius)
+                };
+            }
             return Grow::Trapped;
+        }
+        if let Some(dd) = domain {
+            let r = &mut self.radius[near];
+            if r.is_finite() {
+                *r *= 1.0 + dd.alpha;
+            }
         }
         self.nodes.push(new);
         self.parent.push(near);
+        self.radius.push(f64::INFINITY);
         if reach {
             Grow::Reached
         } else {
@@ -95,21 +183,32 @@ impl<const D: usize> Planner<D> for RrtConnect {
         check_endpoints(si, &start, &goal)?;
         let range = si.space.range_or_default(self.config.range);
         let t0 = Instant::now();
+        if self.config.direct_first && si.motion.check_motion(&start, &goal) {
+            return Ok(Path {
+                states: vec![start, goal],
+            });
+        }
+        let domain = self.config.dynamic_domain.as_ref();
         let mut trees = [Tree::rooted(start), Tree::rooted(goal)];
         // `a` is the tree that grows towards the sample this iteration.
         let mut a = 0;
         for iteration in 0..termination.max_iterations {
             termination.check(iteration, t0)?;
+            if self.config.balance && trees[0].len() != trees[1].len() {
+                a = usize::from(trees[1].len() < trees[0].len());
+            }
             let sample = si.space.sample_uniform(rng);
             let b = 1 - a;
-            if trees[a].grow(si, &sample, range) != Grow::Trapped {
-                let added = *trees[a].nodes.get(trees[a].nodes.len() - 1);
-                let mut status = trees[b].grow(si, &added, range);
+            let status = trees[a].grow(si, &sample, range, domain);
+            if status == Grow::Advanced || status == Grow::Reached {
+                let added = *trees[a].nodes.get(trees[a].len() - 1);
+                // The connecting tree ignores its domains: connection is greedy.
+                let mut status = trees[b].grow(si, &added, range, None);
                 while status == Grow::Advanced {
-                    status = trees[b].grow(si, &added, range);
+                    status = trees[b].grow(si, &added, range, None);
                 }
                 if status == Grow::Reached {
-                    return Ok(join(&trees, a));
+                    return Ok(join(&trees));
                 }
             }
             a = b;
@@ -119,9 +218,9 @@ impl<const D: usize> Planner<D> for RrtConnect {
 }
 
 /// Joins the two trees at their last nodes (which coincide) into a start-to-goal path.
-fn join<const D: usize>(trees: &[Tree<D>; 2], _grown: usize) -> Path<D> {
-    let from_start = trace(&trees[0].nodes, &trees[0].parent, trees[0].nodes.len() - 1);
-    let mut from_goal = trace(&trees[1].nodes, &trees[1].parent, trees[1].nodes.len() - 1);
+fn join<const D: usize>(trees: &[Tree<D>; 2]) -> Path<D> {
+    let from_start = trace(&trees[0].nodes, &trees[0].parent, trees[0].len() - 1);
+    let mut from_goal = trace(&trees[1].nodes, &trees[1].parent, trees[1].len() - 1);
     from_goal.states.reverse();
     let mut states = from_start.states;
     // The connection state appears at the end of both branches.

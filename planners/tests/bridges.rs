@@ -62,7 +62,10 @@ fn native_and_ompl_agree_on_200_queries() {
         ),
         (
             OmplPlannerKind::RrtConnect,
-            &RrtConnect::new(RrtConnectConfig { range: RANGE }),
+            &RrtConnect::new(RrtConnectConfig {
+                range: RANGE,
+                ..Default::default()
+            }),
         ),
     ] {
         let ompl = ompl_on(&maze, kind);

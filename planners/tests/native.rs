@@ -52,7 +52,10 @@ fn rrt_paths_are_valid_exact_and_seeded() {
 
 #[test]
 fn rrt_connect_paths_are_valid_exact_and_seeded() {
-    check_planner(&RrtConnect::new(RrtConnectConfig { range: 0.3 }));
+    check_planner(&RrtConnect::new(RrtConnectConfig {
+        range: 0.3,
+        ..Default::default()
+    }));
 }
 
 #[test]
@@ -106,7 +109,10 @@ fn planners_work_in_seven_dimensions() {
             range: 0.2,
             goal_bias: 0.05,
         }),
-        &RrtConnect::new(RrtConnectConfig { range: 0.2 }),
+        &RrtConnect::new(RrtConnectConfig {
+            range: 0.2,
+            ..Default::default()
+        }),
     ];
     for p in planners {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
@@ -193,4 +199,41 @@ fn kd_tree_nearest_matches_linear_scan() {
         assert_eq!(kd.nearest(&q), lin.nearest(&q), "after {n} points");
     }
     assert_eq!(KdTree::<2>::new().nearest(&[0.0, 0.0]), None);
+}
+
+#[test]
+fn shortcutting_never_lengthens_and_keeps_maze_paths_exactly_free() {
+    use ambient_planners::shortcut::{simplify, SimplifyConfig};
+    let maze = Maze::default_maze();
+    let (checker, space) = maze_si(&maze);
+    let si = SpaceInformation::new(space, &checker, &checker);
+    let sampler = QuerySampler::new(&maze, SamplerConfig::default());
+    let planner = Rrt::new(RrtConfig {
+        range: 0.3,
+        ..RrtConfig::default()
+    });
+    let (mut before, mut after) = (0.0, 0.0);
+    for i in 0..100 {
+        let q = sampler.query(0, i);
+        let mut rng = ChaCha8Rng::seed_from_u64(i);
+        let raw = planner
+            .solve(&si, q.start, q.goal, &Termination::default(), &mut rng)
+            .unwrap();
+        let cfg = SimplifyConfig::default();
+        let (short, stats) = simplify(&si, &raw, &cfg, &mut ChaCha8Rng::seed_from_u64(i));
+        assert_eq!(short.states[0], q.start);
+        assert_eq!(*short.states.last().unwrap(), q.goal);
+        assert!(short.length() <= raw.length(), "query {i} lengthened");
+        assert!(stats.motion_checks > 0);
+        // The maze's exact segment test, not the validator the simplifier used.
+        for w in short.states.windows(2) {
+            assert!(maze.segment_is_free(w[0], w[1]), "query {i}: {w:?}");
+        }
+        let (again, _) = simplify(&si, &raw, &cfg, &mut ChaCha8Rng::seed_from_u64(i));
+        assert_eq!(short, again, "same seed, same path");
+        before += raw.length();
+        after += short.length();
+    }
+    // RRT's zig-zags are mostly removed.
+    assert!(after < 0.8 * before, "{after} vs {before}");
 }

@@ -206,6 +206,74 @@ fn batched_kinematics_and_labels_match_the_f64_reference() {
 }
 
 #[test]
+fn batched_motion_checks_match_the_f64_reference_at_the_same_configurations() {
+    let scene = ArmScene::default_shelf();
+    let checker = scene.checker();
+    let robot = scene.robot();
+    let spacing = 1.0 / 32.0;
+    let mut r = rng(12);
+    let (mut free, mut blocked, mut touching) = (0, 0, 0);
+    for _ in 0..400 {
+        // Short and long motions from a free configuration.
+        let a: Vec<f64> = loop {
+            let q: Vec<f64> = (0..7)
+                .map(|i| r.gen_range(robot.lower()[i]..=robot.upper()[i]))
+                .collect();
+            if checker.is_free(&q) {
+                break q;
+            }
+        };
+        let reach = r.gen_range(0.01..2.5);
+        let b: Vec<f64> = (0..7)
+            .map(|i| (a[i] + r.gen_range(-reach..=reach)).clamp(robot.lower()[i], robot.upper()[i]))
+            .collect();
+        let len = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt();
+        // The documented configurations: 8 n of them at fractions k / (8 n), k = 1..=8 n.
+        let n = ((len / (8.0 * spacing)).ceil() as usize).max(1);
+        let points: Vec<Vec<f64>> = (1..=8 * n)
+            .map(|k| {
+                let t = k as f64 / (8 * n) as f64;
+                a.iter().zip(&b).map(|(x, y)| x + t * (y - x)).collect()
+            })
+            .collect();
+        assert!(len / (8 * n) as f64 <= spacing + 1e-12);
+        let exact = points.iter().all(|q| checker.is_free(q));
+        let near_contact = points
+            .iter()
+            .any(|q| checker.signed_distance(q).abs() < 1e-5);
+        for batch in [
+            BatchChecker::new(checker),
+            BatchChecker::new(checker).portable(),
+        ] {
+            let fast = batch.motion_is_free(&a, &b, spacing);
+            if near_contact {
+                touching += 1;
+            } else {
+                assert_eq!(fast, exact, "motion {a:?} -> {b:?}");
+            }
+        }
+        if exact {
+            free += 1;
+        } else {
+            blocked += 1;
+        }
+    }
+    assert!(
+        free > 40 && blocked > 40,
+        "{free} free, {blocked} blocked motions"
+    );
+    assert!(
+        touching < 8,
+        "{touching} checks within f32 rounding of contact"
+    );
+}
+
+#[test]
 fn shelf_generator_is_deterministic_and_keeps_its_invariants() {
     for seed in [0u64, 1, 2, 5] {
         let cfg = ShelfConfig {

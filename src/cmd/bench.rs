@@ -27,6 +27,8 @@ pub enum BenchCommand {
     ArmCollision(ArmCollisionBenchArgs),
     /// Native IK vs Drake IK per target class on a shelf scene.
     Ik(IkBenchArgs),
+    /// An arm planner on every valid MotionBenchMaker problem, against VAMP's times.
+    Mbm(super::mbm::MbmBenchArgs),
 }
 
 #[derive(Args)]
@@ -302,6 +304,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
         BenchCommand::Nmp(a) => nmp(a),
         BenchCommand::ArmCollision(a) => arm_collision(a),
         BenchCommand::Ik(a) => ik(a),
+        BenchCommand::Mbm(a) => super::mbm::run(a),
     }
 }
 

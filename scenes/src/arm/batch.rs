@@ -400,11 +400,88 @@ impl BatchChecker {
     #[inline(always)]
     fn check<S: F8>(&self, qs: &[&[f64]], question: Question) -> u8 {
         let (q, active) = self.load::<S>(qs);
+        self.check_lanes(&q, active, question)
+    }
+
+    /// Whether the straight motion `a → b` is free: configurations at fractions
+    /// `(j + 1) / 8 − i / (8 n)` of the way (lane `j`, block `i = 0..n`), so the first
+    /// block spreads over the whole motion and each later one steps every lane back.
+    #[inline(always)]
+    fn motion<S: F8>(&self, a: &[f64], b: &[f64], blocks: usize) -> bool {
+        assert!(
+            a.len() == self.dof && b.len() == self.dof,
+            "configuration length"
+        );
+        let mut q = [S::splat(0.0); MAX_DOF];
+        let mut back = [S::splat(0.0); MAX_DOF];
+        let fractions: [f32; LANES] = std::array::from_fn(|j| (j + 1) as f32 / LANES as f32);
+        let step = 1.0 / (LANES * blocks) as f64;
+        for j in 0..self.dof {
+            let d = b[j] - a[j];
+            let lanes: [f32; LANES] =
+                std::array::from_fn(|l| (a[j] + d * fractions[l] as f64) as f32);
+            q[j] = S::from_array(lanes);
+            back[j] = S::splat((d * step) as f32);
+        }
+        for i in 0..blocks {
+            if i > 0 {
+                for j in 0..self.dof {
+                    q[j] = q[j].sub(back[j]);
+                }
+            }
+            if self.check_lanes(&q, u8::MAX, Question::AnyLane) != 0 {
+                return false;
+            }
+        }
+        true
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn motion_avx2(&self, a: &[f64], b: &[f64], blocks: usize) -> bool {
+        self.motion::<Avx2>(a, b, blocks)
+    }
+
+    /// Whether the straight joint-space motion from `a` to `b` is free, checked at
+    /// spacing at most `spacing` (rad; VAMP's planner uses 1/32): `8 n` configurations
+    /// with `n = max(ceil(|b − a| / (8 · spacing)), 1)`, `b` included and `a` not (the
+    /// caller has checked it). Coarse to fine in blocks of [`LANES`] (VAMP's "rake"):
+    /// the first block already spans the motion, so a collision anywhere along it
+    /// usually ends the check after one block. Runtime is linear in `|b − a| / spacing`
+    /// for a free motion.
+    ///
+    /// ```
+    /// use ambient_scenes::arm::{ArmChecker, BatchChecker, Robot, PANDA_HOME};
+    /// let checker = ArmChecker::new(Robot::panda(), nalgebra::Isometry3::identity(), vec![]);
+    /// let batch = BatchChecker::new(&checker);
+    /// let mut q = PANDA_HOME;
+    /// q[0] += 0.5;
+    /// assert!(batch.motion_is_free(&PANDA_HOME, &q, 1.0 / 32.0));
+    /// ```
+    pub fn motion_is_free(&self, a: &[f64], b: &[f64], spacing: f64) -> bool {
+        let len = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (y - x) * (y - x))
+            .sum::<f64>()
+            .sqrt();
+        let blocks = ((len / (LANES as f64 * spacing)).ceil() as usize).max(1);
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: the CPU supports AVX2 and FMA (checked in `new`).
+            return unsafe { self.motion_avx2(a, b, blocks) };
+        }
+        self.motion::<Portable>(a, b, blocks)
+    }
+
+    /// Colliding lanes of the configurations `q` (lanes in `active`) as a bit mask.
+    #[inline(always)]
+    fn check_lanes<S: F8>(&self, q: &[S; MAX_DOF], active: u8, question: Question) -> u8 {
         if self.static_collision {
             return active;
         }
         let mut frame_buf = [const { MaybeUninit::<Frame<S>>::uninit() }; MAX_LINKS];
-        self.forward(&q, &mut frame_buf);
+        self.forward(q, &mut frame_buf);
         // SAFETY: `forward` wrote the first `links.len()` frames.
         let frames: &[Frame<S>] = unsafe {
             std::slice::from_raw_parts(frame_buf.as_ptr().cast::<Frame<S>>(), self.links.len())

@@ -1,0 +1,295 @@
+//! One arm query planned end to end: a classical planner (native or OMPL RRTConnect)
+//! over [`ArmValidity`], optional simplification, each stage timed. Shared by
+//! `ambient plan-classical` and the MotionBenchMaker benchmark.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use ambient_scenes::arm::ArmChecker;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::arm_validity::{ArmValidity, ArmValidityError, ARM_MOTION_SPACING};
+use crate::bridge::ompl::{MotionCheck, OmplConfig, OmplPlanner, OmplPlannerKind};
+use crate::problem::{Path, PlanError, Planner, Termination};
+use crate::rrt_connect::{RrtConnect, RrtConnectConfig};
+use crate::shortcut::{simplify, SimplifyConfig};
+use crate::space::SpaceInformation;
+
+/// Which RRTConnect plans.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ArmPlannerKind {
+    /// [`RrtConnect`] with [`RrtConnectConfig::arm`] over [`ArmValidity`].
+    NativeRrtConnect,
+    /// OMPL's `RRTConnect` through the embedded interpreter, its state and motion
+    /// checks calling [`ArmValidity`] (the paper's D_q planner).
+    OmplRrtConnect,
+}
+
+impl ArmPlannerKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NativeRrtConnect => "native-rrt-connect",
+            Self::OmplRrtConnect => "ompl-rrt-connect",
+        }
+    }
+
+    /// The kind named `s` (as [`ArmPlannerKind::name`] writes it).
+    pub fn parse(s: &str) -> Option<Self> {
+        [Self::NativeRrtConnect, Self::OmplRrtConnect]
+            .into_iter()
+            .find(|k| k.name() == s)
+    }
+}
+
+/// How one arm query is planned.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmPlanConfig {
+    pub planner: ArmPlannerKind,
+    /// Native planner settings; OMPL takes only `range` from them.
+    pub rrt_connect: RrtConnectConfig,
+    /// Simplify the solved path, timed separately; `None` returns the raw path.
+    pub simplify: Option<SimplifyConfig>,
+    /// Motion-check spacing (rad).
+    pub spacing: f64,
+    /// Wall-clock limit of the planner (s).
+    pub time_limit_s: f64,
+}
+
+impl Default for ArmPlanConfig {
+    /// Native RRTConnect with VAMP's settings, 1/32 rad motion checks, no
+    /// simplification, 10 s.
+    fn default() -> Self {
+        Self {
+            planner: ArmPlannerKind::NativeRrtConnect,
+            rrt_connect: RrtConnectConfig::arm(),
+            simplify: None,
+            spacing: ARM_MOTION_SPACING,
+            time_limit_s: 10.0,
+        }
+    }
+}
+
+/// A planned (or failed) query with its timings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmPlanOutcome {
+    /// The path (simplified when asked), or the planner's error.
+    pub path: Result<Path<7>, PlanError>,
+    /// Joint-space length of the raw planner path (rad); 0 when unsolved.
+    pub raw_length: f64,
+    /// Checker (and for OMPL, Python problem) set-up (µs).
+    pub setup_us: f64,
+    /// Planning time (µs): the native `solve`, or the whole OMPL call from Rust
+    /// (reseed, planner construction, solve, path read-back).
+    pub plan_us: f64,
+    /// OMPL's own `solve()` time (µs); equal to `plan_us` for the native planner.
+    pub solve_us: f64,
+    /// Simplification time (µs); 0 without.
+    pub simplify_us: f64,
+    /// Calls from OMPL into Rust's checks (0 for the native planner).
+    pub callbacks: u64,
+}
+
+/// Why a query could not be attempted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArmPlanError {
+    #[error(transparent)]
+    Validity(#[from] ArmValidityError),
+    #[error("{what} has {len} joint values; the arm planners plan for 7")]
+    Length { what: &'static str, len: usize },
+    #[error("OMPL: {0}")]
+    Ompl(String),
+}
+
+fn array7(v: &[f64], what: &'static str) -> Result<[f64; 7], ArmPlanError> {
+    v.try_into()
+        .map_err(|_| ArmPlanError::Length { what, len: v.len() })
+}
+
+/// Plans `start → goal` (rad) among `checker`'s obstacles with seed `seed`. An invalid
+/// start or goal is an `Err` inside the outcome's `path`, like any planner failure.
+///
+/// ```
+/// use ambient_planners::arm_plan::{plan_arm, ArmPlanConfig};
+/// use ambient_scenes::arm::{ArmScene, PANDA_HOME};
+/// let scene = ArmScene::default_shelf();
+/// let mut goal = PANDA_HOME;
+/// goal[0] -= 0.4;
+/// let out = plan_arm(scene.checker(), &PANDA_HOME, &goal, &ArmPlanConfig::default(), 7)?;
+/// assert_eq!(out.path.unwrap().states.last(), Some(&goal));
+/// # Ok::<(), ambient_planners::arm_plan::ArmPlanError>(())
+/// ```
+pub fn plan_arm(
+    checker: &ArmChecker,
+    start: &[f64],
+    goal: &[f64],
+    config: &ArmPlanConfig,
+    seed: u64,
+) -> Result<ArmPlanOutcome, ArmPlanError> {
+    let (start, goal) = (array7(start, "start")?, array7(goal, "goal")?);
+    let t_setup = Instant::now();
+    let arm = ArmValidity::new(checker, config.spacing)?;
+    let si = SpaceInformation::new(arm.space::<7>()?, &arm, &arm);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut callbacks = 0;
+    let (planned, setup_us, plan_us, solve_us) = match config.planner {
+        ArmPlannerKind::NativeRrtConnect => {
+            let setup_us = micros(t_setup);
+            let termination = Termination {
+                max_iterations: usize::MAX,
+                time_limit_s: config.time_limit_s,
+            };
+            let t = Instant::now();
+            let r =
+                RrtConnect::new(config.rrt_connect).solve(&si, start, goal, &termination, &mut rng);
+            let us = micros(t);
+            (r, setup_us, us, us)
+        }
+        ArmPlannerKind::OmplRrtConnect => {
+            let ompl = ompl_planner(&arm, config)?;
+            let setup_us = micros(t_setup);
+            let t = Instant::now();
+            // OMPL reads seed 0 as "random"; OmplPlanner::solve maps it to 1.
+            let r = ompl.solve(&start, &goal, seed as u32);
+            let us = micros(t);
+            match r {
+                Ok(sol) => {
+                    callbacks = sol.checks;
+                    let states = sol
+                        .path
+                        .iter()
+                        .map(|q| array7(q, "OMPL path state"))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    (Ok(Path { states }), setup_us, us, sol.solve_time_s * 1e6)
+                }
+                Err(e) => (Err(e), setup_us, us, us),
+            }
+        }
+    };
+    let raw_length = planned.as_ref().map_or(0.0, Path::length);
+    let (path, simplify_us) = match (planned, &config.simplify) {
+        (Ok(path), Some(cfg)) => {
+            let t = Instant::now();
+            let (short, _) = simplify(&si, &path, cfg, &mut rng);
+            (Ok(short), micros(t))
+        }
+        (planned, _) => (planned, 0.0),
+    };
+    Ok(ArmPlanOutcome {
+        path,
+        raw_length,
+        setup_us,
+        plan_us,
+        solve_us,
+        simplify_us,
+        callbacks,
+    })
+}
+
+/// OMPL's RRTConnect over the arm's joint limits, its state and motion checks calling
+/// `arm` (one Python crossing per check).
+pub fn ompl_planner(
+    arm: &ArmValidity,
+    config: &ArmPlanConfig,
+) -> Result<OmplPlanner, ArmPlanError> {
+    let space = arm.space::<7>()?;
+    let (a1, a2) = (Arc::new(arm.clone()), Arc::new(arm.clone()));
+    let cfg = OmplConfig {
+        planner: OmplPlannerKind::RrtConnect,
+        range: config.rrt_connect.range,
+        goal_bias: 0.0,
+        motion_check: MotionCheck::Exact,
+        resolution: config.spacing,
+        time_limit_s: config.time_limit_s,
+    };
+    OmplPlanner::new(
+        &space.lower,
+        &space.upper,
+        Arc::new(move |q: &[f64]| a1.is_valid_slice(q)),
+        Some(Arc::new(move |a: &[f64], b: &[f64]| {
+            a2.check_motion_slice(a, b)
+        })),
+        &cfg,
+    )
+    .map_err(|e| ArmPlanError::Ompl(e.to_string()))
+}
+
+fn micros(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e6
+}
+
+/// A planned arm query on disk (`ambient plan-classical --out`; docs/FORMATS.md): the
+/// geometric path and the plan timed at the robot's velocity limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmPlanFile {
+    /// `"ambient-plan/arm"`.
+    pub format: String,
+    pub version: u32,
+    pub scene: ambient_scenes::arm::files::SceneRef,
+    pub planner: String,
+    pub config: ArmPlanConfig,
+    pub seed: u64,
+    pub start: Vec<f64>,
+    pub goal: Vec<f64>,
+    /// Geometric path vertices (rad), start and goal exactly (simplified when asked).
+    pub path: Vec<[f64; 7]>,
+    /// Raw planner and final path lengths (rad).
+    pub raw_length: f64,
+    pub length: f64,
+    pub plan_us: f64,
+    pub simplify_us: f64,
+    /// Per-joint velocity limits the plan is timed at (rad/s, from the URDF).
+    pub velocity_limits: Vec<f64>,
+    /// The plan: waypoint times (s) and waypoints `[H][7]` (rad), linear between.
+    pub times: Vec<f64>,
+    pub waypoints: Vec<Vec<f64>>,
+}
+
+impl ArmPlanFile {
+    pub const FORMAT: &'static str = "ambient-plan/arm";
+    pub const VERSION: u32 = 1;
+
+    /// Bundles a solved query: `path` is timed segment by segment at `velocity_limits`
+    /// ([`crate::time_param::time_parameterize`]) and, when `horizon` is given,
+    /// resampled to that many waypoints equally spaced in time.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        scene: &ambient_scenes::arm::ArmScene,
+        config: &ArmPlanConfig,
+        seed: u64,
+        outcome: &ArmPlanOutcome,
+        path: &Path<7>,
+        horizon: Option<usize>,
+    ) -> Self {
+        let v: Vec<f64> = scene.robot().velocity_limits().to_vec();
+        let v7: [f64; 7] = std::array::from_fn(|i| v.get(i).copied().unwrap_or(1.0));
+        let mut plan = crate::time_param::time_parameterize(&path.states, &v7);
+        if let Some(h) = horizon {
+            plan = plan.resample_uniform(h);
+        }
+        Self {
+            format: Self::FORMAT.into(),
+            version: Self::VERSION,
+            scene: ambient_scenes::arm::files::SceneRef {
+                name: scene.name().into(),
+                hash: scene.content_hash().into(),
+            },
+            planner: config.planner.name().into(),
+            config: config.clone(),
+            seed,
+            start: path.states[0].to_vec(),
+            goal: path.states[path.states.len() - 1].to_vec(),
+            path: path.states.clone(),
+            raw_length: outcome.raw_length,
+            length: path.length(),
+            plan_us: outcome.plan_us,
+            simplify_us: outcome.simplify_us,
+            velocity_limits: v,
+            times: plan.times().to_vec(),
+            waypoints: (0..plan.len()).map(|k| plan.waypoint(k).to_vec()).collect(),
+        }
+    }
+}

@@ -1,0 +1,246 @@
+//! The arm planners on MotionBenchMaker: native RRTConnect and OMPL's RRTConnect over
+//! the batched checker, and the path simplifier. Every path is re-checked by the f64
+//! reference checker at 4× finer spacing than the planners' motion validator. Needs
+//! the venv for OMPL (`cargo xtask test`).
+
+use ambient_planners::arm_plan::{ompl_planner, ArmPlanConfig};
+use ambient_planners::arm_validity::{ArmValidity, ArmValidityError, ARM_MOTION_SPACING};
+use ambient_planners::prelude::*;
+use ambient_planners::shortcut::{simplify, SimplifyConfig};
+use ambient_scenes::arm::mbm::{load_problems, CylinderModel, MbmInstance};
+use ambient_scenes::arm::ArmChecker;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::path::PathBuf;
+
+fn problems() -> Vec<MbmInstance> {
+    let path =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/assets/mbm/panda_mbm.json");
+    load_problems(&path, CylinderModel::Vamp)
+        .unwrap()
+        .into_iter()
+        .filter(|p| p.valid)
+        .collect()
+}
+
+fn q7(v: &[f64]) -> [f64; 7] {
+    v.try_into().unwrap()
+}
+
+/// The deepest penetration (m, positive) of the robot along `path` by the f64
+/// reference checker, at the fractions `k / m` of each motion, `m = per_segment(len)`;
+/// `None` when every such configuration is within the joint limits and free up to f32
+/// rounding (1e-5 m).
+fn deepest(
+    checker: &ArmChecker,
+    path: &[[f64; 7]],
+    per_segment: impl Fn(f64) -> usize,
+) -> Option<f64> {
+    let robot = checker.robot();
+    let mut worst: Option<f64> = None;
+    for w in path.windows(2) {
+        let m = per_segment(ambient_planners::space::distance(&w[0], &w[1]));
+        for k in 0..=m {
+            let t = k as f64 / m as f64;
+            let q: [f64; 7] = std::array::from_fn(|j| w[0][j] + t * (w[1][j] - w[0][j]));
+            let depth = if robot.within_limits(&q) {
+                if checker.is_free(&q) {
+                    0.0
+                } else {
+                    -checker.signed_distance(&q)
+                }
+            } else {
+                f64::INFINITY
+            };
+            if depth > 1e-5 {
+                worst = Some(worst.map_or(depth, |w: f64| w.max(depth)));
+            }
+        }
+    }
+    worst
+}
+
+/// The validator's own configurations: `8 n` per motion (see
+/// `BatchChecker::motion_is_free`).
+fn validator_points(len: f64) -> usize {
+    8 * ((len / (8.0 * ARM_MOTION_SPACING)).ceil() as usize).max(1)
+}
+
+/// Four times finer than the validator's spacing.
+fn finer_points(len: f64) -> usize {
+    ((len / (ARM_MOTION_SPACING / 4.0)).ceil() as usize).max(1)
+}
+
+/// Checks one path against the f64 reference: free at the validator's configurations,
+/// and returns the deepest penetration at 4× finer spacing.
+fn recheck(checker: &ArmChecker, path: &[[f64; 7]], what: &str) -> Option<f64> {
+    assert_eq!(
+        deepest(checker, path, validator_points),
+        None,
+        "{what}: collides at the validator's own points"
+    );
+    deepest(checker, path, finer_points)
+}
+
+#[test]
+fn native_rrt_connect_solves_every_mbm_problem_and_simplifying_keeps_paths_free() {
+    let problems = problems();
+    assert_eq!(problems.len(), 399);
+    let planner = RrtConnect::new(RrtConnectConfig::arm());
+    let (mut raw_len, mut short_len, mut direct) = (0.0, 0.0, 0);
+    let mut grazes = Vec::new();
+    for (k, p) in problems.iter().enumerate() {
+        let arm = ArmValidity::new(p.scene.checker(), ARM_MOTION_SPACING).unwrap();
+        let si = SpaceInformation::new(arm.space::<7>().unwrap(), &arm, &arm);
+        let (start, goal) = (q7(&p.start), q7(&p.goal));
+        let mut rng = ChaCha8Rng::seed_from_u64(k as u64);
+        let path = planner
+            .solve(&si, start, goal, &Termination::default(), &mut rng)
+            .unwrap_or_else(|e| panic!("{} {}: {e}", p.scenario, p.index));
+        let what = format!("{} {}", p.scenario, p.index);
+        assert_eq!(path.states[0], start, "{what}: start");
+        assert_eq!(*path.states.last().unwrap(), goal, "{what}: goal");
+        direct += usize::from(path.states.len() == 2);
+        for w in path.states.windows(2) {
+            assert!(arm.check_motion_slice(&w[0], &w[1]), "{what}: raw motion");
+        }
+        grazes.push(recheck(p.scene.checker(), &path.states, &what));
+
+        let (short, stats) = simplify(&si, &path, &SimplifyConfig::default(), &mut rng);
+        assert_eq!(short.states[0], start, "{what}: simplified start");
+        assert_eq!(
+            *short.states.last().unwrap(),
+            goal,
+            "{what}: simplified goal"
+        );
+        assert!(
+            short.length() <= path.length(),
+            "{what}: simplification lengthened the path"
+        );
+        assert_eq!(stats.length_after, short.length());
+        for w in short.states.windows(2) {
+            assert!(
+                arm.check_motion_slice(&w[0], &w[1]),
+                "{what}: simplified motion"
+            );
+        }
+        grazes.push(recheck(
+            p.scene.checker(),
+            &short.states,
+            &format!("{what} simplified"),
+        ));
+        raw_len += path.length();
+        short_len += short.length();
+    }
+    // Discrete checking at 1/32 rad (VAMP's) can step over a graze between two
+    // checked configurations: measured, 25 of 798 paths touch an obstacle at 4× finer
+    // spacing, at most 4.5 mm deep (docs/RESULTS.md). Bound both: rare, and under
+    // half the paper's 2 cm penetration threshold for arm success.
+    let touched: Vec<f64> = grazes.iter().flatten().copied().collect();
+    let worst = touched.iter().copied().fold(0.0, f64::max);
+    eprintln!(
+        "{} of {} paths penetrate at 4x finer spacing, deepest {:.2} mm",
+        touched.len(),
+        grazes.len(),
+        worst * 1e3
+    );
+    assert!(
+        touched.len() * 20 < grazes.len(),
+        "{} of {} paths",
+        touched.len(),
+        grazes.len()
+    );
+    assert!(worst < 1e-2, "deepest penetration {worst} m");
+    // Simplification does real work on raw RRTConnect paths (about a third shorter).
+    assert!(short_len < 0.85 * raw_len, "{short_len} vs {raw_len}");
+    // Most problems need a search: the direct motion is free for under a tenth.
+    assert!(direct < 40, "{direct} direct paths");
+}
+
+#[test]
+fn native_rrt_connect_is_deterministic_by_seed() {
+    let problems = problems();
+    // A problem whose direct motion collides, so the search draws samples.
+    let p = problems
+        .iter()
+        .find(|p| {
+            let arm = ArmValidity::new(p.scene.checker(), ARM_MOTION_SPACING).unwrap();
+            !arm.check_motion_slice(&p.start, &p.goal)
+        })
+        .unwrap();
+    let arm = ArmValidity::new(p.scene.checker(), ARM_MOTION_SPACING).unwrap();
+    let si = SpaceInformation::new(arm.space::<7>().unwrap(), &arm, &arm);
+    let planner = RrtConnect::new(RrtConnectConfig::arm());
+    let solve = |seed| {
+        planner
+            .solve(
+                &si,
+                q7(&p.start),
+                q7(&p.goal),
+                &Termination::default(),
+                &mut ChaCha8Rng::seed_from_u64(seed),
+            )
+            .unwrap()
+    };
+    assert_eq!(solve(3), solve(3));
+    assert_ne!(solve(3), solve(4));
+}
+
+#[test]
+fn ompl_and_native_rrt_connect_solve_the_same_problems() {
+    let problems = problems();
+    let config = ArmPlanConfig::default();
+    let native = RrtConnect::new(RrtConnectConfig::arm());
+    let (mut ompl_solved, mut native_solved) = (0, 0);
+    for (k, p) in problems.iter().enumerate() {
+        let what = format!("{} {}", p.scenario, p.index);
+        let arm = ArmValidity::new(p.scene.checker(), ARM_MOTION_SPACING).unwrap();
+        let si = SpaceInformation::new(arm.space::<7>().unwrap(), &arm, &arm);
+        let (start, goal) = (q7(&p.start), q7(&p.goal));
+        let ours = native.solve(
+            &si,
+            start,
+            goal,
+            &Termination::default(),
+            &mut ChaCha8Rng::seed_from_u64(k as u64),
+        );
+        native_solved += usize::from(ours.is_ok());
+        let ompl = ompl_planner(&arm, &config).expect("venv with ompl");
+        let sol = ompl.solve(&p.start, &p.goal, k as u32 + 1);
+        let Ok(sol) = sol else {
+            panic!("{what}: OMPL failed: {:?}", sol.err());
+        };
+        ompl_solved += 1;
+        let states: Vec<[f64; 7]> = sol.path.iter().map(|q| q7(q)).collect();
+        assert_eq!(states[0], start, "{what}: OMPL start");
+        assert_eq!(*states.last().unwrap(), goal, "{what}: OMPL goal");
+        for w in states.windows(2) {
+            assert!(arm.check_motion_slice(&w[0], &w[1]), "{what}: OMPL motion");
+        }
+        assert!(sol.checks > 0, "{what}: OMPL never called our checker");
+    }
+    assert_eq!((ompl_solved, native_solved), (399, 399));
+}
+
+#[test]
+fn arm_validity_rejects_bad_settings_and_lengths() {
+    let p = &problems()[0];
+    let e = ArmValidity::new(p.scene.checker(), f64::NAN).unwrap_err();
+    assert!(e.to_string().contains("NaN"), "{e}");
+    assert!(matches!(
+        ArmValidity::new(p.scene.checker(), 0.0),
+        Err(ArmValidityError::Spacing(_))
+    ));
+    let arm = ArmValidity::new(p.scene.checker(), ARM_MOTION_SPACING).unwrap();
+    assert_eq!(
+        arm.space::<6>().unwrap_err(),
+        ArmValidityError::Dimension { dof: 7, dim: 6 }
+    );
+    assert!(!arm.is_valid_slice(&p.start[..6]));
+    assert!(!arm.check_motion_slice(&p.start, &p.goal[..6]));
+    // Outside the joint limits is invalid even where the spheres are free.
+    let mut q = q7(&p.start);
+    q[0] = arm.space::<7>().unwrap().upper[0] + 0.01;
+    assert!(!arm.is_valid_slice(&q));
+    assert!(!arm.check_motion_slice(&p.start, &q));
+}

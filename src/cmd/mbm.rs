@@ -1,0 +1,137 @@
+//! `ambient bench mbm`: an arm planner on every valid MotionBenchMaker problem.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+use ambient_planners::arm_plan::{ArmPlanConfig, ArmPlannerKind};
+use ambient_planners::mbm_bench::{compare_with_vamp, run_mbm, MbmBenchConfig};
+use ambient_planners::rrt_connect::RrtConnectConfig;
+use ambient_planners::shortcut::SimplifyConfig;
+use ambient_scenes::arm::mbm::{load_problems, CylinderModel};
+
+#[derive(Args)]
+pub struct MbmBenchArgs {
+    /// MotionBenchMaker problems file.
+    #[arg(long, default_value = "scenes/assets/mbm/panda_mbm.json")]
+    problems: PathBuf,
+    /// Cylinder model of the scenes (`vamp` matches VAMP's figures).
+    #[arg(long, default_value = "vamp", value_parser = ["exact", "capsule", "vamp"])]
+    cylinders: String,
+    #[arg(long, default_value = "native-rrt-connect",
+          value_parser = ["native-rrt-connect", "ompl-rrt-connect"])]
+    planner: String,
+    /// Native RRTConnect options: `vamp` (direct first try, balanced trees, dynamic
+    /// domain) or `ompl` (OMPL's algorithm); both at range 1 rad.
+    #[arg(long, default_value = "vamp", value_parser = ["vamp", "ompl"])]
+    rrt_connect: String,
+    /// Simplify each path (vertex reduction and shortcuts), timed separately.
+    #[arg(long)]
+    simplify: bool,
+    /// Random shortcut attempts per path when simplifying.
+    #[arg(long, default_value_t = SimplifyConfig::default().shortcut_attempts)]
+    shortcut_attempts: usize,
+    /// Stop shortcutting after this many failed attempts in a row.
+    #[arg(long, default_value_t = SimplifyConfig::default().max_failures_in_row)]
+    max_failures_in_row: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Timed passes over the problems (same seeds, same paths); each problem's times
+    /// are its median over the passes.
+    #[arg(long, default_value_t = 1)]
+    repeats: usize,
+    /// Per-problem time limit (s).
+    #[arg(long, default_value_t = 10.0)]
+    time_limit: f64,
+    /// VAMP's per-problem times to compare with (omitted: the shipped truth file when
+    /// it exists; `none` to skip).
+    #[arg(long)]
+    vamp_truth: Option<PathBuf>,
+    /// Output JSON (docs/FORMATS.md, "MotionBenchMaker benchmark").
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(a: MbmBenchArgs) -> Result<()> {
+    let model = CylinderModel::parse(&a.cylinders).expect("clap checks the value");
+    let planner = ArmPlannerKind::parse(&a.planner).expect("clap checks the value");
+    let problems = load_problems(&a.problems, model)?;
+    let plan = ArmPlanConfig {
+        planner,
+        simplify: a.simplify.then_some(SimplifyConfig {
+            shortcut_attempts: a.shortcut_attempts,
+            max_failures_in_row: a.max_failures_in_row,
+            ..Default::default()
+        }),
+        rrt_connect: if a.rrt_connect == "vamp" {
+            RrtConnectConfig::arm()
+        } else {
+            RrtConnectConfig {
+                range: RrtConnectConfig::arm().range,
+                ..Default::default()
+            }
+        },
+        time_limit_s: a.time_limit,
+        ..Default::default()
+    };
+    let config = MbmBenchConfig {
+        plan,
+        seed: a.seed,
+        repeats: a.repeats,
+    };
+    super::ensure_parent(&a.out)?;
+    let bar = indicatif::ProgressBar::new(
+        (problems.iter().filter(|p| p.valid).count() * a.repeats.max(1)) as u64,
+    );
+    let report = run_mbm(&problems, &config, |done, _| bar.set_position(done as u64))?;
+    bar.finish_and_clear();
+    let s = &report.summary;
+    println!(
+        "{} on {} ({} cylinders{}): {} / {} solved",
+        report.planner,
+        a.problems.display(),
+        a.cylinders,
+        if a.simplify { ", simplified" } else { "" },
+        s.solved,
+        s.problems
+    );
+    println!("| time (µs) | median | mean | p95 |\n|---|---:|---:|---:|");
+    for (name, t) in [
+        ("plan", s.plan_us),
+        ("solve (OMPL's own)", s.solve_us),
+        ("scene set-up", s.setup_us),
+        ("simplify", s.simplify_us),
+        ("total", s.total_us),
+    ] {
+        println!(
+            "| {name} | {:.1} | {:.1} | {:.1} |",
+            t.median, t.mean, t.p95
+        );
+    }
+    let truth = match &a.vamp_truth {
+        Some(p) if p.as_os_str() == "none" => None,
+        Some(p) => Some(p.clone()),
+        None => Some(PathBuf::from("scenes/assets/mbm/panda_mbm_vamp_truth.json"))
+            .filter(|p| p.exists()),
+    };
+    let mut json = serde_json::to_value(&report)?;
+    if let Some(path) = truth {
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        let c = compare_with_vamp(&report, &text, &path).map_err(anyhow::Error::msg)?;
+        println!(
+            "VAMP on the same {} problems: {} solved, median {:.1} µs, mean {:.1}, p95 {:.1}; \
+             ours / VAMP median: plan {:.2}×, plan + simplify {:.2}×",
+            c.problems,
+            c.vamp_solved,
+            c.vamp_plan_us.median,
+            c.vamp_plan_us.mean,
+            c.vamp_plan_us.p95,
+            c.plan_median_ratio,
+            c.total_median_ratio
+        );
+        json["vamp"] = serde_json::to_value(&c)?;
+    }
+    ambient_scenes::arm::files::write_json_atomic(&a.out, &json)?;
+    Ok(())
+}
