@@ -62,6 +62,9 @@ pub struct IkBenchArgs {
     per_class: usize,
     #[arg(long, default_value_t = 3)]
     seed: u64,
+    /// Native IK only (no Drake worker): for tuning the native solver.
+    #[arg(long)]
+    native_only: bool,
     /// Write the figures as JSON here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -217,6 +220,24 @@ fn ik(a: IkBenchArgs) -> Result<()> {
     };
     let targets = bench::ik_targets(&scene, a.per_class, a.seed);
     let (native, _) = bench::native_ik(&scene, &targets, &IkConfig::default(), a.seed);
+    if a.native_only {
+        println!("| class | targets | native solved | native ms/solved | median ms |\n|---|---:|---:|---:|---:|");
+        for n in &native {
+            println!(
+                "| {} | {} | {} | {:.2} | {:.2} |",
+                n.class.name(),
+                n.targets,
+                n.solved,
+                n.ms_per_solved,
+                n.median_ms
+            );
+        }
+        if let Some(out) = &a.out {
+            super::ensure_parent(out)?;
+            ambient_scenes::arm::files::write_json_atomic(out, &native)?;
+        }
+        return Ok(());
+    }
     // Drake runs in a worker process (one, for a single-core comparison), so that a
     // solver abort fails one target rather than the benchmark.
     let cfg = DrakeIkConfig::default();

@@ -29,6 +29,10 @@ pub struct IkConfig {
     /// A restart whose clearance phase has not lowered its cost by 1 % in this many
     /// iterations is abandoned (0: never). Cuts the time spent on unreachable targets.
     pub stall_iterations: usize,
+    /// A restart whose position-only solution penetrates an obstacle or itself deeper
+    /// than this (m) is abandoned before the clearance phase, which seldom pushes a
+    /// deeply penetrating arm out while holding the position (∞: never).
+    pub max_penetration: f64,
     /// Accepted end-effector position error (m).
     pub position_tolerance: f64,
     /// Extra clearance (m) aimed for while iterating, so that verification passes.
@@ -48,6 +52,7 @@ impl Default for IkConfig {
             position_iterations: 30,
             iterations: 40,
             stall_iterations: 8,
+            max_penetration: 0.05,
             position_tolerance: 1e-3,
             clearance_margin: 0.001,
             clearance_weight: 1.0,
@@ -307,6 +312,9 @@ fn attempt(
 ) -> Option<Vec<f64>> {
     let (q, reached) = reach(checker, target, config, q0);
     if !reached {
+        return None;
+    }
+    if config.max_penetration.is_finite() && checker.signed_distance(&q) < -config.max_penetration {
         return None;
     }
     let goal = clearance + config.clearance_margin;
