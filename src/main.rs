@@ -44,6 +44,8 @@ enum Command {
     Plan(cmd::plan::PlanArgs),
     /// Plan one arm query with RRTConnect (native or OMPL), optionally simplified.
     PlanClassical(cmd::plan_classical::PlanClassicalArgs),
+    /// The arm D_p pipeline on a query file: RRTConnect, shortcuts, trajectory optimisation.
+    Trajopt(cmd::trajopt::TrajOptArgs),
     /// Train and evaluate a grid of recipes; write the table and the Pareto plot.
     Sweep(cmd::sweep::SweepArgs),
     /// Power spectral density of datasets' plans and its power-law slope.
@@ -87,6 +89,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Train(a) => cmd::train::run(a),
         Command::Plan(a) => cmd::plan::run(a),
         Command::PlanClassical(a) => cmd::plan_classical::run(a),
+        Command::Trajopt(a) => cmd::trajopt::run(a),
         Command::Eval(a) => cmd::eval::run(a),
         Command::Psd(a) => cmd::psd::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),

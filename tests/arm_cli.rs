@@ -388,3 +388,85 @@ fn mbm_benchmark_and_classical_planning() {
     );
     assert!(!bad.exists());
 }
+
+#[test]
+fn trajopt_pipeline_on_a_query_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene_path = dir.path().join("shelf.json");
+    run_ok(&["scene", "shelf", "--out", s(&scene_path)]);
+    let queries = dir.path().join("queries.json");
+    run_ok(&[
+        "queries",
+        "--scene",
+        s(&scene_path),
+        "--n",
+        "4",
+        "--seed",
+        "2",
+        "--out",
+        s(&queries),
+    ]);
+    let (one, two) = (dir.path().join("one"), dir.path().join("two"));
+    for (out, workers) in [(&one, "1"), (&two, "2")] {
+        run_ok(&[
+            "trajopt",
+            "--scene",
+            s(&scene_path),
+            "--queries",
+            s(&queries),
+            "--workers",
+            workers,
+            "--out",
+            s(out),
+        ]);
+    }
+    let (a, b) = (
+        read(&one.join("results.json")),
+        read(&two.join("results.json")),
+    );
+    assert_eq!(a["queries"].as_array().unwrap().len(), 4);
+    // Deterministic whatever the thread count (timings aside).
+    for (x, y) in a["queries"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(b["queries"].as_array().unwrap())
+    {
+        assert_eq!(x["status"], y["status"]);
+        assert_eq!(x["path"], y["path"]);
+    }
+    let scene = ArmScene::load(&scene_path).unwrap();
+    let file = ambient_scenes::arm::files::QueryFile::load(&queries, &scene).unwrap();
+    let mut solved = 0;
+    for (r, q) in a["queries"].as_array().unwrap().iter().zip(&file.queries) {
+        if r["status"] != "solved" {
+            continue;
+        }
+        solved += 1;
+        let path: Vec<Vec<f64>> = serde_json::from_value(r["path"].clone()).unwrap();
+        assert_eq!(path.len(), 100);
+        assert_eq!((&path[0], &path[99]), (&q.start, &q.goal));
+        assert!(path
+            .iter()
+            .all(|p| scene.checker().signed_distance(p) >= 0.0));
+        assert!(r["objective"].as_f64().unwrap() > 0.0);
+    }
+    assert!(solved >= 3, "{solved} of 4 solved");
+    // Queries sampled in another scene: one clear error, nothing written.
+    let other = dir.path().join("shelf5.json");
+    run_ok(&["scene", "shelf", "--seed", "5", "--out", s(&other)]);
+    let bad = dir.path().join("bad");
+    run_err(
+        &[
+            "trajopt",
+            "--scene",
+            s(&other),
+            "--queries",
+            s(&queries),
+            "--out",
+            s(&bad),
+        ],
+        &["queries.json"],
+    );
+    assert!(!bad.join("results.json").exists());
+}

@@ -38,6 +38,7 @@ pub mod rrt_connect;
 pub mod shortcut;
 pub mod space;
 pub mod time_param;
+pub mod trajopt;
 pub mod validity;
 
 /// The types most callers need.

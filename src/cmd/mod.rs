@@ -15,6 +15,7 @@ pub mod queries;
 pub mod scene;
 pub mod sweep;
 pub mod train;
+pub mod trajopt;
 
 use anyhow::{Context, Result};
 use std::path::Path;

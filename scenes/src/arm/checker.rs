@@ -265,6 +265,41 @@ impl ArmChecker {
     }
 }
 
+impl ArmChecker {
+    /// The gradient (per joint, m per rad or m per m) of a [`Contact`]'s signed
+    /// distance at the link poses and sphere centres it was found at: the obstacle's
+    /// distance gradient, or the unit vector between two self-pair spheres, through the
+    /// spheres' point Jacobians.
+    pub fn contact_gradient(
+        &self,
+        poses: &[Isometry3<f64>],
+        centers: &[Vector3<f64>],
+        contact: &Contact,
+    ) -> Vec<f64> {
+        let robot = &self.robot;
+        let spheres = robot.spheres();
+        let center = centers[contact.sphere];
+        let j = robot.point_jacobian(poses, spheres[contact.sphere].link, &center);
+        let row = match (contact.obstacle, contact.other) {
+            (Some(o), _) => {
+                let (_, g) = self.obstacles[o].signed_distance_and_gradient(&center);
+                g.transpose() * &j
+            }
+            (None, Some(other)) => {
+                let oc = centers[other];
+                let diff = center - oc;
+                let n = diff.norm();
+                // Coincident centres: any direction is a subgradient.
+                let u = if n > 0.0 { diff / n } else { Vector3::x() };
+                let jb = robot.point_jacobian(poses, spheres[other].link, &oc);
+                u.transpose() * (j - jb)
+            }
+            (None, None) => unreachable!("a contact is with an obstacle or a sphere"),
+        };
+        row.iter().copied().collect()
+    }
+}
+
 /// A sphere closer than some threshold to an obstacle or to another robot sphere.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Contact {

@@ -157,25 +157,9 @@ fn residuals(
     {
         let goal = goal_clearance;
         let centers = robot.sphere_centers_from(&poses);
-        let spheres = robot.spheres();
         for c in checker.contacts_within(&poses, &centers, goal) {
             clear = false;
-            let s = &spheres[c.sphere];
-            let center = centers[c.sphere];
-            let j = robot.point_jacobian(&poses, s.link, &center);
-            let row = match (c.obstacle, c.other) {
-                (Some(o), _) => {
-                    let (_, g) = checker.obstacles()[o].signed_distance_and_gradient(&center);
-                    g.transpose() * &j
-                }
-                (None, Some(other)) => {
-                    let oc = centers[other];
-                    let u = (center - oc).normalize();
-                    let jb = robot.point_jacobian(&poses, spheres[other].link, &oc);
-                    u.transpose() * (j - jb)
-                }
-                (None, None) => unreachable!("a contact is with an obstacle or a sphere"),
-            };
+            let row = checker.contact_gradient(&poses, &centers, &c);
             r.push(weight * (goal - c.distance));
             rows.push(row.iter().map(|v| weight * v).collect());
         }

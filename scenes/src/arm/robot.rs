@@ -404,6 +404,41 @@ impl Robot {
         self.end_effector
     }
 
+    /// For each actuated joint `j`, a configuration-independent bound `R_j` such that
+    /// no point of any collision sphere moves faster than `Σ_j R_j |q̇_j|` (m per unit
+    /// of joint motion): for a revolute joint, the longest distance from its frame
+    /// origin (on its axis) to a point of a sphere it moves, summing the joint offsets
+    /// along the chain (triangle inequality); 1 for a prismatic joint. Used to space
+    /// dense collision checks so that no sphere moves more than a given distance
+    /// between two of them.
+    ///
+    /// ```
+    /// use ambient_scenes::arm::Robot;
+    /// let r = Robot::panda().sphere_speed_bounds();
+    /// assert_eq!(r.len(), 7);
+    /// // The first joint carries the whole arm: about a metre and more.
+    /// assert!(r[0] > 1.0 && r[0] < 2.0 && r[6] < r[0]);
+    /// ```
+    pub fn sphere_speed_bounds(&self) -> Vec<f64> {
+        let mut bound = vec![0.0f64; self.dof()];
+        for s in &self.spheres {
+            // Distance bound from the current link's joint frame origin.
+            let mut reach = s.center.norm() + s.radius;
+            let mut l = Some(s.link);
+            while let Some(k) = l {
+                let link = &self.links[k];
+                match link.motion {
+                    JointMotion::Revolute { index, .. } => bound[index] = bound[index].max(reach),
+                    JointMotion::Prismatic { index, .. } => bound[index] = 1.0f64.max(bound[index]),
+                    JointMotion::Fixed => {}
+                }
+                reach += link.origin.translation.vector.norm();
+                l = link.parent;
+            }
+        }
+        bound
+    }
+
     /// Whether `q` lies inside the joint limits (inclusive).
     pub fn within_limits(&self, q: &[f64]) -> bool {
         q.len() == self.dof()

@@ -1,0 +1,176 @@
+//! The paper's D_p pipeline for one arm query: RRTConnect, randomized shortcutting,
+//! then trajectory optimisation warm-started from the shortcut path, with the result
+//! certified densely; and the results file of `ambient trajopt`.
+
+use ambient_scenes::arm::ArmChecker;
+use serde::{Deserialize, Serialize};
+
+use super::native::{optimize, TrajOptConfig, TrajOptStatus};
+use crate::arm_plan::{plan_arm, ArmPlanConfig};
+use crate::shortcut::SimplifyConfig;
+
+/// Which optimiser solves the problem.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrajOptSolver {
+    /// [`super::native::optimize`].
+    Native,
+}
+
+/// Pipeline parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DpConfig {
+    /// The initial guess: a planner and (on by default) its shortcutting.
+    pub plan: ArmPlanConfig,
+    pub trajopt: TrajOptConfig,
+    /// Waypoints of the written path, equally spaced in `s` (the trajectory's
+    /// normalised time).
+    pub waypoints: usize,
+}
+
+impl Default for DpConfig {
+    fn default() -> Self {
+        Self {
+            plan: ArmPlanConfig {
+                simplify: Some(SimplifyConfig::default()),
+                ..ArmPlanConfig::default()
+            },
+            trajopt: TrajOptConfig::default(),
+            waypoints: 100,
+        }
+    }
+}
+
+/// What became of one query (a row of `results.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DpRecord {
+    /// `solved`; `plan_failed` (no initial path); or the optimiser's
+    /// `infeasible` / `uncertified` / `qp_failed`.
+    pub status: String,
+    /// `∫₀¹ ‖q̇‖² ds` (rad²) of the trajectory; absent when no trajectory was made.
+    pub objective: Option<f64>,
+    /// CPU time of the optimisation and certification (s), and wall-clock time of the
+    /// initial plan and its shortcutting (s, one thread).
+    pub cpu_s: f64,
+    pub plan_s: f64,
+    /// Length (rad) of the shortcut path the optimiser started from.
+    pub initial_length: f64,
+    /// Smallest signed distance at the constraint samples (m).
+    pub min_sample_distance: Option<f64>,
+    pub iterations: usize,
+    /// The trajectory at `waypoints` equally spaced values of `s` (empty unless a
+    /// trajectory was made), and its B-spline control points.
+    pub path: Vec<Vec<f64>>,
+    pub control_points: Vec<Vec<f64>>,
+}
+
+/// Runs the pipeline on `start → goal` with seed `seed` (the planner's).
+///
+/// ```
+/// use ambient_planners::trajopt::pipeline::{solve_query, DpConfig};
+/// use ambient_scenes::arm::{ArmScene, PANDA_HOME};
+/// let scene = ArmScene::default_shelf();
+/// let mut goal = PANDA_HOME.to_vec();
+/// goal[0] -= 0.5;
+/// let r = solve_query(scene.checker(), &PANDA_HOME, &goal, &DpConfig::default(), 1);
+/// assert_eq!(r.status, "solved");
+/// assert_eq!(r.path.len(), 100);
+/// ```
+pub fn solve_query(
+    checker: &ArmChecker,
+    start: &[f64],
+    goal: &[f64],
+    config: &DpConfig,
+    seed: u64,
+) -> DpRecord {
+    let failed = |status: &str, plan_s: f64| DpRecord {
+        status: status.into(),
+        objective: None,
+        cpu_s: 0.0,
+        plan_s,
+        initial_length: 0.0,
+        min_sample_distance: None,
+        iterations: 0,
+        path: Vec::new(),
+        control_points: Vec::new(),
+    };
+    let planned = match plan_arm(checker, start, goal, &config.plan, seed) {
+        Ok(out) => out,
+        Err(_) => return failed("plan_failed", 0.0),
+    };
+    let plan_s = (planned.plan_us + planned.simplify_us) * 1e-6;
+    let Ok(path) = planned.path else {
+        return failed("plan_failed", plan_s);
+    };
+    let initial: Vec<Vec<f64>> = path.states.iter().map(|q| q.to_vec()).collect();
+    let Ok(r) = optimize(checker, &initial, &config.trajopt) else {
+        return failed("bad_config", plan_s);
+    };
+    let status = match r.status {
+        TrajOptStatus::Solved => "solved",
+        TrajOptStatus::Infeasible => "infeasible",
+        TrajOptStatus::Uncertified => "uncertified",
+        TrajOptStatus::QpFailed => "qp_failed",
+    };
+    let h = config.waypoints.max(2);
+    DpRecord {
+        status: status.into(),
+        objective: Some(r.objective),
+        cpu_s: r.cpu_s,
+        plan_s,
+        initial_length: path.length(),
+        min_sample_distance: Some(r.min_sample_distance),
+        iterations: r.iterations,
+        path: (0..h)
+            .map(|k| r.spline.value(k as f64 / (h - 1) as f64))
+            .collect(),
+        control_points: r.spline.control_points,
+    }
+}
+
+/// `ambient trajopt`'s `results.json` (docs/FORMATS.md).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DpResults {
+    pub solver: TrajOptSolver,
+    pub scene: ambient_scenes::arm::files::SceneRef,
+    pub seed: u64,
+    pub config: DpConfig,
+    pub summary: DpSummary,
+    /// In query order.
+    pub queries: Vec<DpRecord>,
+}
+
+/// Counts and times over a results file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DpSummary {
+    pub queries: usize,
+    pub solved: usize,
+    /// Count per status.
+    pub statuses: std::collections::BTreeMap<String, usize>,
+    /// Median optimisation CPU time over all queries that reached the optimiser (s).
+    pub median_cpu_s: f64,
+    pub total_cpu_s: f64,
+}
+
+impl DpSummary {
+    pub fn of(records: &[DpRecord]) -> Self {
+        let mut statuses = std::collections::BTreeMap::new();
+        for r in records {
+            *statuses.entry(r.status.clone()).or_insert(0) += 1;
+        }
+        let mut cpu: Vec<f64> = records
+            .iter()
+            .filter(|r| r.objective.is_some())
+            .map(|r| r.cpu_s)
+            .collect();
+        cpu.sort_by(f64::total_cmp);
+        Self {
+            queries: records.len(),
+            solved: statuses.get("solved").copied().unwrap_or(0),
+            statuses,
+            median_cpu_s: cpu.get(cpu.len() / 2).copied().unwrap_or(0.0),
+            total_cpu_s: records.iter().map(|r| r.cpu_s + r.plan_s).sum(),
+        }
+    }
+}
