@@ -323,6 +323,7 @@ fn requests(jobs: &[SlotJob], horizon: usize) -> Vec<WorkerRequest> {
             goal: j.query.goal.to_vec(),
             seed: ompl_seed(j.seed),
             horizon,
+            initial: Vec::new(),
         })
         .collect()
 }

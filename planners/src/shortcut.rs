@@ -51,8 +51,9 @@ pub struct SimplifyStats {
 
 /// Simplifies `path` (whose motions must be valid): vertex reduction, random
 /// shortcuts seeded by `rng`, vertex reduction again. The endpoints are kept exactly.
-/// Every motion of the result is re-validated at the end; should one fail (a motion
-/// validator that is not deterministic), the input is returned unchanged.
+/// Every motion of the result is re-validated at the end (each new motion and the
+/// stubs of the segments it cuts were validated when made, so this is a safety net);
+/// should one fail, the input is returned unchanged.
 ///
 /// ```
 /// use ambient_planners::prelude::*;
@@ -178,6 +179,16 @@ fn shortcut<const D: usize>(
         // A motion validator takes its first state as valid: p1 was only on a checked
         // segment, so it is checked itself.
         if new >= old || !si.validity.is_valid(&p1) || !si.motion.check_motion(&p1, &p2) {
+            failures += 1;
+            continue;
+        }
+        // The stubs left of the cut segments are checked at their own sample points
+        // too: a discrete validator's verdict on a segment says nothing exact about
+        // its parts.
+        let stubs_valid = (p1 == states[k1] || si.motion.check_motion(&states[k1], &p1))
+            && (p2 == states[k2 + 1] || si.motion.check_motion(&p2, &states[k2 + 1]));
+        stats.motion_checks += 2;
+        if !stubs_valid {
             failures += 1;
             continue;
         }

@@ -168,3 +168,50 @@ fn drake_ik_in_worker_processes_matches_in_process() {
         assert_eq!(a.path.first().cloned(), direct.q, "target {k}");
     }
 }
+
+#[test]
+fn native_trajopt_matches_drake_kto_on_the_same_problems() {
+    use ambient_planners::bridge::drake_arm::{DrakeKtoConfig, IkSolver};
+    use ambient_planners::bridge::pool::WorkerCommand;
+    use ambient_planners::trajopt::compare::compare_on_queries;
+    use ambient_planners::trajopt::pipeline::DpConfig;
+    use ambient_scenes::arm::queries::{sample_queries, ArmQueryConfig};
+    let scene = ArmScene::default_shelf();
+    let queries: Vec<(Vec<f64>, Vec<f64>)> =
+        sample_queries(&scene, 3, 3, &ArmQueryConfig::default())
+            .into_iter()
+            .map(|q| (q.start, q.goal))
+            .collect();
+    let drake = DrakeKtoConfig {
+        solver: IkSolver::Snopt,
+        time_limit_s: 20.0,
+        ..DrakeKtoConfig::default()
+    };
+    let cmd = WorkerCommand {
+        program: env!("CARGO_BIN_EXE_ambient-bridge-worker").into(),
+        args: vec![],
+    };
+    let rows = compare_on_queries(
+        &scene,
+        &queries,
+        &DpConfig::default(),
+        &drake,
+        3,
+        cmd,
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(rows.len(), 3);
+    let mut co_solved = 0;
+    for r in &rows {
+        assert_eq!(r.native_status, "solved", "{r:?}");
+        if r.drake_status == "solved" {
+            co_solved += 1;
+            // The same problem from the same initial curve: the native optimum is no
+            // worse than Drake's (goal ≤ 1.05×).
+            let (n, d) = (r.native_objective.unwrap(), r.drake_objective.unwrap());
+            assert!(n <= 1.05 * d, "native {n} vs Drake {d}");
+        }
+    }
+    assert!(co_solved >= 2, "{rows:?}");
+}

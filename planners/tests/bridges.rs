@@ -218,6 +218,7 @@ fn worker_pool_runs_ompl_in_processes_matching_in_process_results() {
                 goal: q.goal.to_vec(),
                 seed: 100 + i as u32,
                 horizon: 0,
+                initial: Vec::new(),
             }
         })
         .collect();
@@ -262,6 +263,7 @@ done"#;
             goal: vec![4.5, 4.5],
             seed: 1,
             horizon: 64,
+            initial: Vec::new(),
         })
         .collect();
     let results = pool.run(&jobs, &|| {}).unwrap();
@@ -295,6 +297,7 @@ fn a_worker_that_cannot_start_is_a_setup_error() {
         goal: vec![4.5, 4.5],
         seed: 1,
         horizon: 64,
+        initial: Vec::new(),
     };
     let e = pool.run(&[job], &|| {}).unwrap_err().to_string();
     assert!(e.contains("/nonexistent/worker"), "{e}");

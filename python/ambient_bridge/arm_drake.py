@@ -122,3 +122,55 @@ class DrakeArm:
             if result.is_success():
                 return result.GetSolution(ik.q()).tolist(), r + 1, time.perf_counter() - t0
         return None, restarts, time.perf_counter() - t0
+
+    def solve_kto(self, initial, order, margin, samples, energy, solver_name, time_limit,
+                  influence):
+        """The paper's D_p problem with Drake's KinematicTrajectoryOptimization: a clamped
+        uniform B-spline of `order` with len(initial) control points on s in [0, 1]
+        (duration fixed to 1), the end points fixed to the first and last of `initial`,
+        the URDF's position bounds, MinimumDistanceLowerBoundConstraint(margin) at
+        `samples` evenly spaced s, and the exact energy sum_d c_d^T E c_d (E = `energy`,
+        n x n, the same matrix as the native optimiser's). `initial` (control points)
+        is the initial guess. Returns (success, status, control points, CPU seconds)."""
+        from pydrake.math import BsplineBasis, KnotVectorType
+        from pydrake.planning import KinematicTrajectoryOptimization
+        from pydrake.multibody.inverse_kinematics import MinimumDistanceLowerBoundConstraint
+        from pydrake.trajectories import BsplineTrajectory
+
+        n = len(initial)
+        dof = self.plant.num_positions()
+        t0 = time.process_time()
+        kto = KinematicTrajectoryOptimization(dof, n, order, 1.0)
+        prog = kto.get_mutable_prog()
+        kto.AddDurationConstraint(1.0, 1.0)
+        q0 = np.asarray(initial[0], dtype=float)
+        q1 = np.asarray(initial[-1], dtype=float)
+        kto.AddPathPositionConstraint(q0, q0, 0.0)
+        kto.AddPathPositionConstraint(q1, q1, 1.0)
+        kto.AddPositionBounds(self.lower, self.upper)
+        cps = kto.control_points()  # dof x n
+        x = np.concatenate([cps[:, i] for i in range(n)])
+        E = np.asarray(energy, dtype=float)
+        H = 2.0 * np.kron(E, np.eye(dof))
+        prog.AddQuadraticCost(H, np.zeros(dof * n), x, is_convex=True)
+        constraint = MinimumDistanceLowerBoundConstraint(
+            self.plant, float(margin), self.plant_context, None, float(influence))
+        for s in np.linspace(0.0, 1.0, int(samples)):
+            kto.AddPathPositionConstraint(constraint, float(s))
+        basis = BsplineBasis(order, n, KnotVectorType.kClampedUniform, 0.0, 1.0)
+        guess = BsplineTrajectory(basis, [np.asarray(c, dtype=float).reshape(dof, 1)
+                                          for c in initial])
+        kto.SetInitialGuess(guess)
+        options = SolverOptions()
+        if solver_name == "snopt":
+            solver = SnoptSolver()
+            options.SetOption(solver.solver_id(), "Time limit", float(time_limit))
+        else:
+            solver = IpoptSolver()
+            options.SetOption(solver.solver_id(), "max_cpu_time", float(time_limit))
+            options.SetOption(solver.solver_id(), "print_level", 0)
+        result = solver.Solve(prog, None, options)
+        traj = kto.ReconstructTrajectory(result)
+        out = [np.asarray(c).reshape(-1).tolist() for c in traj.control_points()]
+        status = str(result.get_solution_result())
+        return bool(result.is_success()), status, out, time.process_time() - t0

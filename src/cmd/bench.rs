@@ -29,6 +29,8 @@ pub enum BenchCommand {
     Ik(IkBenchArgs),
     /// An arm planner on every valid MotionBenchMaker problem, against VAMP's times.
     Mbm(super::mbm::MbmBenchArgs),
+    /// Native trajectory optimisation vs Drake's KTO on the same shelf queries.
+    Trajopt(super::bench_trajopt::TrajOptBenchArgs),
 }
 
 #[derive(Args)]
@@ -326,6 +328,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
         BenchCommand::ArmCollision(a) => arm_collision(a),
         BenchCommand::Ik(a) => ik(a),
         BenchCommand::Mbm(a) => super::mbm::run(a),
+        BenchCommand::Trajopt(a) => super::bench_trajopt::run(a),
     }
 }
 

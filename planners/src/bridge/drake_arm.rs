@@ -176,3 +176,89 @@ impl DrakeArm {
         })
     }
 }
+
+/// Drake `KinematicTrajectoryOptimization` parameters (the problem itself — order,
+/// control points, samples, margin — is the native optimiser's
+/// [`crate::trajopt::native::TrajOptConfig`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DrakeKtoConfig {
+    /// IPOPT (the paper's) or SNOPT.
+    pub solver: IkSolver,
+    /// Solver CPU / time limit per problem (s).
+    pub time_limit_s: f64,
+    /// `MinimumDistanceLowerBoundConstraint`'s influence distance offset (m): pairs
+    /// closer than margin + this enter the constraint.
+    pub influence_distance: f64,
+}
+
+impl Default for DrakeKtoConfig {
+    fn default() -> Self {
+        Self {
+            solver: IkSolver::Ipopt,
+            time_limit_s: 30.0,
+            influence_distance: 0.03,
+        }
+    }
+}
+
+/// One Drake trajectory optimisation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrakeKtoResult {
+    /// Drake's own success flag (not yet certified by us).
+    pub success: bool,
+    /// Drake's `SolutionResult` as text.
+    pub status: String,
+    /// The final control points (`n × dof`).
+    pub control_points: Vec<Vec<f64>>,
+    /// Process CPU time of the solve (s).
+    pub cpu_s: f64,
+}
+
+impl DrakeArm {
+    /// Solves the paper's D_p problem with Drake's KTO from the initial control points
+    /// `initial` (their count is the spline's), `order`, the distance `margin` (m) at
+    /// `samples` evenly spaced values of s, and the exact energy matrix `energy`
+    /// (`n × n`, [`crate::trajopt::bspline::BsplineBasis::energy_matrix`]) as the cost,
+    /// so that both optimisers solve the same problem.
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve_kto(
+        &self,
+        initial: &[Vec<f64>],
+        order: usize,
+        margin: f64,
+        samples: usize,
+        energy: &[Vec<f64>],
+        config: &DrakeKtoConfig,
+    ) -> Result<DrakeKtoResult, BridgeError> {
+        let solver = match config.solver {
+            IkSolver::Snopt => "snopt",
+            IkSolver::Ipopt => "ipopt",
+        };
+        let (success, status, control_points, cpu_s): (bool, String, Vec<Vec<f64>>, f64) =
+            Python::with_gil(|py| {
+                self.arm
+                    .call_method1(
+                        py,
+                        "solve_kto",
+                        (
+                            initial.to_vec(),
+                            order,
+                            margin,
+                            samples,
+                            energy.to_vec(),
+                            solver,
+                            config.time_limit_s,
+                            config.influence_distance,
+                        ),
+                    )
+                    .and_then(|r| r.extract(py))
+            })?;
+        Ok(DrakeKtoResult {
+            success,
+            status,
+            control_points,
+            cpu_s,
+        })
+    }
+}

@@ -5,7 +5,7 @@ use ambient_scenes::arm::ArmSceneSpec;
 use ambient_scenes::maze::MazeSpec;
 use serde::{Deserialize, Serialize};
 
-use super::drake_arm::DrakeIkConfig;
+use super::drake_arm::{DrakeIkConfig, DrakeKtoConfig};
 use super::gcs::GcsConfig;
 use super::ompl::OmplConfig;
 
@@ -34,6 +34,16 @@ pub enum WorkerInit {
         /// Clearance (m) of the minimum-distance constraint.
         clearance: f64,
     },
+    /// Drake KinematicTrajectoryOptimization on an arm scene: each request's `initial`
+    /// holds the initial control points (their count and `trajopt.order` define the
+    /// B-spline); the answer's `path` is Drake's final control points, `checks` is 1
+    /// when Drake reports success and 0 when not (certify either with our checker),
+    /// `solve_time_s` its CPU time.
+    DrakeKto {
+        scene: Box<ArmSceneSpec>,
+        config: DrakeKtoConfig,
+        trajopt: Box<crate::trajopt::native::TrajOptConfig>,
+    },
 }
 
 /// One query.
@@ -46,6 +56,9 @@ pub struct WorkerRequest {
     pub seed: u32,
     /// Waypoints GCS samples (ignored by OMPL, which returns its raw path).
     pub horizon: usize,
+    /// Drake KTO: the initial control points.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub initial: Vec<Vec<f64>>,
 }
 
 impl WorkerRequest {
@@ -58,6 +71,19 @@ impl WorkerRequest {
             goal: target.to_vec(),
             seed,
             horizon: 0,
+            initial: Vec::new(),
+        }
+    }
+
+    /// A Drake KTO request ([`WorkerInit::DrakeKto`]) from initial control points.
+    pub fn kto(id: u64, initial: Vec<Vec<f64>>) -> Self {
+        Self {
+            id,
+            start: Vec::new(),
+            goal: Vec::new(),
+            seed: 0,
+            horizon: 0,
+            initial,
         }
     }
 }

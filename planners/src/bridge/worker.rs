@@ -11,15 +11,22 @@ use std::sync::Arc;
 use ambient_scenes::arm::ArmScene;
 use ambient_scenes::Maze;
 
-use super::drake_arm::{DrakeArm, DrakeIkConfig};
+use super::drake_arm::{DrakeArm, DrakeIkConfig, DrakeKtoConfig};
 use super::gcs::GcsPlanner;
 use super::ompl::{maze_checkers, OmplPlanner};
 use super::protocol::{WorkerInit, WorkerRequest, WorkerResponse};
+use crate::trajopt::native::TrajOptConfig;
 
 enum Backend {
     Ompl(OmplPlanner),
     Gcs(GcsPlanner),
     DrakeIk(Box<DrakeArm>, DrakeIkConfig, f64),
+    DrakeKto(
+        Box<DrakeArm>,
+        DrakeKtoConfig,
+        Box<TrajOptConfig>,
+        Vec<Vec<f64>>,
+    ),
 }
 
 /// Builds the backend an init message asks for.
@@ -49,6 +56,21 @@ fn build(init: WorkerInit) -> Result<Backend, String> {
                 ArmScene::from_spec(*scene, "<worker init>".as_ref()).map_err(|e| e.to_string())?;
             DrakeArm::new(&scene)
                 .map(|arm| Backend::DrakeIk(Box::new(arm), config, clearance))
+                .map_err(|e| e.to_string())
+        }
+        WorkerInit::DrakeKto {
+            scene,
+            config,
+            trajopt,
+        } => {
+            trajopt.validate().map_err(|e| e.to_string())?;
+            let scene =
+                ArmScene::from_spec(*scene, "<worker init>".as_ref()).map_err(|e| e.to_string())?;
+            let energy =
+                crate::trajopt::bspline::BsplineBasis::new(trajopt.order, trajopt.control_points)
+                    .energy_matrix();
+            DrakeArm::new(&scene)
+                .map(|arm| Backend::DrakeKto(Box::new(arm), config, trajopt, energy))
                 .map_err(|e| e.to_string())
         }
     }
@@ -82,6 +104,39 @@ fn answer(backend: &Backend, req: WorkerRequest) -> WorkerResponse {
                     dense: Vec::new(),
                     solve_time_s: r.seconds,
                     checks: r.restarts as u64,
+                },
+                Err(e) => failed(e.to_string()),
+            }
+        }
+        Backend::DrakeKto(arm, config, trajopt, energy) => {
+            // A wrong-sized guess aborts Drake's process: refuse it here instead.
+            let dof = 7;
+            if req.initial.len() != trajopt.control_points
+                || req
+                    .initial
+                    .iter()
+                    .any(|c| c.len() != dof || c.iter().any(|v| !v.is_finite()))
+            {
+                return failed(format!(
+                    "Drake KTO needs {} finite initial control points of {dof} values",
+                    trajopt.control_points
+                ));
+            }
+            match arm.solve_kto(
+                &req.initial,
+                trajopt.order,
+                trajopt.margin,
+                trajopt.constraint_samples,
+                energy,
+                config,
+            ) {
+                Ok(r) => WorkerResponse::Solved {
+                    id,
+                    path: r.control_points,
+                    times: Vec::new(),
+                    dense: Vec::new(),
+                    solve_time_s: r.cpu_s,
+                    checks: u64::from(r.success),
                 },
                 Err(e) => failed(e.to_string()),
             }
@@ -149,6 +204,7 @@ pub fn serve_stdio() -> i32 {
         Backend::Ompl(_) => "ompl",
         Backend::Gcs(_) => "gcs",
         Backend::DrakeIk(..) => "drake_ik",
+        Backend::DrakeKto(..) => "drake_kto",
     };
     if !send(&WorkerResponse::Ready {
         backend: name.into(),

@@ -4,5 +4,6 @@
 //! certified trajectory ([`pipeline`]).
 
 pub mod bspline;
+pub mod compare;
 pub mod native;
 pub mod pipeline;

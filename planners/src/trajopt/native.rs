@@ -638,8 +638,9 @@ pub fn optimize(
 }
 
 /// Control points from a piecewise-linear path: the path at each Greville abscissa
-/// (by arc length), clamped into the joint limits; the ends exactly.
-fn initial_control_points(
+/// (by arc length), clamped into the joint limits; the ends exactly. The initial guess
+/// of [`optimize`], and of the Drake reference so that both start from the same curve.
+pub fn initial_control_points(
     basis: &BsplineBasis,
     path: &[Vec<f64>],
     lower: &[f64],

@@ -1,0 +1,175 @@
+//! Native trajectory optimisation against Drake's KinematicTrajectoryOptimization on
+//! the same queries, the same initial curves and the same problem (B-spline, energy
+//! matrix, samples, margin), every result certified by our own checks.
+
+use ambient_scenes::arm::ArmScene;
+use serde::{Deserialize, Serialize};
+
+use super::bspline::{Bspline, BsplineBasis};
+use super::native::{certify, initial_control_points, optimize, TrajOptStatus};
+use super::pipeline::DpConfig;
+use crate::arm_plan::plan_arm;
+use crate::bridge::drake_arm::DrakeKtoConfig;
+use crate::bridge::pool::{PoolConfig, Solved, WorkerCommand, WorkerPool};
+use crate::bridge::protocol::{WorkerInit, WorkerRequest};
+use crate::bridge::BridgeError;
+
+/// One query solved both ways.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompareRow {
+    /// Both optimisers' outcome by our checks: `solved` (samples keep the margin and
+    /// the dense certification passes; for Drake, also its own success flag),
+    /// `not_converged` (Drake: certified but not successful by its own account),
+    /// `infeasible`, `uncertified`, `qp_failed`, `solver_failed` (Drake's worker
+    /// failed), or `plan_failed` (no initial path).
+    pub native_status: String,
+    pub drake_status: String,
+    /// Drake's own `SolutionResult`.
+    pub drake_result: String,
+    /// `∫₀¹ ‖q̇‖² ds` (rad²).
+    pub native_objective: Option<f64>,
+    pub drake_objective: Option<f64>,
+    /// CPU seconds of each optimisation.
+    pub native_cpu_s: f64,
+    pub drake_cpu_s: f64,
+}
+
+/// Runs both optimisers on `queries` (start, goal pairs in `scene`); Drake in one worker
+/// process so that a solver abort fails one query, not the run. `progress(done)` after
+/// each query.
+pub fn compare_on_queries(
+    scene: &ArmScene,
+    queries: &[(Vec<f64>, Vec<f64>)],
+    config: &DpConfig,
+    drake: &DrakeKtoConfig,
+    seed: u64,
+    worker: WorkerCommand,
+    mut progress: impl FnMut(usize),
+) -> Result<Vec<CompareRow>, BridgeError> {
+    let t = &config.trajopt;
+    t.validate()
+        .map_err(|e| BridgeError::Python(e.to_string()))?;
+    let basis = BsplineBasis::new(t.order, t.control_points);
+    let checker = scene.checker();
+    let robot = checker.robot();
+    // Initial curves first (native, fast), then Drake on all of them in its worker.
+    let mut rows = Vec::with_capacity(queries.len());
+    let mut guesses = Vec::with_capacity(queries.len());
+    for (k, (start, goal)) in queries.iter().enumerate() {
+        let planned = plan_arm(checker, start, goal, &config.plan, seed + k as u64)
+            .ok()
+            .and_then(|o| o.path.ok());
+        let Some(path) = planned else {
+            rows.push(CompareRow {
+                native_status: "plan_failed".into(),
+                drake_status: "plan_failed".into(),
+                drake_result: String::new(),
+                native_objective: None,
+                drake_objective: None,
+                native_cpu_s: 0.0,
+                drake_cpu_s: 0.0,
+            });
+            guesses.push(None);
+            continue;
+        };
+        let states: Vec<Vec<f64>> = path.states.iter().map(|q| q.to_vec()).collect();
+        let r = optimize(checker, &states, t).map_err(|e| BridgeError::Python(e.to_string()))?;
+        rows.push(CompareRow {
+            native_status: status_name(r.status).into(),
+            drake_status: String::new(),
+            drake_result: String::new(),
+            native_objective: Some(r.objective),
+            drake_objective: None,
+            native_cpu_s: r.cpu_s,
+            drake_cpu_s: 0.0,
+        });
+        guesses.push(Some(initial_control_points(
+            &basis,
+            &states,
+            robot.lower(),
+            robot.upper(),
+        )));
+    }
+    let init = WorkerInit::DrakeKto {
+        scene: Box::new(scene.spec().clone()),
+        config: drake.clone(),
+        trajopt: Box::new(t.clone()),
+    };
+    let pool = WorkerPool::new(
+        worker,
+        &init,
+        PoolConfig {
+            workers: 1,
+            ..PoolConfig::default()
+        },
+    );
+    let jobs: Vec<(usize, WorkerRequest)> = guesses
+        .iter()
+        .enumerate()
+        .filter_map(|(k, g)| g.clone().map(|g| (k, WorkerRequest::kto(k as u64, g))))
+        .collect();
+    let requests: Vec<WorkerRequest> = jobs.iter().map(|(_, r)| r.clone()).collect();
+    let answers = pool.run(&requests, &|| {})?;
+    for ((k, _), answer) in jobs.iter().zip(answers) {
+        let row = &mut rows[*k];
+        match answer {
+            Ok(Solved {
+                path,
+                solve_time_s,
+                checks,
+                ..
+            }) if path.len() == t.control_points => {
+                let spline = Bspline {
+                    basis: basis.clone(),
+                    control_points: path,
+                };
+                let min_d = (0..t.constraint_samples)
+                    .map(|m| {
+                        checker.signed_distance(
+                            &spline.value(m as f64 / (t.constraint_samples - 1) as f64),
+                        )
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                let feasible = min_d >= t.margin - t.constraint_tolerance;
+                let certified = feasible && certify(checker, &spline, t.check_spacing).0;
+                // Solved means what it means for the native optimiser plus Drake's own
+                // success flag: a certified iterate Drake did not converge on is not
+                // counted as a solve.
+                row.drake_status = match (certified, feasible, checks == 1) {
+                    (true, _, true) => "solved",
+                    (true, _, false) => "not_converged",
+                    (false, true, _) => "uncertified",
+                    (false, false, _) => "infeasible",
+                }
+                .into();
+                row.drake_result = if checks == 1 {
+                    "success"
+                } else {
+                    "not success"
+                }
+                .into();
+                row.drake_objective = Some(spline.energy());
+                row.drake_cpu_s = solve_time_s;
+            }
+            Ok(other) => {
+                row.drake_status = "solver_failed".into();
+                row.drake_result = format!("{} control points back", other.path.len());
+            }
+            Err(e) => {
+                row.drake_status = "solver_failed".into();
+                row.drake_result = e.to_string();
+            }
+        }
+        progress(k + 1);
+    }
+    Ok(rows)
+}
+
+fn status_name(s: TrajOptStatus) -> &'static str {
+    match s {
+        TrajOptStatus::Solved => "solved",
+        TrajOptStatus::Infeasible => "infeasible",
+        TrajOptStatus::Uncertified => "uncertified",
+        TrajOptStatus::QpFailed => "qp_failed",
+    }
+}
