@@ -42,6 +42,19 @@ def _shape(spec):
     raise ValueError(f"unknown shape kind {kind!r}")
 
 
+def _solver(name, time_limit):
+    """SNOPT or IPOPT with a time limit (s) and IPOPT's printing off."""
+    options = SolverOptions()
+    if name == "snopt":
+        solver = SnoptSolver()
+        options.SetOption(solver.solver_id(), "Time limit", float(time_limit))
+    else:
+        solver = IpoptSolver()
+        options.SetOption(solver.solver_id(), "max_cpu_time", float(time_limit))
+        options.SetOption(solver.solver_id(), "print_level", 0)
+    return solver, options
+
+
 class DrakeArm:
     """urdf: the robot's URDF text (visuals are dropped: Drake needs no meshes here);
     disabled: [(link1, link2)] from the SRDF; base: (position, quat_xyzw);
@@ -111,13 +124,7 @@ class DrakeArm:
             ik.AddMinimumDistanceLowerBoundConstraint(clearance, 0.01)
             guess = rng.uniform(self.lower, self.upper)
             prog = ik.get_mutable_prog()
-            options = SolverOptions()
-            if solver_name == "snopt":
-                solver = SnoptSolver()
-                options.SetOption(solver.solver_id(), "Time limit", float(time_limit))
-            else:
-                solver = IpoptSolver()
-                options.SetOption(solver.solver_id(), "max_cpu_time", float(time_limit))
+            solver, options = _solver(solver_name, time_limit)
             result = solver.Solve(prog, guess, options)
             if result.is_success():
                 return result.GetSolution(ik.q()).tolist(), r + 1, time.perf_counter() - t0
@@ -161,14 +168,7 @@ class DrakeArm:
         guess = BsplineTrajectory(basis, [np.asarray(c, dtype=float).reshape(dof, 1)
                                           for c in initial])
         kto.SetInitialGuess(guess)
-        options = SolverOptions()
-        if solver_name == "snopt":
-            solver = SnoptSolver()
-            options.SetOption(solver.solver_id(), "Time limit", float(time_limit))
-        else:
-            solver = IpoptSolver()
-            options.SetOption(solver.solver_id(), "max_cpu_time", float(time_limit))
-            options.SetOption(solver.solver_id(), "print_level", 0)
+        solver, options = _solver(solver_name, time_limit)
         result = solver.Solve(prog, None, options)
         traj = kto.ReconstructTrajectory(result)
         out = [np.asarray(c).reshape(-1).tolist() for c in traj.control_points()]

@@ -36,7 +36,7 @@ pub struct CompareRow {
 
 /// Runs both optimisers on `queries` (start, goal pairs in `scene`); Drake in one worker
 /// process so that a solver abort fails one query, not the run. `progress(done)` after
-/// each query.
+/// each native optimisation (the Drake answers come back together at the end).
 pub fn compare_on_queries(
     scene: &ArmScene,
     queries: &[(Vec<f64>, Vec<f64>)],
@@ -70,6 +70,7 @@ pub fn compare_on_queries(
                 drake_cpu_s: 0.0,
             });
             guesses.push(None);
+            progress(k + 1);
             continue;
         };
         let states: Vec<Vec<f64>> = path.states.iter().map(|q| q.to_vec()).collect();
@@ -89,6 +90,7 @@ pub fn compare_on_queries(
             robot.lower(),
             robot.upper(),
         )));
+        progress(k + 1);
     }
     let init = WorkerInit::DrakeKto {
         scene: Box::new(scene.spec().clone()),
@@ -160,7 +162,6 @@ pub fn compare_on_queries(
                 row.drake_result = e.to_string();
             }
         }
-        progress(k + 1);
     }
     Ok(rows)
 }
