@@ -46,7 +46,7 @@ impl ArmPlannerKind {
 
 /// How one arm query is planned.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ArmPlanConfig {
     pub planner: ArmPlannerKind,
     /// Native planner settings; OMPL takes only `range` from them.

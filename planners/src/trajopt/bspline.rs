@@ -1,7 +1,7 @@
 //! Clamped uniform B-splines on `s ∈ [0, 1]`, the trajectory representation of Drake's
 //! `KinematicTrajectoryOptimization` (`BsplineBasis(order, n, kClampedUniform, 0, 1)`):
 //! the curve starts at the first control point, ends at the last, and lies in the
-//! convex hull of its control points, as does its derivative of its derivative's.
+//! convex hull of its control points, and its derivative in the hull of the derivative's.
 
 /// The basis: `order` (degree + 1) and `n` control points, knots clamped at 0 and 1
 /// and uniform in between.
