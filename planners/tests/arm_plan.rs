@@ -133,7 +133,7 @@ fn native_rrt_connect_solves_every_mbm_problem_and_simplifying_keeps_paths_free(
         short_len += short.length();
     }
     // Discrete checking at 1/32 rad (VAMP's) can step over a graze between two
-    // checked configurations: measured, 25 of 798 paths touch an obstacle at 4× finer
+    // checked configurations: measured, 22 of 798 paths touch an obstacle at 4× finer
     // spacing, at most 4.5 mm deep (docs/RESULTS.md). Bound both: rare, and under
     // half the paper's 2 cm penetration threshold for arm success.
     let touched: Vec<f64> = grazes.iter().flatten().copied().collect();
