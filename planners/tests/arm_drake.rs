@@ -215,3 +215,42 @@ fn native_trajopt_matches_drake_kto_on_the_same_problems() {
     }
     assert!(co_solved >= 2, "{rows:?}");
 }
+
+#[test]
+fn drake_agrees_with_our_signed_distance_along_optimised_trajectories() {
+    use ambient_planners::trajopt::pipeline::{solve_query, DpConfig};
+    use ambient_scenes::arm::queries::{sample_queries, ArmQueryConfig};
+    let scene = ArmScene::default_shelf();
+    let drake = DrakeArm::new(&scene).unwrap();
+    let mut worst = 0.0f64;
+    let mut closest = f64::INFINITY;
+    let mut checked = 0;
+    for (k, q) in sample_queries(&scene, 4, 9, &ArmQueryConfig::default())
+        .iter()
+        .enumerate()
+    {
+        let r = solve_query(
+            scene.checker(),
+            &q.start,
+            &q.goal,
+            &DpConfig::default(),
+            k as u64,
+        );
+        if r.status != "solved" {
+            continue;
+        }
+        // Every fifth of the written waypoints: the states a dataset would hold.
+        for state in r.path.iter().step_by(5) {
+            let ours = scene.checker().signed_distance(state);
+            let (theirs, _) = drake.signed_distance(state, 10.0).unwrap();
+            worst = worst.max((ours - theirs).abs());
+            closest = closest.min(theirs);
+            checked += 1;
+        }
+    }
+    assert!(checked >= 40, "{checked} states checked");
+    assert!(worst < 1e-6, "largest signed-distance difference {worst} m");
+    // Drake, too, finds the optimised states clear, and some of them close (the
+    // optimiser works against the obstacles).
+    assert!(closest >= 0.0 && closest < 0.05, "closest {closest} m");
+}
