@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::problem::Path;
-use crate::space::{distance, SpaceInformation};
+use crate::space::{cumulative_lengths, distance, segment_at, SpaceInformation};
 
 /// Simplifier parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -151,13 +151,8 @@ fn shortcut<const D: usize>(
             break;
         }
         // Cumulative arc length at each vertex.
-        let mut cum = Vec::with_capacity(states.len());
-        let mut total = 0.0;
-        cum.push(0.0);
-        for w in states.windows(2) {
-            total += distance(&w[0], &w[1]);
-            cum.push(total);
-        }
+        let cum = cumulative_lengths(states);
+        let total = cum[cum.len() - 1];
         if total <= 0.0 {
             break;
         }
@@ -209,17 +204,7 @@ fn shortcut<const D: usize>(
 
 /// The point at arc length `s` and the index of the segment holding it.
 fn point_at<const D: usize>(states: &[[f64; D]], cum: &[f64], s: f64) -> (usize, [f64; D]) {
-    // The last segment whose start lies at or before s.
-    let k = cum
-        .partition_point(|&c| c <= s)
-        .saturating_sub(1)
-        .min(states.len() - 2);
-    let len = cum[k + 1] - cum[k];
-    let t = if len > 0.0 {
-        ((s - cum[k]) / len).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
+    let (k, t) = segment_at(cum, s);
     let (a, b) = (&states[k], &states[k + 1]);
     (k, std::array::from_fn(|i| a[i] + t * (b[i] - a[i])))
 }

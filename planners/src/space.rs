@@ -87,3 +87,38 @@ impl<'a, const D: usize> SpaceInformation<'a, D> {
         }
     }
 }
+
+/// Cumulative Euclidean arc length at each vertex of a polyline, starting at 0.
+pub fn cumulative_lengths<S: AsRef<[f64]>>(states: &[S]) -> Vec<f64> {
+    let mut cum = Vec::with_capacity(states.len());
+    let mut total = 0.0;
+    cum.push(0.0);
+    for w in states.windows(2) {
+        let (a, b) = (w[0].as_ref(), w[1].as_ref());
+        let mut s = 0.0;
+        for i in 0..a.len() {
+            let d = a[i] - b[i];
+            s += d * d;
+        }
+        total += f64::sqrt(s);
+        cum.push(total);
+    }
+    cum
+}
+
+/// The segment of a polyline holding arc length `x` (from [`cumulative_lengths`],
+/// at least two vertices) and the fraction of the way along it, in [0, 1].
+pub fn segment_at(cum: &[f64], x: f64) -> (usize, f64) {
+    // The last segment whose start lies at or before x.
+    let k = cum
+        .partition_point(|&c| c <= x)
+        .saturating_sub(1)
+        .min(cum.len() - 2);
+    let len = cum[k + 1] - cum[k];
+    let t = if len > 0.0 {
+        ((x - cum[k]) / len).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (k, t)
+}

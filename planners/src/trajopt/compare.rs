@@ -6,7 +6,9 @@ use ambient_scenes::arm::ArmScene;
 use serde::{Deserialize, Serialize};
 
 use super::bspline::{Bspline, BsplineBasis};
-use super::native::{certify, initial_control_points, optimize, TrajOptStatus};
+use super::native::{
+    certify, initial_control_points, min_sample_distance, optimize, TrajOptStatus,
+};
 use super::pipeline::DpConfig;
 use crate::arm_plan::plan_arm;
 use crate::bridge::drake_arm::DrakeKtoConfig;
@@ -125,13 +127,7 @@ pub fn compare_on_queries(
                     basis: basis.clone(),
                     control_points: path,
                 };
-                let min_d = (0..t.constraint_samples)
-                    .map(|m| {
-                        checker.signed_distance(
-                            &spline.value(m as f64 / (t.constraint_samples - 1) as f64),
-                        )
-                    })
-                    .fold(f64::INFINITY, f64::min);
+                let min_d = min_sample_distance(checker, &spline, t.constraint_samples);
                 let feasible = min_d >= t.margin - t.constraint_tolerance;
                 let certified = feasible && certify(checker, &spline, t.check_spacing).0;
                 // Solved means what it means for the native optimiser plus Drake's own

@@ -106,6 +106,8 @@ pub enum TrajOptError {
         value: String,
         reason: &'static str,
     },
+    #[error("the initial path has {0} states; it needs at least its start and goal")]
+    TooShort(usize),
     #[error("{what} has {len} joint values, the robot {dof}")]
     Length {
         what: &'static str,
@@ -308,6 +310,22 @@ impl Problem<'_> {
 
     fn merit(&self, c: &[Vec<f64>], mu: f64) -> f64 {
         self.energy_of(c) + mu * self.violation(c).0
+    }
+
+    /// [`Problem::merit`] at the point `rows` were linearised at, without new distance
+    /// queries: every pair within the margin is among the rows (their reach is
+    /// larger), and one row per body pair keeps each sample's closest distance.
+    fn merit_from_rows(&self, c: &[Vec<f64>], rows: &[Row], mu: f64) -> f64 {
+        let mut worst = vec![f64::INFINITY; self.samples.len()];
+        for row in rows {
+            worst[row.sample] = worst[row.sample].min(row.distance);
+        }
+        let total: f64 = worst
+            .iter()
+            .filter(|&&w| w < self.config.margin)
+            .map(|w| self.config.margin - w)
+            .fold(0.0, |acc, v| acc + v);
+        self.energy_of(c) + mu * total
     }
 
     /// The distance rows of every sphere pair within `margin + active_distance`.
@@ -519,11 +537,7 @@ pub fn optimize(
     let robot = checker.robot();
     let dof = robot.dof();
     if initial.len() < 2 {
-        return Err(TrajOptError::Length {
-            what: "initial path (states)",
-            len: initial.len(),
-            dof: 2,
-        });
+        return Err(TrajOptError::TooShort(initial.len()));
     }
     for q in initial {
         if q.len() != dof {
@@ -556,7 +570,7 @@ pub fn optimize(
     for _round in 0..config.penalty_rounds {
         for _ in 0..config.max_iterations {
             let rows = prob.linearise(&c);
-            let current = prob.merit(&c, mu);
+            let current = prob.merit_from_rows(&c, &rows, mu);
             let mut converged = false;
             loop {
                 qp_solves += 1;
@@ -606,9 +620,7 @@ pub fn optimize(
         basis,
         control_points: c,
     };
-    let min_sample_distance = (0..config.constraint_samples)
-        .map(|m| checker.signed_distance(&prob.config_at(&spline.control_points, m)))
-        .fold(f64::INFINITY, f64::min);
+    let min_sample_distance = min_sample_distance(checker, &spline, config.constraint_samples);
     let feasible = min_sample_distance >= config.margin - config.constraint_tolerance;
     let (certified, dense_checks) = if feasible {
         certify(checker, &spline, config.check_spacing)
@@ -646,32 +658,13 @@ pub fn initial_control_points(
     lower: &[f64],
     upper: &[f64],
 ) -> Vec<Vec<f64>> {
-    let mut cum = vec![0.0];
-    for w in path.windows(2) {
-        let d = w[0]
-            .iter()
-            .zip(&w[1])
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>()
-            .sqrt();
-        cum.push(cum.last().copied().unwrap_or(0.0) + d);
-    }
-    let total = *cum.last().expect("two states");
+    let cum = crate::space::cumulative_lengths(path);
+    let total = cum[cum.len() - 1];
     let at = |s: f64| -> Vec<f64> {
         if total <= 0.0 {
             return path[0].clone();
         }
-        let x = s * total;
-        let k = cum
-            .partition_point(|&c| c <= x)
-            .saturating_sub(1)
-            .min(path.len() - 2);
-        let len = cum[k + 1] - cum[k];
-        let t = if len > 0.0 {
-            ((x - cum[k]) / len).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let (k, t) = crate::space::segment_at(&cum, s * total);
         path[k]
             .iter()
             .zip(&path[k + 1])
@@ -696,6 +689,14 @@ pub fn initial_control_points(
             }
         })
         .collect()
+}
+
+/// The smallest signed distance (m, the f64 reference checker) of `spline` at
+/// `samples` evenly spaced values of `s`, the constraint samples.
+pub fn min_sample_distance(checker: &ArmChecker, spline: &Bspline, samples: usize) -> f64 {
+    (0..samples)
+        .map(|m| checker.signed_distance(&spline.value(m as f64 / (samples - 1) as f64)))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Dense certification of `spline`: with `V = Σ_j R_j max_i |ḋ_ij|` (the robot's
