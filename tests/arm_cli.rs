@@ -470,3 +470,384 @@ fn trajopt_pipeline_on_a_query_file() {
     );
     assert!(!bad.join("results.json").exists());
 }
+
+/// Shard files of a dataset folder, sorted by name.
+fn shard_files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".safetensors"))
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// Checks every plan of an arm dataset against its own query, independently of the
+/// generator: exact ends, at most the robot's velocity limits between waypoints, and
+/// no waypoint deeper than `max_penetration` (m) by the f64 checker.
+fn check_arm_plans(ds: &ambient_datasets::Dataset, scene: &ArmScene, max_penetration: f64) {
+    let v = scene.robot().velocity_limits();
+    let h = ds.horizon();
+    for smp in ds.iter() {
+        let q = |k: usize| -> Vec<f64> {
+            smp.plan[k * 7..(k + 1) * 7]
+                .iter()
+                .map(|&x| x as f64)
+                .collect()
+        };
+        assert_eq!(&smp.plan[..7], smp.start);
+        assert_eq!(&smp.plan[(h - 1) * 7..], smp.goal);
+        let dt = smp.duration as f64 / (h - 1) as f64;
+        for k in 1..h {
+            let (a, b) = (q(k - 1), q(k));
+            for j in 0..7 {
+                // f32 storage: allow its rounding on top of the limit.
+                assert!(
+                    (b[j] - a[j]).abs() <= v[j] * dt * (1.0 + 1e-4) + 1e-5,
+                    "joint {j} at waypoint {k}: {} rad in {dt} s over {} rad/s",
+                    (b[j] - a[j]).abs(),
+                    v[j]
+                );
+            }
+        }
+        for k in 0..h {
+            let d = scene.checker().signed_distance(&q(k));
+            assert!(
+                d >= -max_penetration,
+                "waypoint {k} is {d} m from the obstacles"
+            );
+        }
+        let [a, b] = smp.classes.expect("arm samples carry target classes");
+        assert!((0..4).contains(&a) && (0..4).contains(&b));
+    }
+}
+
+#[test]
+fn shelf_datasets_are_deterministic_checked_and_readable_from_python() {
+    use ambient_datasets::Dataset;
+    let tmp = tempfile::tempdir().unwrap();
+    let (one, two) = (tmp.path().join("one"), tmp.path().join("two"));
+    for (out, workers) in [(&one, "1"), (&two, "2")] {
+        run_ok(&[
+            "generate",
+            "shelf",
+            "--out",
+            s(out),
+            "--dp",
+            "4",
+            "--dq",
+            "24",
+            "--shard-size",
+            "5",
+            "--seed",
+            "3",
+            "--workers",
+            workers,
+        ]);
+    }
+    for sub in ["dp", "dq"] {
+        let (a, b) = (shard_files(&one.join(sub)), shard_files(&two.join(sub)));
+        assert!(!a.is_empty());
+        assert_eq!(a, b, "{sub} differs between 1 and 2 workers");
+    }
+    let scene = ArmScene::default_shelf();
+    let dp = Dataset::open(&one.join("dp")).unwrap();
+    let dq = Dataset::open(&one.join("dq")).unwrap();
+    assert_eq!((dp.len(), dp.horizon(), dp.dof()), (4, 100, 7));
+    assert_eq!(dq.len(), 24);
+    let m = dp.manifest();
+    assert_eq!(
+        (m.generator.name.as_str(), m.generator.backend.as_str()),
+        ("trajopt", "native")
+    );
+    assert_eq!(m.scene.hash, scene.content_hash());
+    assert_eq!(
+        m.target_classes,
+        ["shelf_cavity", "bin_interior", "object_top", "free_space"]
+    );
+    assert_eq!(m.generator.params["common"]["seed"], 3);
+    // D_p trajectories are certified: no waypoint penetrates. D_q paths are checked at
+    // 1/32 rad, which may graze between checks by a few millimetres (docs/RESULTS.md).
+    check_arm_plans(&dp, &scene, 0.0);
+    check_arm_plans(&dq, &scene, 0.005);
+    // Disjoint query streams: no D_q start is a D_p start.
+    assert!(dp.iter().all(|a| dq.iter().all(|b| a.start != b.start)));
+    // D_p is smoother than raw D_q: shorter in joint space on average.
+    let mean_len = |ds: &Dataset| {
+        ds.iter()
+            .map(|smp| {
+                smp.plan
+                    .chunks_exact(7)
+                    .collect::<Vec<_>>()
+                    .windows(2)
+                    .map(|w| {
+                        w[0].iter()
+                            .zip(w[1])
+                            .map(|(a, b)| ((a - b) as f64).powi(2))
+                            .sum::<f64>()
+                            .sqrt()
+                    })
+                    .sum::<f64>()
+            })
+            .sum::<f64>()
+            / ds.len() as f64
+    };
+    assert!(mean_len(&dp) < mean_len(&dq));
+
+    // numpy reads every tensor, bit for bit.
+    let script = r#"
+import hashlib, json, sys
+from safetensors.numpy import load_file
+out = {}
+for path in sys.argv[1:]:
+    t = load_file(path)
+    out[path] = {k: [str(v.dtype), list(v.shape), "sha256:" + hashlib.sha256(v.tobytes()).hexdigest()]
+                 for k, v in t.items()}
+print(json.dumps(out))
+"#;
+    let files: Vec<String> = ["dp", "dq"]
+        .iter()
+        .flat_map(|sub| {
+            shard_files(&one.join(sub))
+                .into_iter()
+                .map(|(f, _)| s(&one.join(sub).join(f)).to_string())
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let mut args = vec!["-c".to_string(), script.to_string()];
+    args.extend(files.iter().cloned());
+    let py = common::python_json(&args);
+    use ambient_datasets::shard::{sha256_hex, ShardData};
+    for f in &files {
+        let (data, _) = ShardData::read(std::path::Path::new(f), 100, 7).unwrap();
+        let n = data.len();
+        let f32s =
+            |v: &[f32]| sha256_hex(&v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>());
+        let i64s =
+            |v: &[i64]| sha256_hex(&v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<_>>());
+        let expect = serde_json::json!({
+            "start": ["float32", [n, 7], f32s(&data.start)],
+            "goal": ["float32", [n, 7], f32s(&data.goal)],
+            "plan": ["float32", [n, 100, 7], f32s(&data.plan)],
+            "duration": ["float32", [n], f32s(&data.duration)],
+            "query_index": ["int64", [n], i64s(&data.query_index)],
+            "start_class": ["int64", [n], i64s(&data.start_class)],
+            "goal_class": ["int64", [n], i64s(&data.goal_class)],
+        });
+        assert_eq!(py[f], expect, "{f}");
+    }
+
+    // info, plot and psd work on arm datasets.
+    let info = String::from_utf8(run_ok(&["dataset", "info", s(&one.join("dp"))]).stdout).unwrap();
+    assert!(
+        info.contains("[4, 100, 7]")
+            && info.contains("length (rad)")
+            && info.contains("class       bin_interior"),
+        "{info}"
+    );
+    let svg = tmp.path().join("joints.svg");
+    run_ok(&[
+        "dataset",
+        "plot",
+        s(&one.join("dp")),
+        s(&one.join("dq")),
+        "--out",
+        s(&svg),
+        "--n",
+        "3",
+    ]);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    // One line per plan per joint per panel.
+    assert!(
+        text.matches("<polyline").count() >= 2 * 7 * 3,
+        "{}",
+        text.matches("<polyline").count()
+    );
+    let psd = String::from_utf8(
+        run_ok(&[
+            "psd",
+            s(&one.join("dp")),
+            "--out",
+            s(&tmp.path().join("psd.svg")),
+        ])
+        .stdout,
+    )
+    .unwrap();
+    assert!(psd.contains("PSD slope"), "{psd}");
+
+    // Resuming with other parameters names the field; bad flags give one error line.
+    run_err(
+        &[
+            "generate",
+            "shelf",
+            "--out",
+            s(&one),
+            "--dp",
+            "4",
+            "--dq",
+            "24",
+            "--shard-size",
+            "5",
+            "--seed",
+            "4",
+        ],
+        &["seed", "3", "4"],
+    );
+    run_err(
+        &[
+            "generate",
+            "shelf",
+            "--out",
+            s(&tmp.path().join("x")),
+            "--dp-solver",
+            "gcs",
+        ],
+        &["--dp-solver", "gcs"],
+    );
+    run_err(
+        &[
+            "generate",
+            "shelf",
+            "--out",
+            s(&tmp.path().join("x")),
+            "--horizon",
+            "1",
+        ],
+        &["common.horizon", "1"],
+    );
+    let bad = tmp.path().join("bad.toml");
+    std::fs::write(&bad, "[dp.pipeline.trajopt]\ncontrol_points = 2\n").unwrap();
+    run_err(
+        &[
+            "generate",
+            "shelf",
+            "--out",
+            s(&tmp.path().join("x")),
+            "--config",
+            s(&bad),
+        ],
+        &["control_points"],
+    );
+    std::fs::write(&bad, "[dq]\ncuont = 3\n").unwrap();
+    run_err(
+        &[
+            "generate",
+            "shelf",
+            "--out",
+            s(&tmp.path().join("x")),
+            "--config",
+            s(&bad),
+        ],
+        &["bad.toml", "cuont"],
+    );
+    assert!(
+        !tmp.path().join("x").exists(),
+        "nothing written on bad input"
+    );
+}
+
+#[test]
+fn a_killed_shelf_generation_resumes_to_identical_shards_and_drake_makes_dp() {
+    use ambient_datasets::manifest::Manifest;
+    use std::time::{Duration, Instant};
+    let tmp = tempfile::tempdir().unwrap();
+    let (killed, reference) = (tmp.path().join("killed"), tmp.path().join("ref"));
+    let args = |out: &std::path::Path| -> Vec<String> {
+        [
+            "generate",
+            "shelf",
+            "--out",
+            s(out),
+            "--dp",
+            "24",
+            "--dq",
+            "0",
+            "--shard-size",
+            "2",
+        ]
+        .iter()
+        .map(|x| x.to_string())
+        .collect()
+    };
+    let a = args(&killed);
+    let mut child = common::ambient(&a.iter().map(String::as_str).collect::<Vec<_>>())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let manifest = killed.join("dp/manifest.json");
+    let t0 = Instant::now();
+    loop {
+        if let Ok(m) = Manifest::load(&manifest) {
+            assert!(!m.complete, "generation finished before it could be killed");
+            if m.shards.len() >= 2 {
+                break;
+            }
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "no progress");
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("generation exited early: {status}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let m = Manifest::load(&manifest).unwrap();
+    assert!(!m.complete && m.shards.len() < m.total_shards);
+    run_err(
+        &["dataset", "info", s(&killed.join("dp"))],
+        &["incomplete", "resume"],
+    );
+    run_ok(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    run_ok(
+        &args(&reference)
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert_eq!(
+        shard_files(&killed.join("dp")),
+        shard_files(&reference.join("dp"))
+    );
+    let (mk, mr) = (
+        Manifest::load(&manifest).unwrap(),
+        Manifest::load(&reference.join("dp/manifest.json")).unwrap(),
+    );
+    assert!(mk.complete);
+    assert_eq!((mk.shards, mk.counts), (mr.shards, mr.counts));
+
+    // D_p from Drake's KTO (SNOPT, short limit), judged by our checks.
+    let cfg = tmp.path().join("drake.toml");
+    std::fs::write(
+        &cfg,
+        "[dp.drake]\nsolver = \"snopt\"\ntime_limit_s = 10.0\n",
+    )
+    .unwrap();
+    let drake = tmp.path().join("drake");
+    run_ok(&[
+        "generate",
+        "shelf",
+        "--out",
+        s(&drake),
+        "--config",
+        s(&cfg),
+        "--dp-solver",
+        "drake",
+        "--dp",
+        "2",
+        "--dq",
+        "0",
+    ]);
+    let ds = ambient_datasets::Dataset::open(&drake.join("dp")).unwrap();
+    let m = ds.manifest();
+    assert_eq!(m.generator.backend, "drake");
+    assert_eq!(m.generator.params["dp"]["drake"]["solver"], "snopt");
+    assert_eq!(m.counts.succeeded + m.counts.failed_slots, 2);
+    check_arm_plans(&ds, &ArmScene::default_shelf(), 0.0);
+}

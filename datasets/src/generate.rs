@@ -1,22 +1,11 @@
 //! Paired maze dataset generation: D_p from Drake GCS, D_q from raw RRT (OMPL or
-//! native), on one scene and one seeded query stream.
-//!
-//! Work is split into shards of `shard_size` query slots. Slot `i` of attempt `a` asks
-//! query `i` of the stream derived from `(seed, a)`, and its planner seed is derived
-//! from `(seed, i, a)`, so every sample is reproducible on its own: the same seed
-//! gives byte-identical shards whatever the thread or worker count. A slot whose
-//! attempt fails (planner failure, timeout, failed re-check, worker crash) is recorded
-//! in the manifest and retried with a fresh query, up to `max_attempts`.
-//!
-//! Each finished shard is written atomically, then listed in the manifest (also
-//! written atomically), so a killed run resumes from its last listed shard and never
-//! exposes a partial one.
+//! native), on one scene and one seeded query stream. Sharding, seeding, retries and
+//! resumption are [`crate::slots`]'s.
 
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::time::{Duration, Instant, SystemTime};
+use std::time::{Duration, Instant};
 
 use ambient_planners::bridge::gcs::GcsConfig;
 use ambient_planners::bridge::ompl::{MotionCheck, OmplConfig, OmplPlannerKind};
@@ -25,19 +14,16 @@ use ambient_planners::bridge::protocol::{WorkerInit, WorkerRequest};
 use ambient_planners::plan::Plan;
 use ambient_planners::prelude::*;
 use ambient_planners::time_param::time_parameterize;
-use ambient_scenes::seed::derive_seed;
 use ambient_scenes::{Maze, Query, QuerySampler, SamplerConfig};
 
-use crate::atomic::write_atomic;
 use crate::error::DatasetError;
-use crate::manifest::{
-    Counts, Failure, GeneratorInfo, Manifest, SceneRef, ShardEntry, DATASET_FORMAT,
-    DATASET_FORMAT_VERSION, MANIFEST_FILE, SCENE_FILE,
+use crate::manifest::{GeneratorInfo, Manifest, SceneKind};
+pub use crate::slots::{
+    generate_slots, QuerySource, SceneEntry, SlotJob, SlotQuery, SlotSolver, SlotSpec,
 };
-use crate::shard::{sha256_hex, shard_file_name, ShardData};
 
+/// Stream tag of the maze's queries (shared by D_p and D_q).
 const QUERY_STREAM: u64 = 0x0051_5545_5259;
-const PLANNER_STREAM: u64 = 0x504c_414e;
 
 /// Settings shared by D_p and D_q; defaults are the paper's maze setup.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -215,27 +201,6 @@ pub struct Runtime {
     pub progress: bool,
 }
 
-/// One attempt at one slot.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SlotJob {
-    pub slot: u64,
-    pub attempt: u64,
-    pub query: Query,
-    /// Planner seed derived from `(seed, slot, attempt)`.
-    pub seed: u64,
-}
-
-/// Something that turns slot jobs into plans of `horizon` waypoints.
-pub trait SlotSolver: Sync {
-    /// Solves every job, calling `done` after each; errors are per job, except a
-    /// set-up failure of the backend, which ends the run.
-    fn solve(
-        &self,
-        jobs: &[SlotJob],
-        done: &(dyn Fn() + Sync),
-    ) -> Result<Vec<Result<Plan, String>>, DatasetError>;
-}
-
 /// Turns a raw planner path into a plan: exact endpoint and segment checks, time
 /// parameterisation at `v_max`, resampling to `horizon` waypoints.
 pub fn raw_path_to_plan(
@@ -258,6 +223,15 @@ pub fn raw_path_to_plan(
         ));
     }
     Ok(time_parameterize(states, v_max).resample_uniform(horizon))
+}
+
+/// A maze slot query as the planners' 2-D query (the maze source writes two
+/// coordinates per end).
+fn maze_query(q: &SlotQuery) -> Query {
+    Query {
+        start: [q.start[0], q.start[1]],
+        goal: [q.goal[0], q.goal[1]],
+    }
 }
 
 /// D_q from the native planners, in parallel on rayon's pool.
@@ -283,24 +257,13 @@ impl SlotSolver for NativeSolver<'_> {
             .par_iter()
             .map(|job| {
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(job.seed);
+                let query = maze_query(&job.query);
                 let r = self
                     .planner
-                    .solve(
-                        &si,
-                        job.query.start,
-                        job.query.goal,
-                        &self.termination,
-                        &mut rng,
-                    )
+                    .solve(&si, query.start, query.goal, &self.termination, &mut rng)
                     .map_err(|e| e.to_string())
                     .and_then(|p| {
-                        raw_path_to_plan(
-                            self.maze,
-                            &job.query,
-                            &p.states,
-                            &self.v_max,
-                            self.horizon,
-                        )
+                        raw_path_to_plan(self.maze, &query, &p.states, &self.v_max, self.horizon)
                     });
                 done();
                 r
@@ -319,8 +282,8 @@ fn requests(jobs: &[SlotJob], horizon: usize) -> Vec<WorkerRequest> {
         .enumerate()
         .map(|(k, j)| WorkerRequest {
             id: k as u64,
-            start: j.query.start.to_vec(),
-            goal: j.query.goal.to_vec(),
+            start: j.query.start.clone(),
+            goal: j.query.goal.clone(),
             seed: ompl_seed(j.seed),
             horizon,
             initial: Vec::new(),
@@ -360,7 +323,13 @@ impl SlotSolver for OmplSolver<'_> {
     ) -> Result<Vec<Result<Plan, String>>, DatasetError> {
         solve_on_pool(&self.pool, jobs, self.horizon, done, |job, s| {
             let states: Vec<[f64; 2]> = s.path.iter().map(|v| [v[0], v[1]]).collect();
-            raw_path_to_plan(self.maze, &job.query, &states, &self.v_max, self.horizon)
+            raw_path_to_plan(
+                self.maze,
+                &maze_query(&job.query),
+                &states,
+                &self.v_max,
+                self.horizon,
+            )
         })
     }
 }
@@ -409,7 +378,8 @@ impl GcsSolver<'_> {
         }
         let mut flat: Vec<f64> = path.iter().flatten().copied().collect();
         let n = flat.len();
-        for (end, target) in [(0..2, job.query.start), (n - 2..n, job.query.goal)] {
+        let query = maze_query(&job.query);
+        for (end, target) in [(0..2, query.start), (n - 2..n, query.goal)] {
             let got = &mut flat[end];
             let err = (got[0] - target[0]).hypot(got[1] - target[1]);
             if err > self.config.endpoint_tolerance {
@@ -433,7 +403,7 @@ impl SlotSolver for GcsSolver<'_> {
     }
 }
 
-/// What to generate into one dataset folder.
+/// What to generate into one maze dataset folder.
 pub struct DatasetSpec<'a> {
     pub name: &'a str,
     pub count: usize,
@@ -441,67 +411,39 @@ pub struct DatasetSpec<'a> {
     pub common: &'a CommonConfig,
 }
 
-fn now_rfc3339() -> String {
-    humantime::format_rfc3339_seconds(SystemTime::now()).to_string()
-}
-
-fn fresh_manifest(maze: &Maze, spec: &DatasetSpec<'_>) -> Manifest {
-    let c = spec.common;
-    Manifest {
-        format: DATASET_FORMAT.into(),
-        format_version: DATASET_FORMAT_VERSION,
-        name: spec.name.into(),
-        scene: SceneRef {
-            file: SCENE_FILE.into(),
-            name: maze.name().into(),
-            hash: maze.content_hash().into(),
-        },
-        generator: spec.generator.clone(),
-        seed: c.seed,
-        horizon: c.horizon,
+/// The maze as a dataset scene.
+pub fn maze_entry(maze: &Maze) -> SceneEntry {
+    SceneEntry {
+        kind: SceneKind::Maze,
+        name: maze.name().into(),
+        hash: maze.content_hash().into(),
+        json: maze.to_json(),
         dof: 2,
-        shard_size: c.shard_size,
-        max_attempts: c.max_attempts,
-        counts: Counts {
-            requested: spec.count,
-            ..Counts::default()
-        },
-        shards: Vec::new(),
-        total_shards: spec.count.div_ceil(c.shard_size),
-        complete: false,
-        created: now_rfc3339(),
-        tool_version: format!("ambient {}", env!("CARGO_PKG_VERSION")),
+        target_classes: Vec::new(),
     }
 }
 
-/// The first parameter that differs between an existing manifest and a new request.
-fn parameter_mismatch(old: &Manifest, new: &Manifest) -> Option<(String, String, String)> {
-    let fields: [(&str, String, String); 8] = [
-        ("name", j(&old.name), j(&new.name)),
-        ("scene.hash", j(&old.scene.hash), j(&new.scene.hash)),
-        ("generator", j(&old.generator), j(&new.generator)),
-        ("seed", j(&old.seed), j(&new.seed)),
-        ("horizon", j(&old.horizon), j(&new.horizon)),
-        ("shard_size", j(&old.shard_size), j(&new.shard_size)),
-        ("max_attempts", j(&old.max_attempts), j(&new.max_attempts)),
-        (
-            "counts.requested",
-            j(&old.counts.requested),
-            j(&new.counts.requested),
-        ),
-    ];
-    fields
-        .into_iter()
-        .find(|(_, a, b)| a != b)
-        .map(|(f, a, b)| (f.to_string(), a, b))
+/// The maze's start/goal sampler as a slot query source.
+pub struct MazeQueries<'a>(pub QuerySampler<'a>);
+
+impl QuerySource for MazeQueries<'_> {
+    fn queries(&self, stream_seed: u64, slots: &[u64]) -> Vec<Option<SlotQuery>> {
+        slots
+            .iter()
+            .map(|&slot| {
+                let q = self.0.query(stream_seed, slot);
+                Some(SlotQuery {
+                    start: q.start.to_vec(),
+                    goal: q.goal.to_vec(),
+                    classes: None,
+                })
+            })
+            .collect()
+    }
 }
 
-/// Compact JSON of a value, for comparing and reporting manifest fields.
-fn j<T: Serialize>(v: &T) -> String {
-    serde_json::to_string(v).expect("serialisable")
-}
-
-/// Generates (or resumes) one dataset folder.
+/// Generates (or resumes) one maze dataset folder; D_p and D_q share one query
+/// stream, so equal slots mean equal queries.
 pub fn generate_dataset(
     dir: &Path,
     maze: &Maze,
@@ -509,152 +451,26 @@ pub fn generate_dataset(
     solver: &dyn SlotSolver,
     progress: bool,
 ) -> Result<Manifest, DatasetError> {
-    std::fs::create_dir_all(dir).map_err(DatasetError::io(dir))?;
-    let manifest_path = dir.join(MANIFEST_FILE);
-    let fresh = fresh_manifest(maze, spec);
-    let mut manifest = if manifest_path.exists() {
-        let old = Manifest::load(&manifest_path)?;
-        if let Some((field, existing, requested)) = parameter_mismatch(&old, &fresh) {
-            return Err(DatasetError::ParameterMismatch {
-                path: dir.to_path_buf(),
-                field,
-                existing,
-                requested,
-            });
-        }
-        for s in &old.shards {
-            let p = dir.join(&s.file);
-            let bytes = std::fs::read(&p).map_err(DatasetError::io(&p))?;
-            if sha256_hex(&bytes) != s.sha256 {
-                return Err(DatasetError::Shard {
-                    path: p,
-                    message: "listed in the manifest but its checksum differs; remove the dataset folder to regenerate".into(),
-                });
-            }
-        }
-        if old.complete {
-            tracing::info!("{}: already complete", dir.display());
-        } else {
-            tracing::info!(
-                "{}: resuming after {} of {} shards",
-                dir.display(),
-                old.shards.len(),
-                old.total_shards
-            );
-        }
-        old
-    } else {
-        fresh
-    };
-    let scene_path = dir.join(SCENE_FILE);
-    write_atomic(&scene_path, (maze.to_json() + "\n").as_bytes())
-        .map_err(DatasetError::io(&scene_path))?;
-    manifest.save(&manifest_path)?;
-
     let c = spec.common;
-    let sampler = QuerySampler::new(maze, c.sampler.clone());
-    let bar = if progress {
-        ProgressBar::new(spec.count as u64)
-    } else {
-        ProgressBar::hidden()
+    let slot_spec = SlotSpec {
+        name: spec.name.into(),
+        count: spec.count,
+        generator: spec.generator.clone(),
+        seed: c.seed,
+        query_stream: QUERY_STREAM,
+        horizon: c.horizon,
+        shard_size: c.shard_size,
+        max_attempts: c.max_attempts,
     };
-    bar.set_style(
-        ProgressStyle::with_template(&format!(
-            "{:>3} {{bar:40}} {{pos}}/{{len}} [{{elapsed_precise}} < {{eta}}] {{msg}}",
-            spec.name
-        ))
-        .expect("valid template"),
-    );
-    // The bar counts finished attempts: one per slot, plus one per retry.
-    bar.set_position(((manifest.shards.len() * c.shard_size).min(spec.count)) as u64);
-    let started = Instant::now();
-    for k in manifest.shards.len()..manifest.total_shards {
-        let slots = (k * c.shard_size) as u64..(((k + 1) * c.shard_size).min(spec.count)) as u64;
-        let mut plans: Vec<Option<Plan>> = vec![None; (slots.end - slots.start) as usize];
-        let mut failures = Vec::new();
-        let mut pending: Vec<u64> = slots.clone().collect();
-        for attempt in 0..c.max_attempts as u64 {
-            if pending.is_empty() {
-                break;
-            }
-            let query_seed = derive_seed(c.seed, &[QUERY_STREAM, attempt]);
-            let jobs: Vec<SlotJob> = pending
-                .iter()
-                .map(|&slot| SlotJob {
-                    slot,
-                    attempt,
-                    query: sampler.query(query_seed, slot),
-                    seed: derive_seed(c.seed, &[PLANNER_STREAM, slot, attempt]),
-                })
-                .collect();
-            let results = solver.solve(&jobs, &|| bar.inc(1))?;
-            let mut retry = Vec::new();
-            for (job, r) in jobs.iter().zip(results) {
-                match r {
-                    Ok(plan) => plans[(job.slot - slots.start) as usize] = Some(plan),
-                    Err(reason) => {
-                        tracing::debug!("slot {} attempt {}: {reason}", job.slot, job.attempt);
-                        failures.push(Failure {
-                            slot: job.slot,
-                            attempt: job.attempt,
-                            start: job.query.start.to_vec(),
-                            goal: job.query.goal.to_vec(),
-                            reason,
-                        });
-                        if job.attempt + 1 < c.max_attempts as u64 {
-                            bar.inc_length(1);
-                        }
-                        retry.push(job.slot);
-                    }
-                }
-            }
-            pending = retry;
-        }
-        let mut data = ShardData::new(c.horizon, 2);
-        for (offset, plan) in plans.iter().enumerate() {
-            if let Some(p) = plan {
-                data.push(slots.start + offset as u64, p.waypoints(), p.duration());
-            }
-        }
-        let file = shard_file_name(k);
-        let bytes = data.to_bytes();
-        let path = dir.join(&file);
-        write_atomic(&path, &bytes).map_err(DatasetError::io(&path))?;
-        manifest.shards.push(ShardEntry {
-            file,
-            count: data.len(),
-            sha256: sha256_hex(&bytes),
-            failures,
-        });
-        manifest.save(&manifest_path)?;
-        bar.set_message(format!("shard {}/{}", k + 1, manifest.total_shards));
-        tracing::info!(
-            "{}: shard {}/{} written ({} samples)",
-            spec.name,
-            k + 1,
-            manifest.total_shards,
-            data.len()
-        );
-    }
-    bar.finish_and_clear();
-    let failed_attempts = manifest.shards.iter().map(|s| s.failures.len()).sum();
-    let succeeded = manifest.sample_count();
-    manifest.counts = Counts {
-        requested: spec.count,
-        succeeded,
-        failed_attempts,
-        failed_slots: spec.count - succeeded,
-    };
-    manifest.complete = true;
-    manifest.save(&manifest_path)?;
-    tracing::info!(
-        "{}: {} samples, {} failed attempts, {:.1} s",
-        spec.name,
-        succeeded,
-        failed_attempts,
-        started.elapsed().as_secs_f64()
-    );
-    Ok(manifest)
+    let source = MazeQueries(QuerySampler::new(maze, c.sampler.clone()));
+    generate_slots(
+        dir,
+        &maze_entry(maze),
+        &slot_spec,
+        &source,
+        solver,
+        progress,
+    )
 }
 
 /// The D_p and D_q manifests and how long each took.

@@ -1,8 +1,9 @@
 //! Paired datasets for ambient: D_p (high-quality, GCS) and D_q (cheap, raw RRT) plans on
 //! the same scene and query stream, stored as safetensors shards with a JSON manifest.
 //!
-//! - [`generate`]: parallel, sharded, resumable generation, byte-identical for a seed
-//!   whatever the thread count.
+//! - [`generate`]: the maze's D_p (GCS) and D_q (RRT); [`arm`]: the arm's D_p
+//!   (trajectory optimisation) and D_q (raw RRTConnect); both on [`slots`]: parallel,
+//!   sharded, resumable generation, byte-identical for a seed whatever the thread count.
 //! - [`Dataset`]: the loader later crates use — index or iterate samples, get bounds.
 //! - [`plot`]: an SVG of a scene with a sample of plans from one or more datasets.
 //!
@@ -17,6 +18,7 @@
 //! # Ok::<(), ambient_datasets::DatasetError>(())
 //! ```
 
+pub mod arm;
 pub mod atomic;
 pub mod error;
 pub mod generate;
@@ -25,6 +27,7 @@ pub mod manifest;
 pub mod plot;
 pub mod psd;
 pub mod shard;
+pub mod slots;
 
 pub use error::DatasetError;
 pub use loader::{Bounds, Dataset, Sample};

@@ -2,10 +2,11 @@
 
 use std::path::{Path, PathBuf};
 
+use ambient_scenes::arm::ArmScene;
 use ambient_scenes::Maze;
 
 use crate::error::DatasetError;
-use crate::manifest::{Manifest, MANIFEST_FILE};
+use crate::manifest::{Manifest, SceneKind, MANIFEST_FILE};
 use crate::shard::ShardData;
 
 /// One sample, borrowed from its dataset.
@@ -23,6 +24,41 @@ pub struct Sample<'a> {
     pub plan: &'a [f32],
     /// Plan duration (s).
     pub duration: f32,
+    /// Target class indices (into the manifest's `target_classes`) of the start and
+    /// goal, for datasets that record them (the arm's).
+    pub classes: Option<[i64; 2]>,
+}
+
+/// The scene of a dataset: a maze or an arm scene.
+#[derive(Debug, Clone)]
+pub enum DatasetScene {
+    Maze(Box<Maze>),
+    Arm(Box<ArmScene>),
+}
+
+impl DatasetScene {
+    /// Reads the scene file at `path` as `kind`.
+    pub fn load(kind: SceneKind, path: &Path) -> Result<Self, DatasetError> {
+        Ok(match kind {
+            SceneKind::Maze => DatasetScene::Maze(Box::new(Maze::load(path)?)),
+            SceneKind::Arm => DatasetScene::Arm(Box::new(ArmScene::load(path)?)),
+        })
+    }
+
+    /// `sha256:<hex>` content hash.
+    pub fn content_hash(&self) -> &str {
+        match self {
+            DatasetScene::Maze(m) => m.content_hash(),
+            DatasetScene::Arm(a) => a.content_hash(),
+        }
+    }
+
+    pub fn name(&self) -> &str {
+        match self {
+            DatasetScene::Maze(m) => m.name(),
+            DatasetScene::Arm(a) => a.name(),
+        }
+    }
 }
 
 /// Per-coordinate bounds (for min–max normalisation).
@@ -57,7 +93,7 @@ impl Bounds {
 pub struct Dataset {
     dir: PathBuf,
     manifest: Manifest,
-    scene: Maze,
+    scene: DatasetScene,
     data: ShardData,
 }
 
@@ -74,7 +110,7 @@ impl Dataset {
             });
         }
         let scene_path = dir.join(&manifest.scene.file);
-        let scene = Maze::load(&scene_path)?;
+        let scene = DatasetScene::load(manifest.scene.kind, &scene_path)?;
         if scene.content_hash() != manifest.scene.hash {
             return Err(DatasetError::SceneMismatch {
                 path: dir.join(MANIFEST_FILE),
@@ -107,11 +143,38 @@ impl Dataset {
                     ),
                 });
             }
+            let classes_expected = !manifest.target_classes.is_empty() && entry.count > 0;
+            if shard.has_classes() != classes_expected {
+                return Err(DatasetError::Shard {
+                    path,
+                    message: format!(
+                        "{} target-class tensors, but the manifest lists {} target classes",
+                        if shard.has_classes() { "has" } else { "lacks" },
+                        manifest.target_classes.len()
+                    ),
+                });
+            }
+            let n_classes = manifest.target_classes.len() as i64;
+            if let Some(c) = shard
+                .start_class
+                .iter()
+                .chain(&shard.goal_class)
+                .find(|c| !(0..n_classes).contains(*c))
+            {
+                return Err(DatasetError::Shard {
+                    path,
+                    message: format!(
+                        "target class index {c} is outside the manifest's {n_classes} classes"
+                    ),
+                });
+            }
             data.start.extend(shard.start);
             data.goal.extend(shard.goal);
             data.plan.extend(shard.plan);
             data.duration.extend(shard.duration);
             data.query_index.extend(shard.query_index);
+            data.start_class.extend(shard.start_class);
+            data.goal_class.extend(shard.goal_class);
         }
         Ok(Self {
             dir: dir.to_path_buf(),
@@ -131,8 +194,36 @@ impl Dataset {
     }
 
     /// The scene the plans were generated on.
-    pub fn scene(&self) -> &Maze {
+    pub fn scene(&self) -> &DatasetScene {
         &self.scene
+    }
+
+    /// The maze the plans were generated on, or an error naming the dataset when it is
+    /// not a maze dataset.
+    pub fn maze(&self) -> Result<&Maze, DatasetError> {
+        match &self.scene {
+            DatasetScene::Maze(m) => Ok(m),
+            DatasetScene::Arm(_) => Err(self.wrong_kind("a maze")),
+        }
+    }
+
+    /// The arm scene the plans were generated on, or an error naming the dataset when
+    /// it is not an arm dataset.
+    pub fn arm_scene(&self) -> Result<&ArmScene, DatasetError> {
+        match &self.scene {
+            DatasetScene::Arm(a) => Ok(a),
+            DatasetScene::Maze(_) => Err(self.wrong_kind("an arm scene")),
+        }
+    }
+
+    fn wrong_kind(&self, wanted: &str) -> DatasetError {
+        DatasetError::Invalid {
+            context: self.dir.join(MANIFEST_FILE).display().to_string(),
+            message: format!(
+                "field `scene.kind` = {:?}: this command needs {wanted} dataset",
+                self.manifest.scene.kind
+            ),
+        }
     }
 
     /// Number of samples.
@@ -167,6 +258,10 @@ impl Dataset {
             goal: &self.data.goal[i * d..(i + 1) * d],
             plan: &self.data.plan[i * h * d..(i + 1) * h * d],
             duration: self.data.duration[i],
+            classes: self
+                .data
+                .has_classes()
+                .then(|| [self.data.start_class[i], self.data.goal_class[i]]),
         })
     }
 

@@ -15,12 +15,32 @@ pub const MANIFEST_FILE: &str = "manifest.json";
 /// File name of the scene copy inside a dataset folder.
 pub const SCENE_FILE: &str = "scene.json";
 
+/// What kind of scene file a dataset's `scene.json` is.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SceneKind {
+    /// A maze (`ambient_scenes::Maze`); manifests without a `kind` are mazes.
+    #[default]
+    Maze,
+    /// An arm scene (`ambient_scenes::arm::ArmScene`).
+    Arm,
+}
+
+impl SceneKind {
+    fn is_maze(&self) -> bool {
+        *self == SceneKind::Maze
+    }
+}
+
 /// The scene a dataset was generated on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneRef {
     /// Path of the scene copy, relative to the dataset folder.
     pub file: String,
+    /// Omitted for mazes, so maze manifests read and write as before.
+    #[serde(default, skip_serializing_if = "SceneKind::is_maze")]
+    pub kind: SceneKind,
     pub name: String,
     /// `sha256:<hex>` content hash of the scene.
     pub hash: String,
@@ -98,6 +118,10 @@ pub struct Manifest {
     pub shard_size: usize,
     /// Attempts per slot before it is left empty.
     pub max_attempts: usize,
+    /// Names of the start/goal target classes, indexed by the shards' `start_class`
+    /// and `goal_class`; empty (and omitted) when the samples carry none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub target_classes: Vec<String>,
     pub counts: Counts,
     /// Shards written so far, in order.
     pub shards: Vec<ShardEntry>,

@@ -165,3 +165,115 @@ fn draw_panel<DB: DrawingBackend>(
     }
     Ok(())
 }
+
+/// Height (px) of one joint's row in [`plot_joint_datasets`].
+const JOINT_ROW: u32 = 150;
+
+/// Draws the first `n` plans of each dataset as joint-space trajectories: one column
+/// per dataset, one row per joint, `q_j(t)` (rad) against time (s), with the joint's
+/// limits from `lower`/`upper` as dashed lines; into an SVG at `out` (written
+/// atomically). The arm counterpart of [`plot_datasets`].
+pub fn plot_joint_datasets(
+    datasets: &[&Dataset],
+    lower: &[f64],
+    upper: &[f64],
+    n: usize,
+    out: &Path,
+) -> Result<(), DatasetError> {
+    register_fonts();
+    let err = plot_err(out);
+    let dof = datasets.first().map_or(0, |d| d.dof());
+    if lower.len() != dof || upper.len() != dof {
+        return Err(err(format!(
+            "{} lower and {} upper limits for {dof} joints",
+            lower.len(),
+            upper.len()
+        )));
+    }
+    let cols = datasets.len().max(1);
+    let mut svg = String::new();
+    {
+        let root =
+            SVGBackend::with_string(&mut svg, (PANEL * cols as u32, JOINT_ROW * dof as u32 + 40))
+                .into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let (head, body) = root.split_vertically(40);
+        let heads = head.split_evenly((1, cols));
+        let cells = body.split_evenly((dof.max(1), cols));
+        for (c, ds) in datasets.iter().enumerate() {
+            let m = ds.manifest();
+            let title = format!(
+                "{} — {} ({}), {} of {}",
+                m.name,
+                m.generator.name,
+                m.generator.backend,
+                n.min(ds.len()),
+                ds.len()
+            );
+            heads[c]
+                .titled(&title, ("sans-serif", 16))
+                .map_err(|e| err(e.to_string()))?;
+            let t_max = ds
+                .iter()
+                .take(n)
+                .map(|s| s.duration as f64)
+                .fold(0.0, f64::max)
+                .max(1e-3);
+            for j in 0..dof {
+                draw_joint_cell(&cells[j * cols + c], ds, j, (lower[j], upper[j]), t_max, n)
+                    .map_err(&err)?;
+            }
+        }
+        root.present().map_err(|e| err(e.to_string()))?;
+    }
+    crate::atomic::write_atomic(out, svg.as_bytes()).map_err(DatasetError::io(out))
+}
+
+fn draw_joint_cell<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    ds: &Dataset,
+    joint: usize,
+    (lo, hi): (f64, f64),
+    t_max: f64,
+    n: usize,
+) -> Result<(), String> {
+    let pad = 0.05 * (hi - lo);
+    let mut chart = ChartBuilder::on(area)
+        .margin(6)
+        .x_label_area_size(22)
+        .y_label_area_size(44)
+        .build_cartesian_2d(0.0..t_max, (lo - pad)..(hi + pad))
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("t (s)")
+        .y_desc(format!("q{} (rad)", joint + 1))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    let grey = RGBColor(170, 170, 170);
+    for limit in [lo, hi] {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(0.0, limit), (t_max, limit)],
+                4,
+                4,
+                grey.stroke_width(1),
+            ))
+            .map_err(|e| e.to_string())?;
+    }
+    let (h, d) = (ds.horizon(), ds.dof());
+    for (i, s) in ds.iter().take(n).enumerate() {
+        let dt = s.duration as f64 / (h - 1) as f64;
+        let points: Vec<(f64, f64)> = (0..h)
+            .map(|k| (k as f64 * dt, s.plan[k * d + joint] as f64))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(
+                points,
+                Palette99::pick(i).to_rgba().stroke_width(1),
+            ))
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}

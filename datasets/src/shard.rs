@@ -1,5 +1,7 @@
 //! Shard files: safetensors holding `start [N, dof]`, `goal [N, dof]`,
-//! `plan [N, H, dof]`, `duration [N]` (f32) and `query_index [N]` (i64).
+//! `plan [N, H, dof]`, `duration [N]` (f32) and `query_index [N]` (i64); arm datasets
+//! add `start_class [N]` and `goal_class [N]` (i64, indices into the manifest's
+//! `target_classes`).
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use sha2::{Digest, Sha256};
@@ -24,6 +26,11 @@ pub struct ShardData {
     /// `[N]`: the query slot each sample answers; D_p and D_q share the query stream,
     /// so equal indices mean the same start and goal when both succeeded first time.
     pub query_index: Vec<i64>,
+    /// `[N]` each, or both empty in a dataset without target classes (the maze): the
+    /// class of each sample's start and goal, as indices into the manifest's
+    /// `target_classes`.
+    pub start_class: Vec<i64>,
+    pub goal_class: Vec<i64>,
 }
 
 impl ShardData {
@@ -44,9 +51,34 @@ impl ShardData {
         self.duration.is_empty()
     }
 
+    /// Whether the samples carry target classes.
+    pub fn has_classes(&self) -> bool {
+        !self.start_class.is_empty()
+    }
+
     /// Appends one sample; `plan` is `[H, dof]` row-major (f64, stored as f32).
     pub fn push(&mut self, query_index: u64, plan: &[f64], duration: f64) {
+        self.push_with_classes(query_index, plan, duration, None);
+    }
+
+    /// [`ShardData::push`] with the start and goal target classes; a shard's samples
+    /// either all carry classes or none do.
+    pub fn push_with_classes(
+        &mut self,
+        query_index: u64,
+        plan: &[f64],
+        duration: f64,
+        classes: Option<[i64; 2]>,
+    ) {
         assert_eq!(plan.len(), self.horizon * self.dof);
+        assert!(
+            self.is_empty() || self.has_classes() == classes.is_some(),
+            "a shard's samples all carry classes or none do"
+        );
+        if let Some([a, b]) = classes {
+            self.start_class.push(a);
+            self.goal_class.push(b);
+        }
         self.start
             .extend(plan[..self.dof].iter().map(|&v| v as f32));
         self.goal
@@ -64,12 +96,11 @@ impl ShardData {
         let goal = f32_bytes(&self.goal);
         let plan = f32_bytes(&self.plan);
         let duration = f32_bytes(&self.duration);
-        let qi: Vec<u8> = self
-            .query_index
-            .iter()
-            .flat_map(|x| x.to_le_bytes())
-            .collect();
-        let tensors = vec![
+        let i64_bytes = |v: &[i64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let qi = i64_bytes(&self.query_index);
+        let start_class = i64_bytes(&self.start_class);
+        let goal_class = i64_bytes(&self.goal_class);
+        let mut tensors = vec![
             ("start", view(Dtype::F32, vec![n, self.dof], &start)),
             ("goal", view(Dtype::F32, vec![n, self.dof], &goal)),
             (
@@ -79,6 +110,10 @@ impl ShardData {
             ("duration", view(Dtype::F32, vec![n], &duration)),
             ("query_index", view(Dtype::I64, vec![n], &qi)),
         ];
+        if self.has_classes() {
+            tensors.push(("start_class", view(Dtype::I64, vec![n], &start_class)));
+            tensors.push(("goal_class", view(Dtype::I64, vec![n], &goal_class)));
+        }
         let meta = HashMap::from([("format".to_string(), "ambient-dataset-shard/1".to_string())]);
         safetensors::serialize(tensors, &Some(meta)).expect("tensors serialise")
     }
@@ -119,6 +154,20 @@ impl ShardData {
                 .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
                 .collect()
         };
+        let i64s = |b: Vec<u8>| -> Vec<i64> {
+            b.chunks_exact(8)
+                .map(|c| i64::from_le_bytes(c.try_into().expect("8 bytes")))
+                .collect()
+        };
+        let has_classes = st.names().iter().any(|k| *k == "start_class");
+        let (start_class, goal_class) = if has_classes {
+            (
+                i64s(get("start_class", Dtype::I64, vec![n])?),
+                i64s(get("goal_class", Dtype::I64, vec![n])?),
+            )
+        } else {
+            (Vec::new(), Vec::new())
+        };
         Ok(Self {
             horizon,
             dof,
@@ -126,10 +175,9 @@ impl ShardData {
             goal: f32s(get("goal", Dtype::F32, vec![n, dof])?),
             plan: f32s(get("plan", Dtype::F32, vec![n, horizon, dof])?),
             duration: f32s(get("duration", Dtype::F32, vec![n])?),
-            query_index: get("query_index", Dtype::I64, vec![n])?
-                .chunks_exact(8)
-                .map(|c| i64::from_le_bytes(c.try_into().expect("8 bytes")))
-                .collect(),
+            query_index: i64s(get("query_index", Dtype::I64, vec![n])?),
+            start_class,
+            goal_class,
         })
     }
 

@@ -399,10 +399,7 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
     use ambient_nmp::unet::ConditionalUnet1D;
     use tch::{nn, Device, Kind, Tensor};
 
-    let text = std::fs::read_to_string(&a.config)
-        .with_context(|| format!("{}: cannot read", a.config.display()))?;
-    let run: super::train::RunConfig =
-        toml::from_str(&text).with_context(|| format!("{}: invalid config", a.config.display()))?;
+    let run: super::train::RunConfig = super::read_config(&a.config)?;
     let cfg = run.train.model;
     tch::set_num_threads(2);
     tch::manual_seed(0);

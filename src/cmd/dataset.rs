@@ -4,14 +4,16 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
-use ambient_datasets::plot::plot_datasets;
+use ambient_datasets::loader::DatasetScene;
+use ambient_datasets::plot::{plot_datasets, plot_joint_datasets};
 use ambient_datasets::Dataset;
 
 #[derive(Subcommand)]
 pub enum DatasetCommand {
     /// Print a dataset's manifest summary and plan statistics.
     Info(InfoArgs),
-    /// Draw the scene with a sample of plans from one or more datasets (one panel each).
+    /// Draw a sample of plans from one or more datasets (one panel each): over the maze,
+    /// or as joint trajectories for the arm.
     Plot(PlotArgs),
 }
 
@@ -69,6 +71,27 @@ pub fn describe(ds: &Dataset) -> String {
     let (lm, lmed, l90) = summary(lengths);
     let (dm, dmed, d90) = summary(durations);
     let b = ds.bounds();
+    let unit = match ds.scene() {
+        DatasetScene::Maze(_) => "m",
+        DatasetScene::Arm(_) => "rad",
+    };
+    let mut classes = String::new();
+    if !m.target_classes.is_empty() {
+        let mut count = vec![[0usize; 2]; m.target_classes.len()];
+        for c in ds.iter().filter_map(|s| s.classes) {
+            for (end, &k) in c.iter().enumerate() {
+                if let Some(row) = count.get_mut(k as usize) {
+                    row[end] += 1;
+                }
+            }
+        }
+        classes = m
+            .target_classes
+            .iter()
+            .zip(&count)
+            .map(|(name, [s, g])| format!("\nclass       {name}: {s} starts, {g} goals"))
+            .collect();
+    }
     format!(
         "dataset     {}\n\
          name        {}\n\
@@ -77,10 +100,10 @@ pub fn describe(ds: &Dataset) -> String {
          seed        {}\n\
          samples     {} of {} requested, {} failed attempts, {} empty slots\n\
          plans       [{}, {}, {}] (N, H, dof), {} shards\n\
-         length (m)  mean {:.3}, median {:.3}, p90 {:.3}\n\
+         length ({})  mean {:.3}, median {:.3}, p90 {:.3}\n\
          duration (s) mean {:.3}, median {:.3}, p90 {:.3}\n\
          bounds      {:?} .. {:?}\n\
-         created     {} by {}",
+         created     {} by {}{}",
         ds.dir().display(),
         m.name,
         m.scene.name,
@@ -96,6 +119,7 @@ pub fn describe(ds: &Dataset) -> String {
         ds.horizon(),
         d,
         m.shards.len(),
+        unit,
         lm,
         lmed,
         l90,
@@ -105,7 +129,8 @@ pub fn describe(ds: &Dataset) -> String {
         b.lower,
         b.upper,
         m.created,
-        m.tool_version
+        m.tool_version,
+        classes
     )
 }
 
@@ -127,8 +152,17 @@ pub fn run(c: DatasetCommand) -> Result<()> {
             }
             super::ensure_parent(&a.out)?;
             let refs: Vec<&Dataset> = sets.iter().collect();
-            plot_datasets(sets[0].scene(), &refs, a.n, &a.out)
-                .with_context(|| format!("plotting {} datasets", sets.len()))?;
+            match sets[0].scene() {
+                DatasetScene::Maze(maze) => plot_datasets(maze, &refs, a.n, &a.out),
+                DatasetScene::Arm(arm) => plot_joint_datasets(
+                    &refs,
+                    arm.robot().lower(),
+                    arm.robot().upper(),
+                    a.n,
+                    &a.out,
+                ),
+            }
+            .with_context(|| format!("plotting {} datasets", sets.len()))?;
             println!("{}", a.out.display());
             Ok(())
         }

@@ -68,7 +68,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
     let dp = Dataset::open(&data.join("dp"))?;
     let dq = Dataset::open(&data.join("dq"))?;
     let svg = a.out.join("datasets.svg");
-    plot_datasets(dp.scene(), &[&dp, &dq], 20, &svg)?;
+    plot_datasets(dp.maze()?, &[&dp, &dq], 20, &svg)?;
     println!(
         "\ndemo finished in {:.0} s ({} planners).\n  report: {}\n  plots:  {}, {}, {}\n  per-planner plans: {}/runs/<name>/eval/plans.svg",
         results.wall_time_s,

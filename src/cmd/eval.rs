@@ -490,10 +490,7 @@ pub fn evaluate_dataset(
 ) -> Result<EvalReport> {
     let started = Instant::now();
     let ds = Dataset::open(dir)?;
-    if ds.dof() != 2 {
-        bail!("{}: dof {} is not a maze dataset", dir.display(), ds.dof());
-    }
-    let maze = ds.scene();
+    let maze = ds.maze()?;
     let smooth = Smoothness::new(ds.horizon());
     let mut timed = TimedSmoothness::default();
     let (checks, values): (Vec<_>, Vec<_>) = ds

@@ -86,12 +86,7 @@ pub fn run(c: SceneCommand) -> Result<()> {
         SceneCommand::Shelf(a) => {
             let mut cfg = match &a.config {
                 None => ShelfConfig::default(),
-                Some(p) => {
-                    let text = std::fs::read_to_string(p)
-                        .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", p.display()))?;
-                    toml::from_str(&text)
-                        .map_err(|e| anyhow::anyhow!("{}: not a shelf config: {e}", p.display()))?
-                }
+                Some(p) => super::read_config(p)?,
             };
             if let Some(seed) = a.seed {
                 cfg.seed = seed;

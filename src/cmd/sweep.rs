@@ -387,10 +387,7 @@ pub fn best_runs(results: &[RunResult]) -> Vec<(Method, String)> {
 }
 
 pub fn run(a: SweepArgs) -> Result<()> {
-    let text = std::fs::read_to_string(&a.config)
-        .with_context(|| format!("{}: cannot read config", a.config.display()))?;
-    let mut cfg: SweepConfig =
-        toml::from_str(&text).with_context(|| format!("{}: invalid config", a.config.display()))?;
+    let mut cfg: SweepConfig = super::read_config(&a.config)?;
     if let Some(o) = a.out {
         cfg.out = o;
     }
@@ -462,7 +459,7 @@ pub fn sweep(
             psd_slope: super::psd::dataset_psd(dir)?.slope,
         });
     }
-    let maze = ambient_datasets::Dataset::open(&dp)?.scene().clone();
+    let maze = ambient_datasets::Dataset::open(&dp)?.maze()?.clone();
     let mut specs = runs(cfg, &dp, &dq);
     if !only.is_empty() {
         if let Some(bad) = only.iter().find(|n| !specs.iter().any(|s| &s.name == *n)) {

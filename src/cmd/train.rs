@@ -170,10 +170,7 @@ fn read_sample_sigmas(path: &Path, n: usize) -> Result<(Vec<f64>, Vec<f64>)> {
 }
 
 pub fn run(a: TrainArgs) -> Result<()> {
-    let text = std::fs::read_to_string(&a.config)
-        .with_context(|| format!("{}: cannot read config", a.config.display()))?;
-    let mut run: RunConfig =
-        toml::from_str(&text).with_context(|| format!("{}: invalid config", a.config.display()))?;
+    let mut run: RunConfig = super::read_config(&a.config)?;
     if !a.dp.is_empty() {
         run.data.dp = a.dp.clone();
     }

@@ -116,50 +116,81 @@ pub fn compare_on_queries(
     let answers = pool.run(&requests, &|| {})?;
     for ((k, _), answer) in jobs.iter().zip(answers) {
         let row = &mut rows[*k];
-        match answer {
-            Ok(Solved {
-                path,
-                solve_time_s,
-                checks,
-                ..
-            }) if path.len() == t.control_points => {
-                let spline = Bspline {
-                    basis: basis.clone(),
-                    control_points: path,
-                };
-                let min_d = min_sample_distance(checker, &spline, t.constraint_samples);
-                let feasible = min_d >= t.margin - t.constraint_tolerance;
-                let certified = feasible && certify(checker, &spline, t.check_spacing).0;
-                // Solved means what it means for the native optimiser plus Drake's own
-                // success flag: a certified iterate Drake did not converge on is not
-                // counted as a solve.
-                row.drake_status = match (certified, feasible, checks == 1) {
+        let judged = judge_drake(scene.checker(), &basis, t, answer);
+        row.drake_status = judged.status.into();
+        row.drake_result = judged.result;
+        row.drake_objective = judged.spline.as_ref().map(Bspline::energy);
+        row.drake_cpu_s = judged.cpu_s;
+    }
+    Ok(rows)
+}
+
+/// A Drake KTO answer judged by our own checks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrakeJudgement {
+    /// `solved` (the samples keep the margin, the dense certification passes and
+    /// Drake reports success), `not_converged` (certified, but not successful by
+    /// Drake's account), `uncertified`, `infeasible`, or `solver_failed`.
+    pub status: &'static str,
+    /// Drake's own outcome (`success` / `not success`), or why the worker failed.
+    pub result: String,
+    /// The returned curve, whatever its status; `None` when the worker failed.
+    pub spline: Option<Bspline>,
+    /// Drake's solve time (s).
+    pub cpu_s: f64,
+}
+
+/// Judges a worker's answer to a [`WorkerRequest::kto`] on the basis `basis` with the
+/// optimiser settings `t` (the margin, samples and dense-check spacing the native
+/// optimiser is held to).
+pub fn judge_drake(
+    checker: &ambient_scenes::arm::ArmChecker,
+    basis: &BsplineBasis,
+    t: &super::native::TrajOptConfig,
+    answer: Result<Solved, impl std::fmt::Display>,
+) -> DrakeJudgement {
+    match answer {
+        Ok(Solved {
+            path,
+            solve_time_s,
+            checks,
+            ..
+        }) if path.len() == basis.len() => {
+            let spline = Bspline {
+                basis: basis.clone(),
+                control_points: path,
+            };
+            let min_d = min_sample_distance(checker, &spline, t.constraint_samples);
+            let feasible = min_d >= t.margin - t.constraint_tolerance;
+            let certified = feasible && certify(checker, &spline, t.check_spacing).0;
+            // The worker reports Drake's success flag in `checks` (1 = success). A
+            // certified iterate Drake did not converge on is not counted as a solve.
+            let success = checks == 1;
+            DrakeJudgement {
+                status: match (certified, feasible, success) {
                     (true, _, true) => "solved",
                     (true, _, false) => "not_converged",
                     (false, true, _) => "uncertified",
                     (false, false, _) => "infeasible",
-                }
-                .into();
-                row.drake_result = if checks == 1 {
-                    "success"
-                } else {
-                    "not success"
-                }
-                .into();
-                row.drake_objective = Some(spline.energy());
-                row.drake_cpu_s = solve_time_s;
-            }
-            Ok(other) => {
-                row.drake_status = "solver_failed".into();
-                row.drake_result = format!("{} control points back", other.path.len());
-            }
-            Err(e) => {
-                row.drake_status = "solver_failed".into();
-                row.drake_result = e.to_string();
+                },
+                result: if success { "success" } else { "not success" }.into(),
+                spline: Some(spline),
+                cpu_s: solve_time_s,
             }
         }
+        Ok(other) => DrakeJudgement {
+            status: "solver_failed",
+            result: format!("{} control points back", other.path.len()),
+            spline: None,
+            cpu_s: other.solve_time_s,
+        },
+        Err(e) => DrakeJudgement {
+            status: "solver_failed",
+            result: e.to_string(),
+            spline: None,
+            cpu_s: 0.0,
+        },
     }
-    Ok(rows)
 }
 
 fn status_name(s: TrajOptStatus) -> &'static str {

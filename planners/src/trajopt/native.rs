@@ -40,10 +40,14 @@ pub struct TrajOptConfig {
     /// millimetres keep the curve between samples clear for the dense check.
     pub margin: f64,
     /// Sphere pairs closer than `margin + active_distance` (m) at the linearisation
-    /// point enter the QP; larger is more robust to big steps and slower.
+    /// point enter the QP; larger is more robust to big steps and slower (the QP's
+    /// rows, and clarabel's factorisation, grow with it: 3 cm costs 3.6× the time of
+    /// 1 cm on shelf queries for the same optima, docs/BENCHMARKS.md). A pair that a
+    /// step brings closer is caught by the exact merit test, which shrinks the step.
     pub active_distance: f64,
-    /// First penalty weight μ on constraint violations (per metre), and its growth per
-    /// round while the solution still violates.
+    /// First penalty weight μ on constraint violations (rad² per metre), and its growth
+    /// per round while the solution still violates. Starting high (100) saves the
+    /// rounds a low weight spends trading violation for energy.
     pub initial_penalty: f64,
     pub penalty_growth: f64,
     pub penalty_rounds: usize,
@@ -78,8 +82,8 @@ impl Default for TrajOptConfig {
             control_points: 12,
             constraint_samples: 200,
             margin: 0.005,
-            active_distance: 0.03,
-            initial_penalty: 10.0,
+            active_distance: 0.01,
+            initial_penalty: 100.0,
             penalty_growth: 10.0,
             penalty_rounds: 4,
             max_iterations: 40,
