@@ -452,6 +452,50 @@ fn trajopt_pipeline_on_a_query_file() {
         assert!(r["objective"].as_f64().unwrap() > 0.0);
     }
     assert!(solved >= 3, "{solved} of 4 solved");
+    // The Drake reference on the same file: the same rows, judged by our checks.
+    let drake = dir.path().join("drake");
+    run_ok(&[
+        "trajopt",
+        "--scene",
+        s(&scene_path),
+        "--queries",
+        s(&queries),
+        "--solver",
+        "drake",
+        "--drake-solver",
+        "snopt",
+        "--time-limit",
+        "5",
+        "--out",
+        s(&drake),
+    ]);
+    let d = read(&drake.join("results.json"));
+    assert_eq!(
+        (d["solver"].as_str(), d["drake"]["solver"].as_str()),
+        (Some("drake"), Some("snopt"))
+    );
+    for (r, q) in d["queries"].as_array().unwrap().iter().zip(&file.queries) {
+        let status = r["status"].as_str().unwrap();
+        assert!(
+            [
+                "solved",
+                "not_converged",
+                "uncertified",
+                "infeasible",
+                "solver_failed",
+                "plan_failed"
+            ]
+            .contains(&status),
+            "{status}"
+        );
+        if status == "solved" {
+            let path: Vec<Vec<f64>> = serde_json::from_value(r["path"].clone()).unwrap();
+            assert_eq!((&path[0], &path[99]), (&q.start, &q.goal));
+            assert!(path
+                .iter()
+                .all(|p| scene.checker().signed_distance(p) >= 0.0));
+        }
+    }
     // Queries sampled in another scene: one clear error, nothing written.
     let other = dir.path().join("shelf5.json");
     run_ok(&["scene", "shelf", "--seed", "5", "--out", s(&other)]);

@@ -466,7 +466,9 @@ impl SlotSolver for ArmDrakeDpSolver<'_> {
             .map(|(guess, job)| {
                 guess?;
                 let answer = answers.next().expect("one answer per request");
-                let judged = judge_drake(self.scene.checker(), &basis, t, answer);
+                let q = &job.query;
+                let judged =
+                    judge_drake(self.scene.checker(), &basis, t, (&q.start, &q.goal), answer);
                 match (judged.status, judged.spline) {
                     ("solved", Some(spline)) => {
                         time_spline(&spline, &v, &job.query.start, &job.query.goal, self.horizon)

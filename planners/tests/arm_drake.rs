@@ -198,6 +198,7 @@ fn native_trajopt_matches_drake_kto_on_the_same_problems() {
         &drake,
         3,
         cmd,
+        1,
         |_| {},
     )
     .unwrap();

@@ -28,6 +28,9 @@ pub struct TrajOptBenchArgs {
     /// Drake's time limit per query (s).
     #[arg(long, default_value_t = 30.0)]
     time_limit: f64,
+    /// Drake worker processes (each solve is timed in its own process).
+    #[arg(long, default_value_t = 1)]
+    drake_workers: usize,
     /// Write every row as JSON here.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -67,6 +70,7 @@ pub fn run(a: TrajOptBenchArgs) -> Result<()> {
         &drake,
         a.seed,
         WorkerCommand::current_exe(&["bridge-worker"])?,
+        a.drake_workers,
         |_| {},
     )?;
     let solved = |s: &str| s == "solved";

@@ -7,8 +7,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::path::PathBuf;
 
+use ambient_planners::bridge::drake_arm::{DrakeKtoConfig, IkSolver};
+use ambient_planners::bridge::pool::WorkerCommand;
 use ambient_planners::trajopt::pipeline::{
-    solve_query, DpConfig, DpResults, DpSummary, TrajOptSolver,
+    solve_queries_drake, solve_query, DpConfig, DpRecord, DpResults, DpSummary, TrajOptSolver,
 };
 use ambient_scenes::arm::files::{write_json_atomic, QueryFile, SceneRef};
 use ambient_scenes::arm::ArmScene;
@@ -21,13 +23,21 @@ pub struct TrajOptArgs {
     /// Query file (`ambient queries`) sampled in that scene.
     #[arg(long)]
     queries: PathBuf,
-    /// Optimiser (the Drake reference is not bridged yet).
-    #[arg(long, default_value = "native", value_parser = ["native"])]
+    /// Optimiser: native (SCP on clarabel) or drake (KinematicTrajectoryOptimization in
+    /// worker processes, on the same problem and initial curve).
+    #[arg(long, default_value = "native", value_parser = ["native", "drake"])]
     solver: String,
+    /// Drake's solver (with --solver drake).
+    #[arg(long, default_value = "ipopt", value_parser = ["ipopt", "snopt"])]
+    drake_solver: String,
+    /// Drake's time limit per query (s).
+    #[arg(long, default_value_t = 30.0)]
+    time_limit: f64,
     /// Seed of the initial plans: query k plans with seed + k.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Threads (0: all cores). The results do not depend on it.
+    /// Threads, and Drake worker processes (0: all cores). The results do not depend
+    /// on it.
     #[arg(long, default_value_t = 0)]
     workers: usize,
     /// Output folder; the results go to OUT/results.json (docs/FORMATS.md).
@@ -48,6 +58,9 @@ pub fn run(a: TrajOptArgs) -> Result<()> {
             scene.content_hash()
         );
     }
+    if !(a.time_limit.is_finite() && a.time_limit > 0.0) {
+        anyhow::bail!("--time-limit {}: must be > 0 (s)", a.time_limit);
+    }
     let config = DpConfig::default();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.workers)
@@ -56,8 +69,41 @@ pub fn run(a: TrajOptArgs) -> Result<()> {
     bar.set_style(
         ProgressStyle::with_template("trajopt {bar:30} {pos}/{len} {eta}").expect("template"),
     );
-    let records = pool.install(|| {
-        file.queries
+    let (solver, drake) = match a.solver.as_str() {
+        "drake" => (
+            TrajOptSolver::Drake,
+            Some(DrakeKtoConfig {
+                solver: if a.drake_solver == "snopt" {
+                    IkSolver::Snopt
+                } else {
+                    IkSolver::Ipopt
+                },
+                time_limit_s: a.time_limit,
+                ..DrakeKtoConfig::default()
+            }),
+        ),
+        _ => (TrajOptSolver::Native, None),
+    };
+    let records = pool.install(|| -> Result<Vec<DpRecord>> {
+        if let Some(drake) = &drake {
+            let pairs: Vec<(Vec<f64>, Vec<f64>)> = file
+                .queries
+                .iter()
+                .map(|q| (q.start.clone(), q.goal.clone()))
+                .collect();
+            return Ok(solve_queries_drake(
+                &scene,
+                &pairs,
+                &config,
+                drake,
+                a.seed,
+                WorkerCommand::current_exe(&["bridge-worker"])?,
+                rayon::current_num_threads(),
+                &|| bar.inc(1),
+            )?);
+        }
+        Ok(file
+            .queries
             .par_iter()
             .enumerate()
             .map(|(k, q)| {
@@ -71,12 +117,12 @@ pub fn run(a: TrajOptArgs) -> Result<()> {
                 bar.inc(1);
                 r
             })
-            .collect::<Vec<_>>()
-    });
+            .collect())
+    })?;
     bar.finish_and_clear();
     let results = DpResults {
-        // clap admits only "native" today.
-        solver: TrajOptSolver::Native,
+        solver,
+        drake,
         scene: SceneRef {
             name: scene.name().into(),
             hash: scene.content_hash().into(),
@@ -91,8 +137,14 @@ pub fn run(a: TrajOptArgs) -> Result<()> {
     write_json_atomic(&path, &results)?;
     let s = &results.summary;
     println!(
-        "{}: {} of {} solved {:?}; median {:.3} CPU-s per optimisation, {:.1} CPU-s in all",
+        "{}: {} ({}) {} of {} solved {:?}; median {:.3} CPU-s per optimisation, {:.1} CPU-s in all",
         path.display(),
+        a.solver,
+        if a.solver == "drake" {
+            a.drake_solver.as_str()
+        } else {
+            "scp"
+        },
         s.solved,
         s.queries,
         s.statuses,

@@ -36,9 +36,11 @@ pub struct CompareRow {
     pub drake_cpu_s: f64,
 }
 
-/// Runs both optimisers on `queries` (start, goal pairs in `scene`); Drake in one worker
-/// process so that a solver abort fails one query, not the run. `progress(done)` after
-/// each native optimisation (the Drake answers come back together at the end).
+/// Runs both optimisers on `queries` (start, goal pairs in `scene`); Drake in
+/// `drake_workers` worker processes so that a solver abort fails one query, not the run
+/// (each solve is timed in its own process, so its CPU seconds do not depend on the
+/// count while the cores are not oversubscribed). `progress(done)` after each native
+/// optimisation (the Drake answers come back together at the end).
 pub fn compare_on_queries(
     scene: &ArmScene,
     queries: &[(Vec<f64>, Vec<f64>)],
@@ -46,6 +48,7 @@ pub fn compare_on_queries(
     drake: &DrakeKtoConfig,
     seed: u64,
     worker: WorkerCommand,
+    drake_workers: usize,
     mut progress: impl FnMut(usize),
 ) -> Result<Vec<CompareRow>, BridgeError> {
     let t = &config.trajopt;
@@ -103,7 +106,8 @@ pub fn compare_on_queries(
         worker,
         &init,
         PoolConfig {
-            workers: 1,
+            workers: drake_workers.max(1),
+            job_timeout: std::time::Duration::from_secs_f64(drake.time_limit_s * 2.0 + 60.0),
             ..PoolConfig::default()
         },
     );
@@ -116,7 +120,8 @@ pub fn compare_on_queries(
     let answers = pool.run(&requests, &|| {})?;
     for ((k, _), answer) in jobs.iter().zip(answers) {
         let row = &mut rows[*k];
-        let judged = judge_drake(scene.checker(), &basis, t, answer);
+        let (start, goal) = &queries[*k];
+        let judged = judge_drake(scene.checker(), &basis, t, (start, goal), answer);
         row.drake_status = judged.status.into();
         row.drake_result = judged.result;
         row.drake_objective = judged.spline.as_ref().map(Bspline::energy);
@@ -136,26 +141,52 @@ pub struct DrakeJudgement {
     pub result: String,
     /// The returned curve, whatever its status; `None` when the worker failed.
     pub spline: Option<Bspline>,
+    /// Smallest signed distance at the constraint samples (m), with the curve.
+    pub min_sample_distance: Option<f64>,
     /// Drake's solve time (s).
     pub cpu_s: f64,
 }
 
-/// Judges a worker's answer to a [`WorkerRequest::kto`] on the basis `basis` with the
-/// optimiser settings `t` (the margin, samples and dense-check spacing the native
-/// optimiser is held to).
+/// Largest distance (rad, per joint) between Drake's end control points and the query
+/// accepted as its equality constraint holding; within it the ends are snapped to the
+/// query exactly, as the native optimiser keeps them.
+pub const DRAKE_END_TOLERANCE: f64 = 1e-6;
+
+/// Judges a worker's answer to a [`WorkerRequest::kto`] for `start → goal` on the basis
+/// `basis` with the optimiser settings `t` (the margin, samples and dense-check spacing
+/// the native optimiser is held to).
 pub fn judge_drake(
     checker: &ambient_scenes::arm::ArmChecker,
     basis: &BsplineBasis,
     t: &super::native::TrajOptConfig,
+    (start, goal): (&[f64], &[f64]),
     answer: Result<Solved, impl std::fmt::Display>,
 ) -> DrakeJudgement {
+    let end_error = |path: &[Vec<f64>]| -> f64 {
+        let gap = |a: &[f64], b: &[f64]| {
+            if a.len() != b.len() {
+                return f64::INFINITY;
+            }
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        };
+        match (path.first(), path.last()) {
+            (Some(a), Some(b)) => gap(a, start).max(gap(b, goal)),
+            _ => f64::INFINITY,
+        }
+    };
     match answer {
         Ok(Solved {
-            path,
+            mut path,
             solve_time_s,
             checks,
             ..
-        }) if path.len() == basis.len() => {
+        }) if path.len() == basis.len() && end_error(&path) <= DRAKE_END_TOLERANCE => {
+            let last = path.len() - 1;
+            path[0] = start.to_vec();
+            path[last] = goal.to_vec();
             let spline = Bspline {
                 basis: basis.clone(),
                 control_points: path,
@@ -175,19 +206,27 @@ pub fn judge_drake(
                 },
                 result: if success { "success" } else { "not success" }.into(),
                 spline: Some(spline),
+                min_sample_distance: Some(min_d),
                 cpu_s: solve_time_s,
             }
         }
         Ok(other) => DrakeJudgement {
             status: "solver_failed",
-            result: format!("{} control points back", other.path.len()),
+            result: format!(
+                "{} control points back (expected {}), ends {:.1e} rad from the query",
+                other.path.len(),
+                basis.len(),
+                end_error(&other.path)
+            ),
             spline: None,
+            min_sample_distance: None,
             cpu_s: other.solve_time_s,
         },
         Err(e) => DrakeJudgement {
             status: "solver_failed",
             result: e.to_string(),
             spline: None,
+            min_sample_distance: None,
             cpu_s: 0.0,
         },
     }

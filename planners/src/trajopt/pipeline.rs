@@ -2,11 +2,18 @@
 //! then trajectory optimisation warm-started from the shortcut path, with the result
 //! certified densely; and the results file of `ambient trajopt`.
 
-use ambient_scenes::arm::ArmChecker;
+use ambient_scenes::arm::{ArmChecker, ArmScene};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::native::{optimize, TrajOptConfig, TrajOptStatus};
+use super::bspline::{Bspline, BsplineBasis};
+use super::compare::judge_drake;
+use super::native::{initial_control_points, optimize, TrajOptConfig, TrajOptStatus};
 use crate::arm_plan::{plan_arm, ArmPlanConfig};
+use crate::bridge::drake_arm::DrakeKtoConfig;
+use crate::bridge::pool::{PoolConfig, WorkerCommand, WorkerPool};
+use crate::bridge::protocol::{WorkerInit, WorkerRequest};
+use crate::bridge::BridgeError;
 use crate::shortcut::SimplifyConfig;
 
 /// Which optimiser solves the problem.
@@ -15,6 +22,9 @@ use crate::shortcut::SimplifyConfig;
 pub enum TrajOptSolver {
     /// [`super::native::optimize`].
     Native,
+    /// Drake's KinematicTrajectoryOptimization in bridge worker processes
+    /// ([`solve_queries_drake`]).
+    Drake,
 }
 
 /// Pipeline parameters.
@@ -46,7 +56,8 @@ impl Default for DpConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DpRecord {
     /// `solved`; `plan_failed` (no initial path); or the optimiser's
-    /// `infeasible` / `uncertified` / `qp_failed`.
+    /// `infeasible` / `uncertified` / `qp_failed`; for Drake also `not_converged`
+    /// (certified, but not a success by Drake's account) and `solver_failed`.
     pub status: String,
     /// `∫₀¹ ‖q̇‖² ds` (rad²) of the trajectory; absent when no trajectory was made.
     pub objective: Option<f64>,
@@ -63,6 +74,23 @@ pub struct DpRecord {
     /// trajectory was made), and its B-spline control points.
     pub path: Vec<Vec<f64>>,
     pub control_points: Vec<Vec<f64>>,
+}
+
+impl DpRecord {
+    /// A query that produced no trajectory.
+    fn failed(status: &str, plan_s: f64) -> Self {
+        Self {
+            status: status.into(),
+            objective: None,
+            cpu_s: 0.0,
+            plan_s,
+            initial_length: 0.0,
+            min_sample_distance: None,
+            iterations: 0,
+            path: Vec::new(),
+            control_points: Vec::new(),
+        }
+    }
 }
 
 /// Runs the pipeline on `start → goal` with seed `seed` (the planner's).
@@ -84,17 +112,7 @@ pub fn solve_query(
     config: &DpConfig,
     seed: u64,
 ) -> DpRecord {
-    let failed = |status: &str, plan_s: f64| DpRecord {
-        status: status.into(),
-        objective: None,
-        cpu_s: 0.0,
-        plan_s,
-        initial_length: 0.0,
-        min_sample_distance: None,
-        iterations: 0,
-        path: Vec::new(),
-        control_points: Vec::new(),
-    };
+    let failed = DpRecord::failed;
     let planned = match plan_arm(checker, start, goal, &config.plan, seed) {
         Ok(out) => out,
         Err(_) => return failed("plan_failed", 0.0),
@@ -129,10 +147,106 @@ pub fn solve_query(
     }
 }
 
+/// The pipeline on every query with Drake's KinematicTrajectoryOptimization as the
+/// optimiser: the initial paths natively (query `k` with seed `seed + k`, in parallel),
+/// then Drake on the same problem and initial curve in `workers` worker processes (a
+/// solver abort fails one query), each answer judged by our own checks
+/// ([`judge_drake`]: `solved` needs the margin at the samples, the dense certification
+/// and Drake's own success). `cpu_s` is Drake's solve time; `iterations` is 0.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_queries_drake(
+    scene: &ArmScene,
+    queries: &[(Vec<f64>, Vec<f64>)],
+    config: &DpConfig,
+    drake: &DrakeKtoConfig,
+    seed: u64,
+    worker: WorkerCommand,
+    workers: usize,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<DpRecord>, BridgeError> {
+    let t = &config.trajopt;
+    t.validate()
+        .map_err(|e| BridgeError::Python(e.to_string()))?;
+    let basis = BsplineBasis::new(t.order, t.control_points);
+    let checker = scene.checker();
+    let robot = checker.robot();
+    let initial: Vec<Option<(Vec<Vec<f64>>, f64, f64)>> = queries
+        .par_iter()
+        .enumerate()
+        .map(|(k, (start, goal))| {
+            let out = plan_arm(checker, start, goal, &config.plan, seed + k as u64).ok()?;
+            let plan_s = (out.plan_us + out.simplify_us) * 1e-6;
+            let path = out.path.ok()?;
+            let states: Vec<Vec<f64>> = path.states.iter().map(|q| q.to_vec()).collect();
+            let guess = initial_control_points(&basis, &states, robot.lower(), robot.upper());
+            Some((guess, plan_s, path.length()))
+        })
+        .collect();
+    let init = WorkerInit::DrakeKto {
+        scene: Box::new(scene.spec().clone()),
+        config: drake.clone(),
+        trajopt: Box::new(t.clone()),
+    };
+    let pool = WorkerPool::new(
+        worker,
+        &init,
+        PoolConfig {
+            workers: workers.max(1),
+            job_timeout: std::time::Duration::from_secs_f64(drake.time_limit_s * 2.0 + 60.0),
+            ..PoolConfig::default()
+        },
+    );
+    let requests: Vec<WorkerRequest> = initial
+        .iter()
+        .enumerate()
+        .filter_map(|(k, g)| {
+            g.as_ref()
+                .map(|(g, ..)| WorkerRequest::kto(k as u64, g.clone()))
+        })
+        .collect();
+    initial
+        .iter()
+        .filter(|g| g.is_none())
+        .for_each(|_| progress());
+    // Answers come back in request order, which is query order.
+    let mut answers = pool.run(&requests, progress)?.into_iter();
+    let h = config.waypoints.max(2);
+    Ok(initial
+        .into_iter()
+        .zip(queries)
+        .map(|(g, (start, goal))| {
+            let Some((_, plan_s, initial_length)) = g else {
+                return DpRecord::failed("plan_failed", 0.0);
+            };
+            let answer = answers.next().expect("one answer per request");
+            let judged = judge_drake(checker, &basis, t, (start, goal), answer);
+            let path = judged.spline.as_ref().map_or(Vec::new(), |sp| {
+                (0..h)
+                    .map(|k| sp.value(k as f64 / (h - 1) as f64))
+                    .collect()
+            });
+            DpRecord {
+                status: judged.status.into(),
+                objective: judged.spline.as_ref().map(Bspline::energy),
+                cpu_s: judged.cpu_s,
+                plan_s,
+                initial_length,
+                min_sample_distance: judged.min_sample_distance,
+                iterations: 0,
+                path,
+                control_points: judged.spline.map_or(Vec::new(), |sp| sp.control_points),
+            }
+        })
+        .collect())
+}
+
 /// `ambient trajopt`'s `results.json` (docs/FORMATS.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DpResults {
     pub solver: TrajOptSolver,
+    /// Drake's settings, with `solver = drake`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drake: Option<DrakeKtoConfig>,
     pub scene: ambient_scenes::arm::files::SceneRef,
     pub seed: u64,
     pub config: DpConfig,
