@@ -197,8 +197,10 @@ fn native_trajopt_matches_drake_kto_on_the_same_problems() {
         &DpConfig::default(),
         &drake,
         3,
-        cmd,
-        1,
+        &ambient_planners::trajopt::pipeline::DrakeWorkers {
+            command: cmd,
+            count: 1,
+        },
         |_| {},
     )
     .unwrap();

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use ambient_planners::bridge::drake_arm::{DrakeKtoConfig, IkSolver};
 use ambient_planners::bridge::pool::WorkerCommand;
 use ambient_planners::trajopt::compare::compare_on_queries;
-use ambient_planners::trajopt::pipeline::DpConfig;
+use ambient_planners::trajopt::pipeline::{DpConfig, DrakeWorkers};
 use ambient_scenes::arm::queries::{sample_queries, ArmQueryConfig};
 use ambient_scenes::arm::ArmScene;
 
@@ -69,8 +69,10 @@ pub fn run(a: TrajOptBenchArgs) -> Result<()> {
         &DpConfig::default(),
         &drake,
         a.seed,
-        WorkerCommand::current_exe(&["bridge-worker"])?,
-        a.drake_workers,
+        &DrakeWorkers {
+            command: WorkerCommand::current_exe(&["bridge-worker"])?,
+            count: a.drake_workers,
+        },
         |_| {},
     )?;
     let solved = |s: &str| s == "solved";

@@ -10,7 +10,8 @@ use std::path::PathBuf;
 use ambient_planners::bridge::drake_arm::{DrakeKtoConfig, IkSolver};
 use ambient_planners::bridge::pool::WorkerCommand;
 use ambient_planners::trajopt::pipeline::{
-    solve_queries_drake, solve_query, DpConfig, DpRecord, DpResults, DpSummary, TrajOptSolver,
+    solve_queries_drake, solve_query, DpConfig, DpRecord, DpResults, DpSummary, DrakeWorkers,
+    TrajOptSolver,
 };
 use ambient_scenes::arm::files::{write_json_atomic, QueryFile, SceneRef};
 use ambient_scenes::arm::ArmScene;
@@ -97,8 +98,10 @@ pub fn run(a: TrajOptArgs) -> Result<()> {
                 &config,
                 drake,
                 a.seed,
-                WorkerCommand::current_exe(&["bridge-worker"])?,
-                rayon::current_num_threads(),
+                &DrakeWorkers {
+                    command: WorkerCommand::current_exe(&["bridge-worker"])?,
+                    count: rayon::current_num_threads(),
+                },
                 &|| bar.inc(1),
             )?);
         }

@@ -9,10 +9,10 @@ use super::bspline::{Bspline, BsplineBasis};
 use super::native::{
     certify, initial_control_points, min_sample_distance, optimize, TrajOptStatus,
 };
-use super::pipeline::DpConfig;
+use super::pipeline::{DpConfig, DrakeWorkers};
 use crate::arm_plan::plan_arm;
 use crate::bridge::drake_arm::DrakeKtoConfig;
-use crate::bridge::pool::{PoolConfig, Solved, WorkerCommand, WorkerPool};
+use crate::bridge::pool::{PoolConfig, Solved, WorkerPool};
 use crate::bridge::protocol::{WorkerInit, WorkerRequest};
 use crate::bridge::BridgeError;
 
@@ -37,7 +37,7 @@ pub struct CompareRow {
 }
 
 /// Runs both optimisers on `queries` (start, goal pairs in `scene`); Drake in
-/// `drake_workers` worker processes so that a solver abort fails one query, not the run
+/// `workers`' processes so that a solver abort fails one query, not the run
 /// (each solve is timed in its own process, so its CPU seconds do not depend on the
 /// count while the cores are not oversubscribed). `progress(done)` after each native
 /// optimisation (the Drake answers come back together at the end).
@@ -47,8 +47,7 @@ pub fn compare_on_queries(
     config: &DpConfig,
     drake: &DrakeKtoConfig,
     seed: u64,
-    worker: WorkerCommand,
-    drake_workers: usize,
+    workers: &DrakeWorkers,
     mut progress: impl FnMut(usize),
 ) -> Result<Vec<CompareRow>, BridgeError> {
     let t = &config.trajopt;
@@ -103,10 +102,10 @@ pub fn compare_on_queries(
         trajopt: Box::new(t.clone()),
     };
     let pool = WorkerPool::new(
-        worker,
+        workers.command.clone(),
         &init,
         PoolConfig {
-            workers: drake_workers.max(1),
+            workers: workers.count.max(1),
             job_timeout: std::time::Duration::from_secs_f64(drake.time_limit_s * 2.0 + 60.0),
             ..PoolConfig::default()
         },

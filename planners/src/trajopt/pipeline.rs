@@ -147,21 +147,36 @@ pub fn solve_query(
     }
 }
 
+/// Where Drake's optimisations run: the bridge worker command and how many processes.
+#[derive(Debug, Clone)]
+pub struct DrakeWorkers {
+    pub command: WorkerCommand,
+    /// Worker processes (at least 1); each times its own solves in CPU seconds.
+    pub count: usize,
+}
+
+/// A query's initial curve for Drake, with the plan that made it.
+struct InitialCurve {
+    control_points: Vec<Vec<f64>>,
+    /// Plan and shortcutting time (s).
+    plan_s: f64,
+    /// Length of the shortcut path (rad).
+    length: f64,
+}
+
 /// The pipeline on every query with Drake's KinematicTrajectoryOptimization as the
 /// optimiser: the initial paths natively (query `k` with seed `seed + k`, in parallel),
 /// then Drake on the same problem and initial curve in `workers` worker processes (a
 /// solver abort fails one query), each answer judged by our own checks
 /// ([`judge_drake`]: `solved` needs the margin at the samples, the dense certification
 /// and Drake's own success). `cpu_s` is Drake's solve time; `iterations` is 0.
-#[allow(clippy::too_many_arguments)]
 pub fn solve_queries_drake(
     scene: &ArmScene,
     queries: &[(Vec<f64>, Vec<f64>)],
     config: &DpConfig,
     drake: &DrakeKtoConfig,
     seed: u64,
-    worker: WorkerCommand,
-    workers: usize,
+    workers: &DrakeWorkers,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<DpRecord>, BridgeError> {
     let t = &config.trajopt;
@@ -170,7 +185,7 @@ pub fn solve_queries_drake(
     let basis = BsplineBasis::new(t.order, t.control_points);
     let checker = scene.checker();
     let robot = checker.robot();
-    let initial: Vec<Option<(Vec<Vec<f64>>, f64, f64)>> = queries
+    let initial: Vec<Option<InitialCurve>> = queries
         .par_iter()
         .enumerate()
         .map(|(k, (start, goal))| {
@@ -178,8 +193,16 @@ pub fn solve_queries_drake(
             let plan_s = (out.plan_us + out.simplify_us) * 1e-6;
             let path = out.path.ok()?;
             let states: Vec<Vec<f64>> = path.states.iter().map(|q| q.to_vec()).collect();
-            let guess = initial_control_points(&basis, &states, robot.lower(), robot.upper());
-            Some((guess, plan_s, path.length()))
+            Some(InitialCurve {
+                control_points: initial_control_points(
+                    &basis,
+                    &states,
+                    robot.lower(),
+                    robot.upper(),
+                ),
+                plan_s,
+                length: path.length(),
+            })
         })
         .collect();
     let init = WorkerInit::DrakeKto {
@@ -188,10 +211,10 @@ pub fn solve_queries_drake(
         trajopt: Box::new(t.clone()),
     };
     let pool = WorkerPool::new(
-        worker,
+        workers.command.clone(),
         &init,
         PoolConfig {
-            workers: workers.max(1),
+            workers: workers.count.max(1),
             job_timeout: std::time::Duration::from_secs_f64(drake.time_limit_s * 2.0 + 60.0),
             ..PoolConfig::default()
         },
@@ -201,7 +224,7 @@ pub fn solve_queries_drake(
         .enumerate()
         .filter_map(|(k, g)| {
             g.as_ref()
-                .map(|(g, ..)| WorkerRequest::kto(k as u64, g.clone()))
+                .map(|g| WorkerRequest::kto(k as u64, g.control_points.clone()))
         })
         .collect();
     initial
@@ -215,7 +238,12 @@ pub fn solve_queries_drake(
         .into_iter()
         .zip(queries)
         .map(|(g, (start, goal))| {
-            let Some((_, plan_s, initial_length)) = g else {
+            let Some(InitialCurve {
+                plan_s,
+                length: initial_length,
+                ..
+            }) = g
+            else {
                 return DpRecord::failed("plan_failed", 0.0);
             };
             let answer = answers.next().expect("one answer per request");
