@@ -17,6 +17,15 @@ use crate::rrt_connect::{RrtConnect, RrtConnectConfig};
 use crate::shortcut::{simplify, SimplifyConfig};
 use crate::space::SpaceInformation;
 
+/// Default minimum clearance (m) of certified motions: 0.1 mm, so that a walk past an
+/// obstacle at a hair's distance takes at most `2V / 1e-4` steps (about 30,000 for a
+/// 1 rad sweep of the whole arm) before it is called a collision.
+pub const CERTIFY_CLEARANCE: f64 = 1e-4;
+
+/// Re-plans (each at a quarter of the spacing, from a fresh seed) before a path that
+/// fails certification is reported as [`PlanError::Uncertified`].
+pub const CERTIFY_REPLANS: u64 = 3;
+
 /// Which RRTConnect plans.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -57,6 +66,15 @@ pub struct ArmPlanConfig {
     pub spacing: f64,
     /// Wall-clock limit of the planner (s).
     pub time_limit_s: f64,
+    /// Certify every motion of the returned path continuously
+    /// ([`ArmChecker::certify_segment`] with this minimum clearance, m) rather than only
+    /// at the spacing's configurations, which can step over a graze. A path that fails
+    /// is planned again at a quarter of the spacing (up to [`CERTIFY_REPLANS`] times;
+    /// its simplified form kept when it certifies, else the raw path), then reported as
+    /// [`PlanError::Uncertified`]. `None` (the default, VAMP's behaviour)
+    /// skips it: certification costs milliseconds per path against tens of
+    /// microseconds for planning (docs/BENCHMARKS.md).
+    pub certify_clearance: Option<f64>,
 }
 
 impl Default for ArmPlanConfig {
@@ -69,6 +87,7 @@ impl Default for ArmPlanConfig {
             simplify: None,
             spacing: ARM_MOTION_SPACING,
             time_limit_s: 10.0,
+            certify_clearance: None,
         }
     }
 }
@@ -89,6 +108,11 @@ pub struct ArmPlanOutcome {
     pub solve_us: f64,
     /// Simplification time (µs); 0 without.
     pub simplify_us: f64,
+    /// Certification time (µs); 0 without. A re-plan's planning and simplification
+    /// are added to `plan_us` and `simplify_us`.
+    pub certify_us: f64,
+    /// Whether the first path failed certification and was planned again.
+    pub replanned: bool,
     /// Calls from OMPL into Rust's checks (0 for the native planner).
     pub callbacks: u64,
 }
@@ -178,15 +202,81 @@ pub fn plan_arm(
         }
         (planned, _) => (planned, 0.0),
     };
-    Ok(ArmPlanOutcome {
+    let mut outcome = ArmPlanOutcome {
         path,
         raw_length,
         setup_us,
         plan_us,
         solve_us,
         simplify_us,
+        certify_us: 0.0,
+        replanned: false,
         callbacks,
-    })
+    };
+    if let (Some(clearance), Ok(path)) = (config.certify_clearance, &outcome.path) {
+        let t = Instant::now();
+        let first = certify_path(checker, path, clearance);
+        outcome.certify_us = micros(t);
+        if let Err(e) = first {
+            outcome.path = Err(e);
+            outcome.replanned = true;
+            // Plan again checking motions four times finer, from fresh seeds; keep the
+            // simplified path when it certifies, else the raw one when it does.
+            let finer = ArmPlanConfig {
+                spacing: config.spacing / 4.0,
+                certify_clearance: None,
+                simplify: None,
+                ..config.clone()
+            };
+            let arm_finer = ArmValidity::new(checker, finer.spacing)?;
+            let si_finer = SpaceInformation::new(arm_finer.space::<7>()?, &arm_finer, &arm_finer);
+            for attempt in 1..=CERTIFY_REPLANS {
+                let again = plan_arm(checker, &start, &goal, &finer, seed.wrapping_add(attempt))?;
+                outcome.plan_us += again.plan_us;
+                outcome.solve_us += again.solve_us;
+                outcome.callbacks += again.callbacks;
+                let Ok(raw) = again.path else { continue };
+                outcome.raw_length = again.raw_length;
+                let mut candidates = Vec::with_capacity(2);
+                if let Some(cfg) = &config.simplify {
+                    let t = Instant::now();
+                    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(attempt));
+                    candidates.push(simplify(&si_finer, &raw, cfg, &mut rng).0);
+                    outcome.simplify_us += micros(t);
+                }
+                candidates.push(raw);
+                let t = Instant::now();
+                for path in candidates {
+                    match certify_path(checker, &path, clearance) {
+                        Ok(()) => {
+                            outcome.path = Ok(path);
+                            break;
+                        }
+                        Err(e) => outcome.path = Err(e),
+                    }
+                }
+                outcome.certify_us += micros(t);
+                if outcome.path.is_ok() {
+                    break;
+                }
+            }
+        }
+    }
+    Ok(outcome)
+}
+
+/// Certifies every motion of `path` ([`ArmChecker::certify_segment`]).
+fn certify_path(checker: &ArmChecker, path: &Path<7>, clearance: f64) -> Result<(), PlanError> {
+    for (segment, w) in path.states.windows(2).enumerate() {
+        checker
+            .certify_segment(&w[0], &w[1], clearance)
+            .map_err(|t| PlanError::Uncertified {
+                segment,
+                t,
+                min_clearance: clearance,
+            })?;
+    }
+    Ok(())
 }
 
 /// OMPL's RRTConnect over the arm's joint limits, its state and motion checks calling

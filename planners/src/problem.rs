@@ -68,6 +68,12 @@ pub enum PlanError {
     Timeout { iterations: usize, elapsed_s: f64 },
     #[error("{0}")]
     Backend(String),
+    #[error("segment {segment} of the path comes within {min_clearance} m of a collision at t = {t:.3} (certified motion check)")]
+    Uncertified {
+        segment: usize,
+        t: f64,
+        min_clearance: f64,
+    },
 }
 
 /// A motion planner over a D-dimensional space.

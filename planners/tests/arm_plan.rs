@@ -158,6 +158,57 @@ fn native_rrt_connect_solves_every_mbm_problem_and_simplifying_keeps_paths_free(
 }
 
 #[test]
+fn certified_paths_are_free_at_every_finer_spacing() {
+    use ambient_planners::arm_plan::{plan_arm, CERTIFY_CLEARANCE};
+    // The criterion discrete checking alone cannot meet (the test above): with
+    // certification on, every returned path, raw and simplified, is free when
+    // re-checked at 4x and at 16x finer spacing than the motion validator's.
+    let problems = problems();
+    let (mut replanned, mut certify_us, mut paths) = (0, 0.0, 0);
+    for (k, p) in problems.iter().enumerate() {
+        for simplify in [None, Some(SimplifyConfig::default())] {
+            let config = ArmPlanConfig {
+                simplify,
+                certify_clearance: Some(CERTIFY_CLEARANCE),
+                ..ArmPlanConfig::default()
+            };
+            let what = format!(
+                "{} {} (simplified: {})",
+                p.scenario,
+                p.index,
+                config.simplify.is_some()
+            );
+            let out = plan_arm(p.scene.checker(), &p.start, &p.goal, &config, k as u64).unwrap();
+            let path = out.path.unwrap_or_else(|e| panic!("{what}: {e}"));
+            assert_eq!(
+                (path.states[0], *path.states.last().unwrap()),
+                (q7(&p.start), q7(&p.goal))
+            );
+            assert_eq!(
+                deepest(p.scene.checker(), &path.states, finer_points),
+                None,
+                "{what}: 4x"
+            );
+            assert_eq!(
+                deepest(p.scene.checker(), &path.states, |len| 4 * finer_points(len)),
+                None,
+                "{what}: 16x"
+            );
+            replanned += usize::from(out.replanned);
+            certify_us += out.certify_us;
+            paths += 1;
+        }
+    }
+    eprintln!(
+        "{paths} certified paths, {replanned} planned again, mean certification {:.0} us",
+        certify_us / paths as f64
+    );
+    // Re-planning is the exception: measured, 41 of 798 (certification also refuses
+    // passes closer than 0.1 mm, which the 4x re-check above does not see).
+    assert!(replanned * 10 < paths, "{replanned} of {paths} re-planned");
+}
+
+#[test]
 fn native_rrt_connect_is_deterministic_by_seed() {
     let problems = problems();
     // A problem whose direct motion collides, so the search draws samples.

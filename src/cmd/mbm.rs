@@ -4,7 +4,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 
-use ambient_planners::arm_plan::{ArmPlanConfig, ArmPlannerKind};
+use ambient_planners::arm_plan::{ArmPlanConfig, ArmPlannerKind, CERTIFY_CLEARANCE};
 use ambient_planners::mbm_bench::{compare_with_vamp, run_mbm, MbmBenchConfig};
 use ambient_planners::rrt_connect::RrtConnectConfig;
 use ambient_planners::shortcut::SimplifyConfig;
@@ -28,6 +28,11 @@ pub struct MbmBenchArgs {
     /// Simplify each path (vertex reduction and shortcuts), timed separately.
     #[arg(long)]
     simplify: bool,
+    /// Certify every motion continuously (conservative advancement, 0.1 mm clearance),
+    /// planning once more at a quarter of the spacing if the first path fails; the
+    /// certification is not in the reported times.
+    #[arg(long)]
+    certify: bool,
     /// Random shortcut attempts per path when simplifying.
     #[arg(long, default_value_t = SimplifyConfig::default().shortcut_attempts)]
     shortcut_attempts: usize,
@@ -72,6 +77,7 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
             }
         },
         time_limit_s: a.time_limit,
+        certify_clearance: a.certify.then_some(CERTIFY_CLEARANCE),
         ..Default::default()
     };
     let config = MbmBenchConfig {

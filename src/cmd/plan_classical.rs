@@ -5,7 +5,9 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 
-use ambient_planners::arm_plan::{plan_arm, ArmPlanConfig, ArmPlanFile, ArmPlannerKind};
+use ambient_planners::arm_plan::{
+    plan_arm, ArmPlanConfig, ArmPlanFile, ArmPlannerKind, CERTIFY_CLEARANCE,
+};
 use ambient_planners::arm_validity::ARM_MOTION_SPACING;
 use ambient_planners::shortcut::SimplifyConfig;
 use ambient_scenes::arm::files::{write_json_atomic, QueryFile};
@@ -34,6 +36,10 @@ pub struct PlanClassicalArgs {
     /// Simplify the path (vertex reduction and random shortcuts).
     #[arg(long)]
     simplify: bool,
+    /// Certify every motion continuously (conservative advancement, 0.1 mm clearance),
+    /// planning once more at a quarter of the spacing if the first path fails.
+    #[arg(long)]
+    certify: bool,
     /// Motion-check spacing (rad).
     #[arg(long, default_value_t = ARM_MOTION_SPACING)]
     spacing: f64,
@@ -85,6 +91,7 @@ pub fn run(a: PlanClassicalArgs) -> Result<()> {
         simplify: a.simplify.then(SimplifyConfig::default),
         spacing: a.spacing,
         time_limit_s: a.time_limit,
+        certify_clearance: a.certify.then_some(CERTIFY_CLEARANCE),
         ..Default::default()
     };
     let out = plan_arm(scene.checker(), &start, &goal, &config, a.seed)?;

@@ -134,7 +134,9 @@ pub fn compare_on_queries(
 pub struct DrakeJudgement {
     /// `solved` (the samples keep the margin, the dense certification passes and
     /// Drake reports success), `not_converged` (certified, but not successful by
-    /// Drake's account), `uncertified`, `infeasible`, or `solver_failed`.
+    /// Drake's account), `uncertified`, `infeasible` (the samples violate the margin,
+    /// or the end points are more than [`DRAKE_END_TOLERANCE`] from the query), or
+    /// `solver_failed` (no curve of the right size).
     pub status: &'static str,
     /// Drake's own outcome (`success` / `not success`), or why the worker failed.
     pub result: String,
@@ -209,13 +211,24 @@ pub fn judge_drake(
                 cpu_s: solve_time_s,
             }
         }
+        // The right size but the ends off: an iterate that violates the boundary
+        // constraints (IPOPT stopped at its time limit, say).
+        Ok(other) if other.path.len() == basis.len() => DrakeJudgement {
+            status: "infeasible",
+            result: format!("ends {:.1e} rad from the query", end_error(&other.path)),
+            spline: Some(Bspline {
+                basis: basis.clone(),
+                control_points: other.path,
+            }),
+            min_sample_distance: None,
+            cpu_s: other.solve_time_s,
+        },
         Ok(other) => DrakeJudgement {
             status: "solver_failed",
             result: format!(
-                "{} control points back (expected {}), ends {:.1e} rad from the query",
+                "{} control points back, expected {}",
                 other.path.len(),
-                basis.len(),
-                end_error(&other.path)
+                basis.len()
             ),
             spline: None,
             min_sample_distance: None,

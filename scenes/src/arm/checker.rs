@@ -170,6 +170,48 @@ impl ArmChecker {
         self.clearance(q).minimum()
     }
 
+    /// Certifies the straight joint-space segment `a → b` (rad) collision-free
+    /// everywhere, not only at sampled configurations, by conservative advancement:
+    /// with `r` = [`Robot::sphere_speed_bounds`], no sphere point moves more than
+    /// `V·Δt` for a step `Δt` of the segment's parameter, `V = Σ_j r_j |b_j − a_j|`,
+    /// so a distance to an obstacle falls by at most `V·Δt` and one between two of the
+    /// robot's spheres by at most `2 V·Δt`. From each visited configuration `q` the
+    /// walk steps `Δt = d(q) / (2V)` ([`ArmChecker::signed_distance`]), which keeps
+    /// every distance ≥ 0 up to the next; it fails where `d(q) < min_clearance` (m),
+    /// which also bounds the number of steps by `2V / min_clearance`.
+    ///
+    /// Returns the configurations visited, or the segment parameter `t ∈ [0, 1]` where
+    /// the clearance fell below `min_clearance`.
+    ///
+    /// ```
+    /// use ambient_scenes::arm::{ArmScene, PANDA_HOME};
+    /// let scene = ArmScene::default_shelf();
+    /// let mut b = PANDA_HOME.to_vec();
+    /// b[0] += 0.2;
+    /// assert!(scene.checker().certify_segment(&PANDA_HOME, &b, 1e-4).is_ok());
+    /// ```
+    pub fn certify_segment(&self, a: &[f64], b: &[f64], min_clearance: f64) -> Result<usize, f64> {
+        let r = self.robot.sphere_speed_bounds();
+        let v: f64 = r
+            .iter()
+            .zip(a.iter().zip(b))
+            .map(|(rj, (x, y))| rj * (y - x).abs())
+            .sum();
+        let at = |t: f64| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x + t * (y - x)).collect() };
+        let (mut t, mut visited) = (0.0f64, 0usize);
+        loop {
+            let d = self.signed_distance(&at(t));
+            visited += 1;
+            if d.is_nan() || d < min_clearance {
+                return Err(t);
+            }
+            if t >= 1.0 || v == 0.0 {
+                return Ok(visited);
+            }
+            t = (t + d / (2.0 * v)).min(1.0);
+        }
+    }
+
     /// Every sphere's clearance at `q`.
     pub fn clearance(&self, q: &[f64]) -> Clearance {
         let poses = self.robot.link_poses(&self.base, q);
