@@ -894,4 +894,23 @@ fn a_killed_shelf_generation_resumes_to_identical_shards_and_drake_makes_dp() {
     assert_eq!(m.generator.params["dp"]["drake"]["solver"], "snopt");
     assert_eq!(m.counts.succeeded + m.counts.failed_slots, 2);
     check_arm_plans(&ds, &ArmScene::default_shelf(), 0.0);
+
+    // D_q from OMPL's RRTConnect through the embedded interpreter, our checker.
+    let ompl = tmp.path().join("ompl");
+    run_ok(&[
+        "generate",
+        "shelf",
+        "--out",
+        s(&ompl),
+        "--dp",
+        "0",
+        "--dq",
+        "6",
+        "--dq-planner",
+        "ompl-rrt-connect",
+    ]);
+    let ds = ambient_datasets::Dataset::open(&ompl.join("dq")).unwrap();
+    assert_eq!(ds.manifest().generator.backend, "ompl");
+    assert_eq!(ds.len(), 6);
+    check_arm_plans(&ds, &ArmScene::default_shelf(), 0.005);
 }

@@ -190,6 +190,15 @@ impl ArmDatasetsConfig {
                     "must be > 0 (rad)",
                 );
             }
+            if let Some(c) = plan.certify_clearance {
+                if !(c.is_finite() && c > 0.0) {
+                    return bad(
+                        &format!("{field}.certify_clearance"),
+                        c.to_string(),
+                        "must be > 0 (m)",
+                    );
+                }
+            }
             if !(plan.time_limit_s.is_finite() && plan.time_limit_s > 0.0) {
                 return bad(
                     &format!("{field}.time_limit_s"),

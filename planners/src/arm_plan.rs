@@ -126,6 +126,8 @@ pub enum ArmPlanError {
     Length { what: &'static str, len: usize },
     #[error("OMPL: {0}")]
     Ompl(String),
+    #[error("certify_clearance = {0} m: must be a positive finite distance")]
+    CertifyClearance(f64),
 }
 
 fn array7(v: &[f64], what: &'static str) -> Result<[f64; 7], ArmPlanError> {
@@ -154,6 +156,11 @@ pub fn plan_arm(
     seed: u64,
 ) -> Result<ArmPlanOutcome, ArmPlanError> {
     let (start, goal) = (array7(start, "start")?, array7(goal, "goal")?);
+    if let Some(c) = config.certify_clearance {
+        if !(c.is_finite() && c > 0.0) {
+            return Err(ArmPlanError::CertifyClearance(c));
+        }
+    }
     let t_setup = Instant::now();
     let arm = ArmValidity::new(checker, config.spacing)?;
     let si = SpaceInformation::new(arm.space::<7>()?, &arm, &arm);
