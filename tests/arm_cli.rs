@@ -515,23 +515,6 @@ fn trajopt_pipeline_on_a_query_file() {
     assert!(!bad.join("results.json").exists());
 }
 
-/// Shard files of a dataset folder, sorted by name.
-fn shard_files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
-    let mut v: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .flatten()
-        .filter(|e| e.file_name().to_string_lossy().ends_with(".safetensors"))
-        .map(|e| {
-            (
-                e.file_name().to_string_lossy().into_owned(),
-                std::fs::read(e.path()).unwrap(),
-            )
-        })
-        .collect();
-    v.sort();
-    v
-}
-
 /// Checks every plan of an arm dataset against its own query, independently of the
 /// generator: exact ends, at most the robot's velocity limits between waypoints, and
 /// no waypoint deeper than `max_penetration` (m) by the f64 checker.
@@ -596,7 +579,10 @@ fn shelf_datasets_are_deterministic_checked_and_readable_from_python() {
         ]);
     }
     for sub in ["dp", "dq"] {
-        let (a, b) = (shard_files(&one.join(sub)), shard_files(&two.join(sub)));
+        let (a, b) = (
+            common::shard_files(&one.join(sub)),
+            common::shard_files(&two.join(sub)),
+        );
         assert!(!a.is_empty());
         assert_eq!(a, b, "{sub} differs between 1 and 2 workers");
     }
@@ -645,20 +631,11 @@ fn shelf_datasets_are_deterministic_checked_and_readable_from_python() {
     assert!(mean_len(&dp) < mean_len(&dq));
 
     // numpy reads every tensor, bit for bit.
-    let script = r#"
-import hashlib, json, sys
-from safetensors.numpy import load_file
-out = {}
-for path in sys.argv[1:]:
-    t = load_file(path)
-    out[path] = {k: [str(v.dtype), list(v.shape), "sha256:" + hashlib.sha256(v.tobytes()).hexdigest()]
-                 for k, v in t.items()}
-print(json.dumps(out))
-"#;
+    let script = common::NUMPY_TENSOR_DIGESTS;
     let files: Vec<String> = ["dp", "dq"]
         .iter()
         .flat_map(|sub| {
-            shard_files(&one.join(sub))
+            common::shard_files(&one.join(sub))
                 .into_iter()
                 .map(|(f, _)| s(&one.join(sub).join(f)).to_string())
                 .collect::<Vec<_>>()
@@ -799,7 +776,6 @@ print(json.dumps(out))
 #[test]
 fn a_killed_shelf_generation_resumes_to_identical_shards_and_drake_makes_dp() {
     use ambient_datasets::manifest::Manifest;
-    use std::time::{Duration, Instant};
     let tmp = tempfile::tempdir().unwrap();
     let (killed, reference) = (tmp.path().join("killed"), tmp.path().join("ref"));
     let args = |out: &std::path::Path| -> Vec<String> {
@@ -826,22 +802,7 @@ fn a_killed_shelf_generation_resumes_to_identical_shards_and_drake_makes_dp() {
         .spawn()
         .unwrap();
     let manifest = killed.join("dp/manifest.json");
-    let t0 = Instant::now();
-    loop {
-        if let Ok(m) = Manifest::load(&manifest) {
-            assert!(!m.complete, "generation finished before it could be killed");
-            if m.shards.len() >= 2 {
-                break;
-            }
-        }
-        assert!(t0.elapsed() < Duration::from_secs(120), "no progress");
-        if let Some(status) = child.try_wait().unwrap() {
-            panic!("generation exited early: {status}");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
+    common::kill_after_shards(&mut child, &manifest, 2);
     let m = Manifest::load(&manifest).unwrap();
     assert!(!m.complete && m.shards.len() < m.total_shards);
     run_err(
@@ -856,8 +817,8 @@ fn a_killed_shelf_generation_resumes_to_identical_shards_and_drake_makes_dp() {
             .collect::<Vec<_>>(),
     );
     assert_eq!(
-        shard_files(&killed.join("dp")),
-        shard_files(&reference.join("dp"))
+        common::shard_files(&killed.join("dp")),
+        common::shard_files(&reference.join("dp"))
     );
     let (mk, mr) = (
         Manifest::load(&manifest).unwrap(),

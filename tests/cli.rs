@@ -9,23 +9,7 @@ use ambient_datasets::manifest::Manifest;
 use ambient_datasets::shard::{sha256_hex, ShardData};
 
 mod common;
-use common::{ambient, python_json, run_err, run_ok, s};
-
-fn shards(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut v: Vec<_> = std::fs::read_dir(dir)
-        .unwrap()
-        .flatten()
-        .filter(|e| e.file_name().to_string_lossy().ends_with(".safetensors"))
-        .map(|e| {
-            (
-                e.file_name().to_string_lossy().into_owned(),
-                std::fs::read(e.path()).unwrap(),
-            )
-        })
-        .collect();
-    v.sort();
-    v
-}
+use common::{ambient, python_json, run_err, run_ok, s, shard_files};
 
 #[test]
 fn paired_generation_is_deterministic_across_worker_counts_and_readable_from_python() {
@@ -38,7 +22,7 @@ fn paired_generation_is_deterministic_across_worker_counts_and_readable_from_pyt
         run_ok(&args);
     }
     for sub in ["dp", "dq"] {
-        let (sa, sb) = (shards(&a.join(sub)), shards(&b.join(sub)));
+        let (sa, sb) = (shard_files(&a.join(sub)), shard_files(&b.join(sub)));
         assert!(!sa.is_empty());
         assert_eq!(sa, sb, "{sub} differs between 1 and 2 workers");
     }
@@ -55,19 +39,10 @@ fn paired_generation_is_deterministic_across_worker_counts_and_readable_from_pyt
     assert_eq!(dq.shards.len(), 3);
 
     // Python's safetensors reads the same tensors, bit for bit.
-    let script = r#"
-import hashlib, json, sys
-from safetensors.numpy import load_file
-out = {}
-for path in sys.argv[1:]:
-    t = load_file(path)
-    out[path] = {k: [str(v.dtype), list(v.shape), "sha256:" + hashlib.sha256(v.tobytes()).hexdigest()]
-                 for k, v in t.items()}
-print(json.dumps(out))
-"#;
+    let script = common::NUMPY_TENSOR_DIGESTS;
     let mut files: Vec<String> = Vec::new();
     for sub in ["dp", "dq"] {
-        for (f, _) in shards(&a.join(sub)) {
+        for (f, _) in shard_files(&a.join(sub)) {
             files.push(s(&a.join(sub).join(f)).to_string());
         }
     }
@@ -143,22 +118,7 @@ fn a_killed_generation_resumes_to_identical_shards() {
         .spawn()
         .unwrap();
     let manifest = killed.join("dq/manifest.json");
-    let t0 = Instant::now();
-    loop {
-        if let Ok(m) = Manifest::load(&manifest) {
-            assert!(!m.complete, "generation finished before it could be killed");
-            if m.shards.len() >= 3 {
-                break;
-            }
-        }
-        assert!(t0.elapsed() < Duration::from_secs(120), "no progress");
-        if let Some(status) = child.try_wait().unwrap() {
-            panic!("generation exited early: {status}");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
+    common::kill_after_shards(&mut child, &manifest, 3);
 
     // Whatever is listed is complete and checksummed; the dataset is marked incomplete.
     let m = Manifest::load(&manifest).unwrap();
@@ -179,7 +139,10 @@ fn a_killed_generation_resumes_to_identical_shards() {
             .map(String::as_str)
             .collect::<Vec<_>>(),
     );
-    assert_eq!(shards(&killed.join("dq")), shards(&reference.join("dq")));
+    assert_eq!(
+        shard_files(&killed.join("dq")),
+        shard_files(&reference.join("dq"))
+    );
     let (mk, mr) = (
         Manifest::load(&manifest).unwrap(),
         Manifest::load(&reference.join("dq/manifest.json")).unwrap(),

@@ -167,15 +167,7 @@ impl ArmDatasetsConfig {
             })
         };
         let c = &self.common;
-        if c.horizon < 2 {
-            return bad("common.horizon", c.horizon.to_string(), "must be >= 2");
-        }
-        if c.shard_size == 0 {
-            return bad("common.shard_size", "0".into(), "must be >= 1");
-        }
-        if c.max_attempts == 0 {
-            return bad("common.max_attempts", "0".into(), "must be >= 1");
-        }
+        crate::slots::validate_slot_settings(c.horizon, c.shard_size, c.max_attempts)?;
         if c.queries.targets_per_end == 0 {
             return bad("common.queries.targets_per_end", "0".into(), "must be >= 1");
         }

@@ -164,15 +164,7 @@ impl MazeDatasetsConfig {
             })
         };
         let c = &self.common;
-        if c.horizon < 2 {
-            return bad("common.horizon", c.horizon.to_string(), "must be >= 2");
-        }
-        if c.shard_size == 0 {
-            return bad("common.shard_size", "0".into(), "must be >= 1");
-        }
-        if c.max_attempts == 0 {
-            return bad("common.max_attempts", "0".into(), "must be >= 1");
-        }
+        crate::slots::validate_slot_settings(c.horizon, c.shard_size, c.max_attempts)?;
         if !c.v_max.iter().all(|v| v.is_finite() && *v > 0.0) {
             return bad("common.v_max", format!("{:?}", c.v_max), "must be > 0");
         }

@@ -105,6 +105,31 @@ pub struct SlotSpec {
     pub max_attempts: usize,
 }
 
+/// Checks the slot settings every generator shares, naming the config field
+/// (`common.horizon`, `common.shard_size`, `common.max_attempts`).
+pub fn validate_slot_settings(
+    horizon: usize,
+    shard_size: usize,
+    max_attempts: usize,
+) -> Result<(), DatasetError> {
+    let bad = |field: &str, value: usize, why: &str| {
+        Err(DatasetError::Invalid {
+            context: format!("config field `common.{field}` = {value}"),
+            message: why.to_string(),
+        })
+    };
+    if horizon < 2 {
+        return bad("horizon", horizon, "must be >= 2");
+    }
+    if shard_size == 0 {
+        return bad("shard_size", 0, "must be >= 1");
+    }
+    if max_attempts == 0 {
+        return bad("max_attempts", 0, "must be >= 1");
+    }
+    Ok(())
+}
+
 fn now_rfc3339() -> String {
     humantime::format_rfc3339_seconds(SystemTime::now()).to_string()
 }

@@ -55,11 +55,7 @@ pub fn run(a: TrajOptBenchArgs) -> Result<()> {
             .map(|q| (q.start, q.goal))
             .collect();
     let drake = DrakeKtoConfig {
-        solver: if a.drake_solver == "snopt" {
-            IkSolver::Snopt
-        } else {
-            IkSolver::Ipopt
-        },
+        solver: IkSolver::parse(&a.drake_solver).expect("clap checks the value"),
         time_limit_s: a.time_limit,
         ..DrakeKtoConfig::default()
     };

@@ -74,11 +74,7 @@ pub fn run(a: TrajOptArgs) -> Result<()> {
         "drake" => (
             TrajOptSolver::Drake,
             Some(DrakeKtoConfig {
-                solver: if a.drake_solver == "snopt" {
-                    IkSolver::Snopt
-                } else {
-                    IkSolver::Ipopt
-                },
+                solver: IkSolver::parse(&a.drake_solver).expect("clap checks the value"),
                 time_limit_s: a.time_limit,
                 ..DrakeKtoConfig::default()
             }),

@@ -67,3 +67,56 @@ pub fn python_json<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> serde_json::Value {
     );
     serde_json::from_slice(&out.stdout).unwrap()
 }
+
+/// The `.safetensors` files of a dataset folder with their bytes, sorted by name.
+pub fn shard_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".safetensors"))
+        .map(|e| {
+            (
+                e.file_name().to_string_lossy().into_owned(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+/// Python that prints, for each safetensors file in argv, every tensor's dtype, shape
+/// and `sha256:` of its bytes as numpy reads them (JSON keyed by path).
+pub const NUMPY_TENSOR_DIGESTS: &str = r#"
+import hashlib, json, sys
+from safetensors.numpy import load_file
+out = {}
+for path in sys.argv[1:]:
+    t = load_file(path)
+    out[path] = {k: [str(v.dtype), list(v.shape), "sha256:" + hashlib.sha256(v.tobytes()).hexdigest()]
+                 for k, v in t.items()}
+print(json.dumps(out))
+"#;
+
+/// Waits until the generation `child` has listed at least `shards` shards in the
+/// manifest at `manifest` (and is not finished), then kills it with SIGKILL.
+pub fn kill_after_shards(child: &mut std::process::Child, manifest: &Path, shards: usize) {
+    use ambient_datasets::manifest::Manifest;
+    use std::time::{Duration, Instant};
+    let t0 = Instant::now();
+    loop {
+        if let Ok(m) = Manifest::load(manifest) {
+            assert!(!m.complete, "generation finished before it could be killed");
+            if m.shards.len() >= shards {
+                break;
+            }
+        }
+        assert!(t0.elapsed() < Duration::from_secs(120), "no progress");
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("generation exited early: {status}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+}

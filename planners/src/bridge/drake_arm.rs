@@ -22,6 +22,17 @@ pub enum IkSolver {
     Ipopt,
 }
 
+impl IkSolver {
+    /// Parses `snopt` or `ipopt`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "snopt" => Some(Self::Snopt),
+            "ipopt" => Some(Self::Ipopt),
+            _ => None,
+        }
+    }
+}
+
 /// Drake IK parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -12,8 +12,8 @@ use super::native::{
 use super::pipeline::{DpConfig, DrakeWorkers};
 use crate::arm_plan::plan_arm;
 use crate::bridge::drake_arm::DrakeKtoConfig;
-use crate::bridge::pool::{PoolConfig, Solved, WorkerPool};
-use crate::bridge::protocol::{WorkerInit, WorkerRequest};
+use crate::bridge::pool::Solved;
+use crate::bridge::protocol::WorkerRequest;
 use crate::bridge::BridgeError;
 
 /// One query solved both ways.
@@ -96,20 +96,7 @@ pub fn compare_on_queries(
         )));
         progress(k + 1);
     }
-    let init = WorkerInit::DrakeKto {
-        scene: Box::new(scene.spec().clone()),
-        config: drake.clone(),
-        trajopt: Box::new(t.clone()),
-    };
-    let pool = WorkerPool::new(
-        workers.command.clone(),
-        &init,
-        PoolConfig {
-            workers: workers.count.max(1),
-            job_timeout: std::time::Duration::from_secs_f64(drake.time_limit_s * 2.0 + 60.0),
-            ..PoolConfig::default()
-        },
-    );
+    let pool = workers.kto_pool(scene, drake, t);
     let jobs: Vec<(usize, WorkerRequest)> = guesses
         .iter()
         .enumerate()

@@ -155,6 +155,33 @@ pub struct DrakeWorkers {
     pub count: usize,
 }
 
+impl DrakeWorkers {
+    /// A pool of Drake KTO workers for `scene` with `drake`'s solver and the problem of
+    /// `trajopt`; a job may take twice Drake's time limit plus a minute before its
+    /// worker is replaced.
+    pub fn kto_pool(
+        &self,
+        scene: &ArmScene,
+        drake: &DrakeKtoConfig,
+        trajopt: &TrajOptConfig,
+    ) -> WorkerPool {
+        let init = WorkerInit::DrakeKto {
+            scene: Box::new(scene.spec().clone()),
+            config: drake.clone(),
+            trajopt: Box::new(trajopt.clone()),
+        };
+        WorkerPool::new(
+            self.command.clone(),
+            &init,
+            PoolConfig {
+                workers: self.count.max(1),
+                job_timeout: std::time::Duration::from_secs_f64(drake.time_limit_s * 2.0 + 60.0),
+                ..PoolConfig::default()
+            },
+        )
+    }
+}
+
 /// A query's initial curve for Drake, with the plan that made it.
 struct InitialCurve {
     control_points: Vec<Vec<f64>>,
@@ -205,20 +232,7 @@ pub fn solve_queries_drake(
             })
         })
         .collect();
-    let init = WorkerInit::DrakeKto {
-        scene: Box::new(scene.spec().clone()),
-        config: drake.clone(),
-        trajopt: Box::new(t.clone()),
-    };
-    let pool = WorkerPool::new(
-        workers.command.clone(),
-        &init,
-        PoolConfig {
-            workers: workers.count.max(1),
-            job_timeout: std::time::Duration::from_secs_f64(drake.time_limit_s * 2.0 + 60.0),
-            ..PoolConfig::default()
-        },
-    );
+    let pool = workers.kto_pool(scene, drake, t);
     let requests: Vec<WorkerRequest> = initial
         .iter()
         .enumerate()
