@@ -53,6 +53,7 @@ impl DatasetScene {
         }
     }
 
+    /// The scene's name, as its file records it.
     pub fn name(&self) -> &str {
         match self {
             DatasetScene::Maze(m) => m.name(),
