@@ -348,6 +348,22 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
         ],
         &["--start", "dof 2"],
     );
+    let nan_out = tmp.path().join("nan.safetensors");
+    run_err(
+        &[
+            "plan",
+            "--checkpoint",
+            s(&ckpt),
+            "--start",
+            "0.5,nan",
+            "--goal",
+            "4.5,4.5",
+            "--out",
+            s(&nan_out),
+        ],
+        &["--start", "NaN", "finite"],
+    );
+    assert!(!nan_out.exists(), "no plans written for a NaN start");
     run_err(
         &[
             "plan",

@@ -44,6 +44,11 @@ pub fn run(a: PlanArgs) -> Result<()> {
                 t.dof
             );
         }
+        // A NaN or infinity would flow through the sampler into plans that look
+        // like output; refuse it here.
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            bail!("{name} has the value {x}: every coordinate must be a finite number");
+        }
     }
     super::ensure_parent(&a.out)?;
     let d = t.dof as i64;
