@@ -4,7 +4,7 @@ use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 
 mod common;
-use common::{python_json, run_err, run_ok, s};
+use common::{check_fixture, python_json, run_err, run_ok, s, sweep_figures};
 
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
@@ -29,6 +29,9 @@ fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
     let cfg = tmp.path().join("sweep.toml");
     std::fs::write(&cfg, tiny_sweep(&out, 12)).unwrap();
     run_ok(&["sweep", "--config", s(&cfg)]);
+    // The figures of this configuration were recorded before the experiment layer moved
+    // into the library (issue 16): the move must not change one of them.
+    check_fixture("maze_sweep_open_loop", &sweep_figures(&out, None));
     let res = json(&out.join("results.json"));
     let runs = res["runs"].as_array().unwrap();
     let names: Vec<&str> = runs.iter().map(|r| r["name"].as_str().unwrap()).collect();
@@ -111,6 +114,7 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
     )
     .unwrap();
     run_ok(&["sweep", "--config", s(&cfg)]);
+    check_fixture("maze_sweep_closed_loop", &sweep_figures(&out, None));
     let md = std::fs::read_to_string(out.join("results.md")).unwrap();
     assert!(md.contains("closed-loop rollouts"), "{md}");
     let eval_dir = out.join("runs/ambient-sigma-0.1/eval");
@@ -193,6 +197,10 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
     let trained = std::fs::read(run_dir.join("train-time.json")).unwrap();
     let first_report = std::fs::read(eval_dir.join("eval.json")).unwrap();
     run_ok(&["sweep", "--config", s(&labelled)]);
+    check_fixture(
+        "maze_sweep_closed_loop_lp",
+        &sweep_figures(&out, Some("lp")),
+    );
     assert_eq!(
         std::fs::read(run_dir.join("train-time.json")).unwrap(),
         trained

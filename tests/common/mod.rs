@@ -120,3 +120,67 @@ pub fn kill_after_shards(child: &mut std::process::Child, manifest: &Path, shard
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
 }
+
+/// The figures of a finished sweep in `out` (evaluation `label`, if any): every run's
+/// metrics (selected and candidate) and snapshot scores, and the datasets' own figures.
+/// Wall times and paths are left out: they differ between runs of the same sweep.
+pub fn sweep_figures(out: &Path, label: Option<&str>) -> serde_json::Value {
+    let named = |base: &str| label.map_or(base.to_string(), |l| format!("{base}-{l}"));
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let res = read(&out.join(named("results") + ".json"));
+    let runs: Vec<serde_json::Value> = res["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            let name = r["name"].as_str().unwrap();
+            let eval = read(
+                &out.join("runs")
+                    .join(name)
+                    .join(named("eval"))
+                    .join("eval.json"),
+            );
+            serde_json::json!({
+                "name": name,
+                "metrics": r["metrics"],
+                "candidate_metrics": eval["candidate_metrics"],
+                "checkpoint_step": eval["checkpoint_step"],
+                "snapshot_step": r["snapshot_step"],
+                "snapshots": r.get("snapshots").cloned().unwrap_or_default(),
+            })
+        })
+        .collect();
+    let datasets: Vec<serde_json::Value> = res["datasets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| serde_json::json!({"name": d["name"], "metrics": d["metrics"], "psd_slope": d["psd_slope"]}))
+        .collect();
+    serde_json::json!({ "runs": runs, "datasets": datasets, "best": res["best"] })
+}
+
+/// Compares `value` with the fixture `tests/fixtures/NAME.json`, which was written by
+/// the code before a change that must not move these figures. `AMBIENT_BLESS=1`
+/// (re)writes the fixture instead; a missing fixture fails.
+pub fn check_fixture(name: &str, value: &serde_json::Value) {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(format!("{name}.json"));
+    if std::env::var_os("AMBIENT_BLESS").is_some_and(|v| v == "1") {
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(&path, serde_json::to_string_pretty(value).unwrap() + "\n").unwrap();
+        return;
+    }
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{}: {e} (AMBIENT_BLESS=1 writes it)", path.display()));
+    let want: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert!(
+        &want == value,
+        "the figures moved from {}:\nwant {}\ngot  {}",
+        path.display(),
+        serde_json::to_string(&want).unwrap(),
+        serde_json::to_string(value).unwrap()
+    );
+}
