@@ -30,5 +30,5 @@ pub mod shard;
 pub mod slots;
 
 pub use error::DatasetError;
-pub use loader::{Bounds, Dataset, Sample};
+pub use loader::{Bounds, Dataset, DatasetScene, Sample};
 pub use manifest::Manifest;

@@ -220,8 +220,14 @@ pub fn plot_joint_datasets(
                 .fold(0.0, f64::max)
                 .max(1e-3);
             for j in 0..dof {
-                draw_joint_cell(&cells[j * cols + c], ds, j, (lower[j], upper[j]), t_max, n)
-                    .map_err(&err)?;
+                draw_joint_cell(
+                    &cells[j * cols + c],
+                    j,
+                    (lower[j], upper[j]),
+                    t_max,
+                    &dataset_joint_lines(ds, j, n),
+                )
+                .map_err(&err)?;
             }
         }
         root.present().map_err(|e| err(e.to_string()))?;
@@ -229,13 +235,99 @@ pub fn plot_joint_datasets(
     crate::atomic::write_atomic(out, svg.as_bytes()).map_err(DatasetError::io(out))
 }
 
+/// One curve of a joint-space plot: row-major `[L, dof]` positions (rad) at `times` (s).
+#[derive(Debug, Clone)]
+pub struct JointCurve {
+    pub times: Vec<f64>,
+    pub positions: Vec<f64>,
+    /// Drawn in colour when true (or unknown), grey when false (a failed plan).
+    pub success: Option<bool>,
+}
+
+/// Draws `curves` as one column of joint-space trajectories titled `title`: one row per
+/// joint, `q_j(t)` (rad) against time (s), with the joint's limits from `lower`/`upper`
+/// as dashed lines; into an SVG at `out` (written atomically). Used for evaluated plans.
+pub fn plot_joint_curves(
+    title: &str,
+    curves: &[JointCurve],
+    lower: &[f64],
+    upper: &[f64],
+    out: &Path,
+) -> Result<(), DatasetError> {
+    register_fonts();
+    let err = plot_err(out);
+    let dof = lower.len();
+    if upper.len() != dof {
+        return Err(err(format!("{dof} lower and {} upper limits", upper.len())));
+    }
+    if let Some(bad) = curves
+        .iter()
+        .find(|c| c.positions.len() != c.times.len() * dof)
+    {
+        return Err(err(format!(
+            "a curve of {} positions at {} times is not [L, {dof}]",
+            bad.positions.len(),
+            bad.times.len()
+        )));
+    }
+    let t_max = curves
+        .iter()
+        .flat_map(|c| c.times.last().copied())
+        .fold(0.0, f64::max)
+        .max(1e-3);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (PANEL, JOINT_ROW * dof as u32 + 40))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let (head, body) = root.split_vertically(40);
+        head.titled(title, ("sans-serif", 16))
+            .map_err(|e| err(e.to_string()))?;
+        let cells = body.split_evenly((dof.max(1), 1));
+        for j in 0..dof {
+            let lines: Vec<JointLine> = curves
+                .iter()
+                .map(|c| {
+                    let points = c
+                        .times
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &t)| (t, c.positions[k * dof + j]))
+                        .collect();
+                    (points, c.success)
+                })
+                .collect();
+            draw_joint_cell(&cells[j], j, (lower[j], upper[j]), t_max, &lines).map_err(&err)?;
+        }
+        root.present().map_err(|e| err(e.to_string()))?;
+    }
+    crate::atomic::write_atomic(out, svg.as_bytes()).map_err(DatasetError::io(out))
+}
+
+/// One joint's curve, `(t, q_j)` points, and whether its plan succeeded.
+type JointLine = (Vec<(f64, f64)>, Option<bool>);
+
+/// The first `n` plans of `ds` as joint `joint`'s curves over each plan's own duration.
+fn dataset_joint_lines(ds: &Dataset, joint: usize, n: usize) -> Vec<JointLine> {
+    let (h, d) = (ds.horizon(), ds.dof());
+    ds.iter()
+        .take(n)
+        .map(|s| {
+            let dt = s.duration as f64 / (h - 1) as f64;
+            let points = (0..h)
+                .map(|k| (k as f64 * dt, s.plan[k * d + joint] as f64))
+                .collect();
+            (points, None)
+        })
+        .collect()
+}
+
 fn draw_joint_cell<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
-    ds: &Dataset,
     joint: usize,
     (lo, hi): (f64, f64),
     t_max: f64,
-    n: usize,
+    lines: &[JointLine],
 ) -> Result<(), String> {
     let pad = 0.05 * (hi - lo);
     let mut chart = ChartBuilder::on(area)
@@ -262,17 +354,13 @@ fn draw_joint_cell<DB: DrawingBackend>(
             ))
             .map_err(|e| e.to_string())?;
     }
-    let (h, d) = (ds.horizon(), ds.dof());
-    for (i, s) in ds.iter().take(n).enumerate() {
-        let dt = s.duration as f64 / (h - 1) as f64;
-        let points: Vec<(f64, f64)> = (0..h)
-            .map(|k| (k as f64 * dt, s.plan[k * d + joint] as f64))
-            .collect();
+    for (i, (points, success)) in lines.iter().enumerate() {
+        let style = match success {
+            Some(false) => grey.stroke_width(1),
+            _ => Palette99::pick(i).to_rgba().stroke_width(1),
+        };
         chart
-            .draw_series(LineSeries::new(
-                points,
-                Palette99::pick(i).to_rgba().stroke_width(1),
-            ))
+            .draw_series(LineSeries::new(points.iter().copied(), style))
             .map_err(|e| e.to_string())?;
     }
     Ok(())

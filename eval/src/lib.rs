@@ -1,4 +1,6 @@
-//! Evaluation for ambient: turns plans into the paper's figures.
+//! Evaluation for ambient: turns plans into the paper's figures, and the experiment
+//! harness ([`harness`]) that trains, evaluates and sweeps planners on any
+//! [`environment::Environment`] (the maze and the arm).
 //!
 //! Definitions (every report uses exactly these):
 //! - **Success** ([`check_maze_plan`]): every waypoint and every straight segment between
@@ -26,6 +28,8 @@
 //! ```
 
 pub mod best_of_n;
+pub mod environment;
+pub mod harness;
 pub mod interval;
 pub mod metrics;
 pub mod pareto;
@@ -37,4 +41,6 @@ pub use interval::{clopper_pearson, mean_se, Interval, MeanSe};
 pub use metrics::{summarize, Metrics, CONFIDENCE};
 pub use pareto::{pareto_front, plot_pareto, ParetoPoint, ParetoSeries, PlotError};
 pub use smoothness::{Smoothness, TimedSmoothness};
-pub use success::{check_maze_plan, PlanCheck, SuccessCriteria};
+pub use success::{
+    check_arm_plan, check_maze_plan, PlanCheck, SuccessCriteria, ARM_PENETRATION_RESOLUTION,
+};

@@ -1,20 +1,35 @@
 //! Success of one predicted plan: collision-free up to a penetration threshold, and
 //! starting and ending where the query asks.
 
+use ambient_scenes::arm::ArmChecker;
 use ambient_scenes::Maze;
 use serde::{Deserialize, Serialize};
 
-/// When a plan counts as a success; defaults are the paper's maze values.
+/// When a plan counts as a success; defaults are the paper's maze values, [`SuccessCriteria::arm`]
+/// the arm's. Tolerances are in the plan's units: m for the maze, rad for the arm.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SuccessCriteria {
     /// Largest allowed penetration (m) into the unpadded walls (or outside the bounds):
     /// 0 for the maze, 0.02 for the arm.
     pub penetration_threshold: f64,
-    /// Largest allowed distance (m) of the first waypoint from the query's start.
+    /// Largest allowed distance (m; rad for the arm) of the first waypoint from the
+    /// query's start.
     pub start_tolerance: f64,
-    /// Largest allowed distance (m) of the last waypoint from the goal (the goal ball).
+    /// Largest allowed distance (m; rad for the arm) of the last waypoint from the goal
+    /// (the goal ball).
     pub goal_tolerance: f64,
+}
+
+impl SuccessCriteria {
+    /// The paper's arm criteria: 2 cm of penetration allowed, both ends within 0.2 rad.
+    pub fn arm() -> Self {
+        Self {
+            penetration_threshold: 0.02,
+            start_tolerance: 0.2,
+            goal_tolerance: 0.2,
+        }
+    }
 }
 
 impl Default for SuccessCriteria {
@@ -84,6 +99,92 @@ pub fn check_maze_plan<T: Copy + Into<f64>>(
     let dist = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]);
     let start_error = dist(point(0), start);
     let goal_error = dist(point(h - 1), goal);
+    PlanCheck {
+        colliding_checks: colliding,
+        max_penetration: max_pen,
+        start_error,
+        goal_error,
+        success: colliding == 0
+            && start_error <= criteria.start_tolerance
+            && goal_error <= criteria.goal_tolerance,
+    }
+}
+
+/// Spacing (m) below which [`check_arm_plan`] stops resolving a penetration close to the
+/// threshold: a segment whose deepest point lies within this much of the threshold may
+/// be counted as too deep (never the reverse).
+pub const ARM_PENETRATION_RESOLUTION: f64 = 1e-4;
+
+/// Checks a row-major `[H, dof]` arm plan (rad) for the query (`start`, `goal`) as the
+/// paper does: the plan, piecewise linear in joint space between its waypoints, may
+/// penetrate obstacles and enabled self-collision pairs by at most
+/// `criteria.penetration_threshold` (m) anywhere, and its first and last waypoints
+/// must lie within the start and goal tolerances (rad, Euclidean in joint space).
+///
+/// Waypoints are checked exactly ([`ArmChecker::signed_distance`]); every segment is
+/// certified densely by conservative advancement
+/// ([`ArmChecker::segment_penetration`], resolution [`ARM_PENETRATION_RESOLUTION`]),
+/// not sampled. `max_penetration` is the deepest penetration at the configurations
+/// visited. Joint limits are not part of the paper's criterion and are not checked.
+///
+/// ```
+/// use ambient_eval::{check_arm_plan, SuccessCriteria};
+/// use ambient_scenes::arm::{ArmScene, PANDA_HOME};
+/// let scene = ArmScene::default_shelf();
+/// let mut goal = PANDA_HOME.to_vec();
+/// goal[0] += 0.1;
+/// let plan: Vec<f64> = PANDA_HOME.iter().chain(&goal).copied().collect();
+/// let c = check_arm_plan(scene.checker(), &plan, &PANDA_HOME, &goal, &SuccessCriteria::arm());
+/// assert!(c.success && c.colliding_checks == 0);
+/// ```
+pub fn check_arm_plan<T: Copy + Into<f64>>(
+    checker: &ArmChecker,
+    plan: &[T],
+    start: &[f64],
+    goal: &[f64],
+    criteria: &SuccessCriteria,
+) -> PlanCheck {
+    let dof = start.len();
+    assert!(
+        dof > 0 && goal.len() == dof && plan.len() >= 2 * dof && plan.len().is_multiple_of(dof),
+        "an arm plan is [H, dof] with H ≥ 2"
+    );
+    let h = plan.len() / dof;
+    let q = |k: usize| -> Vec<f64> {
+        plan[k * dof..(k + 1) * dof]
+            .iter()
+            .map(|&v| v.into())
+            .collect()
+    };
+    let threshold = criteria.penetration_threshold;
+    let (mut colliding, mut max_pen) = (0usize, 0.0f64);
+    let mut here = q(0);
+    for k in 0..h {
+        let d = checker.signed_distance(&here);
+        let pen = if d.is_nan() { f64::INFINITY } else { -d };
+        colliding += (pen > threshold) as usize;
+        max_pen = max_pen.max(pen);
+        if k + 1 < h {
+            let next = q(k + 1);
+            match checker.segment_penetration(&here, &next, threshold, ARM_PENETRATION_RESOLUTION) {
+                Ok(deepest) => max_pen = max_pen.max(deepest),
+                Err(too_deep) => {
+                    colliding += 1;
+                    max_pen = max_pen.max(too_deep.penetration);
+                }
+            }
+            here = next;
+        }
+    }
+    let dist = |p: &[f64], g: &[f64]| -> f64 {
+        p.iter()
+            .zip(g)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let start_error = dist(&q(0), start);
+    let goal_error = dist(&q(h - 1), goal);
     PlanCheck {
         colliding_checks: colliding,
         max_penetration: max_pen,

@@ -399,7 +399,7 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
     use ambient_nmp::unet::ConditionalUnet1D;
     use tch::{nn, Device, Kind, Tensor};
 
-    let run: super::train::RunConfig = super::read_config(&a.config)?;
+    let run: ambient_eval::harness::RunConfig = super::read_config(&a.config)?;
     let cfg = run.train.model;
     tch::set_num_threads(2);
     tch::manual_seed(0);

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use ambient_datasets::plot::plot_datasets;
 use ambient_datasets::Dataset;
 
-use super::sweep::{sweep, Grid, SweepConfig};
+use ambient_eval::harness::{sweep, Grid, SweepConfig, SweepContext};
 
 /// The paper's sweep file, whose training settings the demo shares.
 const SWEEP_CONFIG: &str = include_str!("../../configs/maze_sweep.toml");
@@ -63,7 +63,12 @@ pub fn run(a: DemoArgs) -> Result<()> {
         a.steps,
         a.queries
     );
-    let results = sweep(&cfg, &[], super::train::device(&a.device)?, &command)?;
+    let ctx = SweepContext {
+        device: super::train::device(&a.device)?,
+        runtime: Some(super::generate::runtime(None)?),
+        command,
+    };
+    let results = sweep(&cfg, &[], &ctx)?;
     let data = a.out.join("data");
     let dp = Dataset::open(&data.join("dp"))?;
     let dq = Dataset::open(&data.join("dq"))?;

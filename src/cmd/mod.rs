@@ -42,21 +42,7 @@ pub fn ensure_parent(path: &Path) -> Result<()> {
 }
 
 /// Reads the TOML config at `path` as `T`; a bad file gives one error line naming the
-/// file, the line and column, and the problem (an unknown or mistyped field, say).
+/// file, the line and column, and the problem.
 pub fn read_config<T: DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read config", path.display()))?;
-    toml::from_str(&text).map_err(|e| {
-        let at = e.span().map_or(String::new(), |span| {
-            let before = &text[..span.start.min(text.len())];
-            let line = before.matches('\n').count() + 1;
-            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-            format!(" at line {line}, column {column}")
-        });
-        anyhow::anyhow!(
-            "{}: invalid config{at}: {}",
-            path.display(),
-            e.message().trim().replace('\n', " ")
-        )
-    })
+    Ok(ambient_eval::harness::read_config(path)?)
 }

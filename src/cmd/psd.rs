@@ -6,8 +6,7 @@ use clap::Args;
 use std::path::PathBuf;
 
 use ambient_datasets::atomic::write_atomic;
-use ambient_datasets::psd::{average_psd, plot_psd, Psd};
-use ambient_datasets::Dataset;
+use ambient_datasets::psd::{plot_psd, Psd};
 
 #[derive(Args)]
 pub struct PsdArgs {
@@ -21,17 +20,7 @@ pub struct PsdArgs {
 
 /// The PSD of one dataset, normalised over its own plans.
 pub fn dataset_psd(dir: &std::path::Path) -> Result<Psd> {
-    let ds = Dataset::open(dir)?;
-    if ds.is_empty() {
-        anyhow::bail!("{}: the dataset has no plans", dir.display());
-    }
-    Ok(average_psd(
-        ds.plans(),
-        ds.len(),
-        ds.horizon(),
-        ds.dof(),
-        &ds.bounds(),
-    ))
+    Ok(ambient_eval::harness::dataset_psd(dir)?)
 }
 
 pub fn run(a: PsdArgs) -> Result<()> {

@@ -212,6 +212,66 @@ impl ArmChecker {
         }
     }
 
+    /// Whether the straight joint-space segment `a → b` (rad) penetrates nothing by more
+    /// than `allowed` (m) anywhere, by the conservative advancement of
+    /// [`ArmChecker::certify_segment`] applied to `d(q) + allowed`: from each visited
+    /// configuration the walk steps `Δt = (d(q) + allowed) / (2V)`, which keeps every
+    /// distance ≥ −`allowed` up to the next. It fails where `d(q) + allowed` falls below
+    /// `resolution` (m), so a segment whose deepest penetration lies within `resolution`
+    /// under `allowed` may be judged too deep (never the reverse); the walk takes at most
+    /// `2V / resolution` steps.
+    ///
+    /// Returns the deepest penetration (m, ≥ 0) at the configurations visited (a lower
+    /// bound of the segment's, exact at the ends), or where and how deep it was found
+    /// too deep.
+    ///
+    /// ```
+    /// use ambient_scenes::arm::{ArmScene, PANDA_HOME};
+    /// let scene = ArmScene::default_shelf();
+    /// let mut b = PANDA_HOME.to_vec();
+    /// b[0] += 0.2;
+    /// let deepest = scene.checker().segment_penetration(&PANDA_HOME, &b, 0.02, 1e-4).unwrap();
+    /// assert_eq!(deepest, 0.0);
+    /// ```
+    pub fn segment_penetration(
+        &self,
+        a: &[f64],
+        b: &[f64],
+        allowed: f64,
+        resolution: f64,
+    ) -> Result<f64, TooDeep> {
+        let r = self.robot.sphere_speed_bounds();
+        let v: f64 = r
+            .iter()
+            .zip(a.iter().zip(b))
+            .map(|(rj, (x, y))| rj * (y - x).abs())
+            .sum();
+        let at = |t: f64| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x + t * (y - x)).collect() };
+        let (mut t, mut deepest) = (0.0f64, 0.0f64);
+        loop {
+            let d = self.signed_distance(&at(t));
+            if d.is_nan() || d + allowed < resolution {
+                return Err(TooDeep {
+                    t,
+                    penetration: if d.is_nan() { f64::INFINITY } else { -d },
+                });
+            }
+            deepest = deepest.max(-d);
+            if t >= 1.0 || v == 0.0 {
+                // The far end is checked exactly, whatever the walk's last step.
+                let d = self.signed_distance(b);
+                if d.is_nan() || d + allowed < resolution {
+                    return Err(TooDeep {
+                        t: 1.0,
+                        penetration: if d.is_nan() { f64::INFINITY } else { -d },
+                    });
+                }
+                return Ok(deepest.max(-d));
+            }
+            t = (t + (d + allowed) / (2.0 * v)).min(1.0);
+        }
+    }
+
     /// Every sphere's clearance at `q`.
     pub fn clearance(&self, q: &[f64]) -> Clearance {
         let poses = self.robot.link_poses(&self.base, q);
@@ -340,6 +400,15 @@ impl ArmChecker {
         };
         row.iter().copied().collect()
     }
+}
+
+/// Where [`ArmChecker::segment_penetration`] found a segment penetrating too deeply.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TooDeep {
+    /// Segment parameter in [0, 1].
+    pub t: f64,
+    /// Penetration there (m; infinite for a non-finite configuration).
+    pub penetration: f64,
 }
 
 /// A sphere closer than some threshold to an obstacle or to another robot sphere.

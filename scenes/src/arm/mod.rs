@@ -29,7 +29,7 @@ mod simd;
 pub mod srdf;
 
 pub use batch::{BatchChecker, LANES};
-pub use checker::{ArmChecker, Clearance, SphereClearance};
+pub use checker::{ArmChecker, Clearance, SphereClearance, TooDeep};
 pub use robot::{ConfigurationError, Robot, PANDA_HOME};
 pub use scene::{ArmScene, ArmSceneSpec, PointOfInterest, TargetClass};
 pub use shape::{Obstacle, Pose, Shape};

@@ -1,0 +1,329 @@
+//! Training runs: a run file (datasets, recipe, network, budget), trained resumably with
+//! its loss curve, checkpoints and snapshots.
+
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use ambient_datasets::Dataset;
+use ambient_nmp::recipe::{Quality, Source, StepAnnotation};
+use ambient_nmp::schedule::NoiseSchedule;
+use ambient_nmp::trainer::{TrainConfig, TrainSource, Trainer};
+
+use super::error::{bail, Context, HarnessError, Result};
+
+/// A D_q dataset and its annotation.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DqEntry {
+    pub dir: PathBuf,
+    #[serde(default = "one")]
+    pub weight: f64,
+    /// σ above which the dataset is used (Ambient); 1.0 never.
+    #[serde(default = "one")]
+    pub sigma_tmin: f64,
+    /// σ below which the dataset is used; 0.0 never.
+    #[serde(default)]
+    pub sigma_tmax: f64,
+    /// Per-sample annotations (`sigma_tmin [N]`, `sigma_tmax [N]`, e.g. from
+    /// `ambient annotate`), replacing the dataset-level sigmas.
+    #[serde(default)]
+    pub annotations: Option<PathBuf>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataConfig {
+    pub dp: Vec<PathBuf>,
+    #[serde(default)]
+    pub dq: Vec<DqEntry>,
+}
+
+/// The run file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    pub out: PathBuf,
+    #[serde(default = "default_every")]
+    pub checkpoint_every: usize,
+    /// Keep a copy of the checkpoint every this many steps (and at the last step) in
+    /// OUT/snapshots/step-NNNNNN, for evaluating a run at several points of its
+    /// training; 0: none. Each snapshot costs the weights' disk space (not the optimiser's).
+    #[serde(default)]
+    pub snapshot_every: usize,
+    pub data: DataConfig,
+    #[serde(default)]
+    pub train: TrainConfig,
+}
+
+fn default_every() -> usize {
+    500
+}
+
+/// The device named `cpu` or `cuda` (the first CUDA device), if this machine has it.
+///
+/// ```
+/// assert_eq!(ambient_eval::harness::device("cpu").unwrap(), tch::Device::Cpu);
+/// assert!(ambient_eval::harness::device("tpu").is_err());
+/// ```
+pub fn device(name: &str) -> Result<tch::Device> {
+    match name {
+        "cpu" => Ok(tch::Device::Cpu),
+        "cuda" if tch::Cuda::is_available() => Ok(tch::Device::Cuda(0)),
+        "cuda" => bail!("--device cuda: no CUDA device is available"),
+        other => bail!("--device {other:?}: expected cpu or cuda"),
+    }
+}
+
+fn load_sources(
+    run: &RunConfig,
+    schedule: &NoiseSchedule,
+) -> Result<(Vec<TrainSource>, serde_json::Value)> {
+    let mut datasets: Vec<(Dataset, Quality, f64, Option<StepAnnotation>)> = Vec::new();
+    for d in &run.data.dp {
+        datasets.push((Dataset::open(d)?, Quality::P, 1.0, None));
+    }
+    for e in &run.data.dq {
+        let ds = Dataset::open(&e.dir)?;
+        let ann = match &e.annotations {
+            None => StepAnnotation::from_sigmas(schedule, e.sigma_tmin, e.sigma_tmax),
+            Some(path) => {
+                let (tmin, tmax) = read_sample_sigmas(path, ds.len())?;
+                StepAnnotation::from_sample_sigmas(schedule, &tmin, &tmax)
+            }
+        }
+        .with_context(|| format!("D_q dataset {}", e.dir.display()))?;
+        datasets.push((ds, Quality::Q, e.weight, Some(ann)));
+    }
+    let Some(first) = datasets.first().map(|d| d.0.clone()) else {
+        bail!("no datasets: [data] needs at least one dp entry");
+    };
+    let mut provenance = Vec::new();
+    let mut sources = Vec::new();
+    for (ds, quality, weight, annotation) in datasets {
+        first.check_compatible(&ds)?;
+        let m = ds.manifest();
+        provenance.push(serde_json::json!({
+            "dir": ds.dir(), "name": m.name, "scene_hash": m.scene.hash,
+            "shards": m.shards.iter().map(|s| &s.sha256).collect::<Vec<_>>(),
+        }));
+        sources.push(TrainSource {
+            source: Source {
+                name: ds.dir().display().to_string(),
+                len: ds.len(),
+                quality,
+                weight,
+                annotation,
+            },
+            plans: ds.plans().to_vec(),
+            durations: ds.durations().to_vec(),
+            horizon: ds.horizon(),
+            dof: ds.dof(),
+        });
+    }
+    Ok((sources, serde_json::json!({ "datasets": provenance })))
+}
+
+/// Reads `sigma_tmin [N]` and `sigma_tmax [N]` from a safetensors file.
+fn read_sample_sigmas(path: &Path, n: usize) -> Result<(Vec<f64>, Vec<f64>)> {
+    let named = tch::Tensor::read_safetensors(path)
+        .with_context(|| format!("{}: cannot read annotations", path.display()))?;
+    let get = |name: &str| -> Result<Vec<f64>> {
+        let t = named
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, t)| t)
+            .ok_or_else(|| {
+                HarnessError::Invalid(format!("{}: no tensor `{name}`", path.display()))
+            })?;
+        if t.size() != [n as i64] {
+            bail!(
+                "{}: tensor `{name}` has shape {:?}, the dataset has {n} samples",
+                path.display(),
+                t.size()
+            );
+        }
+        Ok(Vec::<f64>::try_from(t.to_kind(tch::Kind::Double))?)
+    };
+    Ok((get("sigma_tmin")?, get("sigma_tmax")?))
+}
+
+/// Trains `run` to its step count (resuming OUT/checkpoint when `resume` and one
+/// exists; an explicit `steps` then overrides the checkpoint's) and returns the
+/// checkpoint folder.
+pub fn train_run(
+    run: &RunConfig,
+    resume: bool,
+    steps: Option<usize>,
+    dev: tch::Device,
+) -> Result<PathBuf> {
+    let schedule = NoiseSchedule::squaredcos_cap_v2(run.train.diffusion_steps);
+    let (sources, provenance) = load_sources(run, &schedule)?;
+    let ckpt = run.out.join("checkpoint");
+    let mut trainer = if resume && Trainer::locate(&ckpt).join("checkpoint.json").exists() {
+        let mut t = Trainer::resume(&ckpt, sources, dev)?;
+        // The checkpoint's config wins, except for an explicit --steps.
+        if let Some(s) = steps {
+            t.config.steps = s;
+        }
+        tracing::info!("resuming at step {} of {}", t.step, t.config.steps);
+        t
+    } else {
+        Trainer::new(run.train.clone(), sources, dev)?
+    };
+    std::fs::create_dir_all(&run.out)
+        .with_context(|| format!("{}: cannot create", run.out.display()))?;
+    let csv = run.out.join("loss.csv");
+    keep_rows_before(&csv, trainer.step)?;
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&csv)
+        .with_context(|| format!("{}: cannot open", csv.display()))?;
+    if trainer.step == 0 {
+        writeln!(log, "step,loss,lr")
+            .with_context(|| format!("{}: cannot write", csv.display()))?;
+    }
+    let total = trainer.config.steps;
+    let bar = super::progress_bar(
+        total,
+        "train {bar:40} {pos}/{len} [{elapsed_precise} < {eta}] {msg}",
+    );
+    bar.set_position(trainer.step as u64);
+    while trainer.step < total {
+        let lr = trainer.config.optim.lr_at(trainer.step, total);
+        let loss = trainer.train_step();
+        writeln!(log, "{},{loss},{lr}", trainer.step)
+            .with_context(|| format!("{}: cannot write", csv.display()))?;
+        bar.set_position(trainer.step as u64);
+        bar.set_message(format!("loss {loss:.4}"));
+        let due = |every: usize| every > 0 && (trainer.step % every == 0 || trainer.step == total);
+        let snapshot_due = due(run.snapshot_every);
+        // A snapshot copies the checkpoint folder, so that must be current first.
+        if due(run.checkpoint_every.max(1)) || snapshot_due {
+            log.flush()
+                .with_context(|| format!("{}: cannot write", csv.display()))?;
+            trainer.save(&ckpt, provenance.clone())?;
+        }
+        if snapshot_due {
+            snapshot(&ckpt, &snapshot_dir(&run.out, trainer.step))?;
+        }
+    }
+    bar.finish_and_clear();
+    Ok(ckpt)
+}
+
+/// Where `train_run` keeps the snapshot of step `step` of the run in `out`.
+pub fn snapshot_dir(out: &Path, step: usize) -> PathBuf {
+    out.join("snapshots").join(format!("step-{step:06}"))
+}
+
+/// The run's snapshots (folders holding a complete checkpoint), by step.
+pub fn snapshots(out: &Path) -> Result<Vec<(usize, PathBuf)>> {
+    let dir = out.join("snapshots");
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        return Ok(Vec::new());
+    };
+    let mut found = Vec::new();
+    for e in entries {
+        let path = e
+            .with_context(|| format!("{}: cannot list", dir.display()))?
+            .path();
+        let step = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.strip_prefix("step-"))
+            .and_then(|n| n.parse::<usize>().ok());
+        if let Some(step) = step {
+            if path.join("checkpoint.json").exists() {
+                found.push((step, path));
+            }
+        }
+    }
+    found.sort();
+    Ok(found)
+}
+
+/// Copies the sampling part of a checkpoint (weights, EMA weights, metadata; not the
+/// optimiser state) to `to`, through a temporary folder so a kill leaves no partial
+/// snapshot.
+fn snapshot(ckpt: &Path, to: &Path) -> Result<()> {
+    let tmp = to.with_extension("tmp");
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp)
+            .with_context(|| format!("{}: cannot remove", tmp.display()))?;
+    }
+    std::fs::create_dir_all(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
+    for file in ["model.safetensors", "ema.safetensors", "checkpoint.json"] {
+        std::fs::copy(ckpt.join(file), tmp.join(file)).with_context(|| {
+            format!(
+                "{}: cannot copy to {}",
+                ckpt.join(file).display(),
+                tmp.display()
+            )
+        })?;
+    }
+    if to.exists() {
+        std::fs::remove_dir_all(to).with_context(|| format!("{}: cannot replace", to.display()))?;
+    }
+    std::fs::rename(&tmp, to).with_context(|| format!("{}: cannot write", to.display()))
+}
+
+/// Drops loss rows at or after `step` (a resumed run rewrites them identically).
+fn keep_rows_before(csv: &Path, step: usize) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(csv) else {
+        return Ok(());
+    };
+    let kept: Vec<&str> = text
+        .lines()
+        .filter(|l| {
+            l.split(',')
+                .next()
+                .and_then(|s| s.parse::<usize>().ok())
+                .is_none_or(|s| s <= step)
+        })
+        .collect();
+    std::fs::write(csv, kept.join("\n") + "\n")
+        .with_context(|| format!("{}: cannot rewrite", csv.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ambient_nmp::diffusion::Prediction;
+    use ambient_nmp::recipe::Recipe;
+
+    fn shipped(name: &str) -> RunConfig {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../configs")
+            .join(name);
+        crate::harness::config::read_config(&path).unwrap_or_else(|e| panic!("{name}: {e}"))
+    }
+
+    #[test]
+    fn the_shipped_maze_planners_are_one_planner_under_three_recipes() {
+        let ambient = shipped("maze_ambient.toml");
+        let cotrain = shipped("maze_cotrain.toml");
+        let filter = shipped("maze_filter.toml");
+        assert!(matches!(ambient.train.recipe, Recipe::Ambient { .. }));
+        assert!(matches!(cotrain.train.recipe, Recipe::Cotrain { alpha } if alpha == 0.019));
+        assert_eq!(filter.train.recipe, Recipe::Filter);
+        assert!(filter.data.dq.is_empty());
+        assert_eq!(ambient.data.dq[0].sigma_tmin, 0.074);
+        // The recipes are compared on the same network, budget and optimiser: the
+        // default chosen in docs/RESULTS.md ("Choosing the maze default").
+        for other in [&cotrain, &filter] {
+            let same = TrainConfig {
+                recipe: ambient.train.recipe,
+                ..other.train.clone()
+            };
+            assert_eq!(same, ambient.train);
+        }
+        assert_eq!(ambient.train.prediction, Prediction::V);
+        assert_eq!(ambient.train.model.down_dims, [16, 32, 64]);
+    }
+}

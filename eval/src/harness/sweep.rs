@@ -1,0 +1,962 @@
+//! Sweeps: train and evaluate a grid of recipes (data filtering, co-training over α,
+//! Ambient over σ_tmin, the "D_q only above t_min" ablation) on one pair of datasets of
+//! any environment, resumably, and write the paper-style table, the Pareto plot and
+//! `results.json`.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use ambient_datasets::arm::{generate_arm_datasets, ArmDatasetsConfig};
+use ambient_datasets::atomic::write_atomic;
+use ambient_datasets::generate::{generate_maze_datasets, DqPlanner, MazeDatasetsConfig, Runtime};
+use ambient_datasets::psd::{average_psd, Psd};
+use ambient_datasets::Dataset;
+use ambient_nmp::diffusion::Sampler;
+use ambient_nmp::policy::{ChunkSpec, Policy};
+use ambient_nmp::recipe::{Recipe, Weighting};
+use ambient_nmp::trainer::{TrainConfig, Trainer};
+use ambient_planners::arm_plan::ArmPlannerKind;
+use ambient_scenes::arm::ArmScene;
+use ambient_scenes::Maze;
+
+use super::error::{bail, Context, HarnessError, Result};
+use super::evaluate::{evaluate_checkpoint, evaluate_dataset, one_line, EvalConfig, EvalReport};
+use super::report::write_reports;
+use super::run::{snapshot_dir, snapshots, train_run, DataConfig, DqEntry, RunConfig};
+use crate::environment::{environment_of, Environment};
+use crate::{Metrics, SuccessCriteria};
+
+/// The datasets of a sweep: generated into OUT/data unless `dir` names existing ones.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SweepData {
+    /// A folder holding `dp/` and `dq/` to use as they are.
+    pub dir: Option<PathBuf>,
+    /// Which environment to generate for: `maze` (GCS D_p, RRT D_q) or `shelf` (the
+    /// arm: trajectory-optimised D_p, RRTConnect D_q). Ignored with `dir` (the datasets
+    /// say which scene they are on).
+    pub environment: SweepEnvironment,
+    /// Scene file for generation (default: the paper's maze, or the built-in shelf).
+    pub scene: Option<PathBuf>,
+    /// D_p plans to generate.
+    pub dp: usize,
+    /// D_q plans to generate.
+    pub dq: usize,
+    /// D_q planner. Maze: ompl-rrt (default), native-rrt, ompl-rrt-connect,
+    /// native-rrt-connect; shelf: native-rrt-connect (default), ompl-rrt-connect.
+    pub dq_planner: Option<String>,
+    /// Waypoints per generated plan (default: the generator's, 64 for the maze and 100
+    /// for the arm). A chunk policy
+    /// resamples plans at its control period, so plans up to 16 s at 10 Hz want ≥ 161.
+    pub horizon: Option<usize>,
+    pub seed: u64,
+}
+
+impl Default for SweepData {
+    fn default() -> Self {
+        Self {
+            dir: None,
+            environment: SweepEnvironment::Maze,
+            scene: None,
+            dp: 50,
+            dq: 5000,
+            dq_planner: None,
+            horizon: None,
+            seed: 0,
+        }
+    }
+}
+
+/// The environment a sweep generates its datasets for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SweepEnvironment {
+    /// The 2-D maze (`ambient generate maze`).
+    Maze,
+    /// The 7-DoF arm in the shelf scene (`ambient generate shelf`).
+    Shelf,
+}
+
+/// How every run is evaluated.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SweepEval {
+    pub queries: usize,
+    pub best_of: usize,
+    /// Seed of the held-out queries and of sampling (disjoint from the data's streams).
+    pub seed: u64,
+    /// Success criteria; `None`: the environment's (the paper's maze or arm values).
+    pub criteria: Option<SuccessCriteria>,
+    /// Evaluate the run's snapshot (see `snapshot_every`) that does best on separate
+    /// validation queries, instead of its last checkpoint; `None`: the last checkpoint.
+    pub select_snapshot: Option<SnapshotSelection>,
+    /// Names this evaluation, so that several evaluations share one sweep's trained
+    /// runs (a sweep file that differs only in `[eval]` retrains nothing): each run's
+    /// figures go to `runs/NAME/eval-LABEL/` (validation: `validation-LABEL/`,
+    /// `snapshots-LABEL.csv`) and the reports to `results-LABEL.{md,json}` and
+    /// `pareto-LABEL.{svg,png}`. `None`: `eval/`, `results.md`, ….
+    pub label: Option<String>,
+    /// Overrides every run's diffusion sampler (`{ kind = "ddpm" }` costs T / K times
+    /// the network calls of DDIM-K per rollout).
+    pub diffusion_sampler: Option<Sampler>,
+    /// Overrides a chunk policy's `low_pass_time_constant`, s: its executed positions
+    /// pass through a first-order low-pass filter, as the paper's robot's do.
+    pub low_pass_time_constant: Option<f64>,
+}
+
+impl SweepEval {
+    /// `base` for the unlabelled evaluation, else `base-LABEL`.
+    pub fn named(&self, base: &str) -> String {
+        match &self.label {
+            Some(l) => format!("{base}-{l}"),
+            None => base.to_string(),
+        }
+    }
+
+    /// The report `stem.ext` of this evaluation in `out` (`stem-LABEL.ext` if labelled).
+    pub fn report(&self, out: &Path, stem: &str, ext: &str) -> PathBuf {
+        out.join(format!("{}.{ext}", self.named(stem)))
+    }
+
+    /// This evaluation's settings for `queries` queries of `seed` on `env`.
+    fn config(&self, env: &dyn Environment, queries: usize, seed: u64) -> EvalConfig {
+        let criteria = self.criteria.unwrap_or_else(|| env.default_criteria());
+        EvalConfig {
+            diffusion_sampler: self.diffusion_sampler,
+            low_pass_time_constant: self.low_pass_time_constant,
+            ..EvalConfig::held_out(env, queries, self.best_of, seed, criteria)
+        }
+    }
+}
+
+impl Default for SweepEval {
+    fn default() -> Self {
+        Self {
+            queries: 1000,
+            best_of: 1,
+            seed: 1,
+            criteria: None,
+            select_snapshot: None,
+            label: None,
+            diffusion_sampler: None,
+            low_pass_time_constant: None,
+        }
+    }
+}
+
+/// Checkpoint selection on validation queries, as the paper reports the best of
+/// several checkpoints per run, but without choosing on the queries that are reported.
+/// Costs one evaluation of `queries` per snapshot.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SnapshotSelection {
+    /// Validation queries per snapshot.
+    pub queries: usize,
+    /// Seed of the validation queries and their sampling; must differ from `eval.seed`.
+    pub seed: u64,
+}
+
+/// The grid; defaults are the paper's sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Grid {
+    pub filter: bool,
+    pub cotrain_alpha: Vec<f64>,
+    pub ambient_sigma_tmin: Vec<f64>,
+    /// σ_tmin values of the ablation "D_q only above t_min, D_p only at or below".
+    pub ablation_sigma_tmin: Vec<f64>,
+}
+
+impl Default for Grid {
+    fn default() -> Self {
+        Self {
+            filter: true,
+            cotrain_alpha: vec![0.005, 0.01, 0.019, 0.05, 0.1, 0.3],
+            ambient_sigma_tmin: vec![0.025, 0.05, 0.074, 0.1, 0.2, 0.4],
+            ablation_sigma_tmin: vec![0.074],
+        }
+    }
+}
+
+/// The sweep file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepConfig {
+    pub out: PathBuf,
+    #[serde(default)]
+    pub data: SweepData,
+    /// Settings shared by every run; each run replaces the recipe.
+    #[serde(default)]
+    pub train: TrainConfig,
+    #[serde(default = "default_every")]
+    pub checkpoint_every: usize,
+    /// Every run keeps a snapshot every this many steps (0: none; see
+    /// `eval.select_snapshot`).
+    #[serde(default)]
+    pub snapshot_every: usize,
+    #[serde(default)]
+    pub eval: SweepEval,
+    #[serde(default)]
+    pub grid: Grid,
+}
+
+fn default_every() -> usize {
+    500
+}
+
+/// A training method of the sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    Filter,
+    Cotrain,
+    Ambient,
+    Ablation,
+}
+
+impl Method {
+    pub fn title(self) -> &'static str {
+        match self {
+            Method::Filter => "Data filtering",
+            Method::Cotrain => "Co-training",
+            Method::Ambient => "Ambient",
+            Method::Ablation => "Ablation: D_q only above t_min",
+        }
+    }
+
+    /// The grid parameter's symbol (`α`, `σ_tmin`; empty for filtering).
+    pub fn parameter(self) -> &'static str {
+        match self {
+            Method::Filter => "",
+            Method::Cotrain => "α",
+            Method::Ambient | Method::Ablation => "σ_tmin",
+        }
+    }
+}
+
+/// One run of the grid.
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    pub name: String,
+    pub method: Method,
+    pub value: Option<f64>,
+    pub run: RunConfig,
+}
+
+/// A finished run's figures, as `results.json` lists them.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunResult {
+    pub name: String,
+    pub method: Method,
+    pub parameter: Option<f64>,
+    pub metrics: Metrics,
+    /// The checkpoint evaluated: the run's last, or the selected snapshot.
+    pub checkpoint: PathBuf,
+    /// The selected snapshot's training step (`eval.select_snapshot`), if any.
+    #[serde(default)]
+    pub snapshot_step: Option<usize>,
+    /// Every snapshot's figures on the validation queries, by step (empty without
+    /// `eval.select_snapshot`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub snapshots: Vec<SnapshotScore>,
+    pub eval: PathBuf,
+    /// Training wall time (s) of the session that finished the run.
+    pub train_wall_time_s: Option<f64>,
+    pub eval_wall_time_s: f64,
+}
+
+/// A snapshot's figures on the validation queries.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SnapshotScore {
+    pub step: usize,
+    pub metrics: Metrics,
+}
+
+/// `results.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SweepResults {
+    pub format: String,
+    pub format_version: u32,
+    pub config: SweepConfig,
+    /// The datasets' own figures (every plan against its own query).
+    pub datasets: Vec<DatasetResult>,
+    pub runs: Vec<RunResult>,
+    /// Per method, the run the table reports (see [`best_runs`]).
+    pub best: Vec<(Method, String)>,
+    pub wall_time_s: f64,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DatasetResult {
+    pub name: String,
+    pub dir: PathBuf,
+    pub metrics: Metrics,
+    pub psd_slope: f64,
+}
+
+/// Expands the grid into runs over the datasets in `dp` and `dq`.
+pub fn runs(cfg: &SweepConfig, dp: &Path, dq: &Path) -> Vec<RunSpec> {
+    let mut out = Vec::new();
+    let mk = |name: String, method, value: Option<f64>, recipe, dq_sigma: Option<f64>| {
+        let run = RunConfig {
+            out: cfg.out.join("runs").join(&name),
+            checkpoint_every: cfg.checkpoint_every,
+            snapshot_every: cfg.snapshot_every,
+            data: DataConfig {
+                dp: vec![dp.to_path_buf()],
+                dq: if method == Method::Filter {
+                    Vec::new()
+                } else {
+                    vec![DqEntry {
+                        dir: dq.to_path_buf(),
+                        weight: 1.0,
+                        sigma_tmin: dq_sigma.unwrap_or(1.0),
+                        sigma_tmax: 0.0,
+                        annotations: None,
+                    }]
+                },
+            },
+            train: TrainConfig {
+                recipe,
+                ..cfg.train.clone()
+            },
+        };
+        RunSpec {
+            name,
+            method,
+            value,
+            run,
+        }
+    };
+    if cfg.grid.filter {
+        out.push(mk(
+            "filter".into(),
+            Method::Filter,
+            None,
+            Recipe::Filter,
+            None,
+        ));
+    }
+    for &alpha in &cfg.grid.cotrain_alpha {
+        out.push(mk(
+            format!("cotrain-alpha-{alpha}"),
+            Method::Cotrain,
+            Some(alpha),
+            Recipe::Cotrain { alpha },
+            None,
+        ));
+    }
+    let weighting = match cfg.train.recipe {
+        Recipe::Ambient { weighting } => weighting,
+        _ => Weighting::Uniform,
+    };
+    for &s in &cfg.grid.ambient_sigma_tmin {
+        out.push(mk(
+            format!("ambient-sigma-{s}"),
+            Method::Ambient,
+            Some(s),
+            Recipe::Ambient { weighting },
+            Some(s),
+        ));
+    }
+    for &s in &cfg.grid.ablation_sigma_tmin {
+        out.push(mk(
+            format!("ablation-sigma-{s}"),
+            Method::Ablation,
+            Some(s),
+            Recipe::AblationAboveTmin,
+            Some(s),
+        ));
+    }
+    out
+}
+
+/// Per method, the run with the highest success rate; among runs within one percentage
+/// point of it, the smoothest (mean over successful plans).
+pub fn best_runs(results: &[RunResult]) -> Vec<(Method, String)> {
+    let mut best = Vec::new();
+    for method in [
+        Method::Filter,
+        Method::Cotrain,
+        Method::Ambient,
+        Method::Ablation,
+    ] {
+        let of: Vec<&RunResult> = results.iter().filter(|r| r.method == method).collect();
+        let metrics: Vec<&Metrics> = of.iter().map(|r| &r.metrics).collect();
+        if let Some(k) = pick_best(&metrics) {
+            best.push((method, of[k].name.clone()));
+        }
+    }
+    best
+}
+
+/// How a sweep runs: where its networks train, how datasets are generated, and the
+/// command quoted in its report.
+#[derive(Debug, Clone)]
+pub struct SweepContext {
+    pub device: tch::Device,
+    /// Worker processes and parallelism for generating the datasets (needed only when
+    /// `data.dir` is unset and the datasets are not generated yet).
+    pub runtime: Option<Runtime>,
+    /// The command line that reproduces the sweep, quoted in `results.md`.
+    pub command: String,
+}
+
+/// Runs the whole sweep (resuming whatever a previous call finished) and writes the
+/// reports into `cfg.out`: generates (or resumes) the datasets unless `cfg.data.dir`
+/// names them, trains and evaluates each run of the grid (only those in `only`, if
+/// any), and writes `results.{json,md}` and the Pareto plot.
+///
+/// ```no_run
+/// use crate::harness::{read_config, sweep, SweepConfig, SweepContext};
+/// let mut cfg: SweepConfig = read_config("configs/maze_sweep.toml".as_ref()).unwrap();
+/// cfg.data.dir = Some("runs/maze-sweep/data".into()); // datasets generated before
+/// cfg.train.steps = 200;
+/// let ctx = SweepContext { device: tch::Device::Cpu, runtime: None, command: "example".into() };
+/// let results = sweep(&cfg, &[], &ctx).unwrap();
+/// println!("{} runs; best: {:?}", results.runs.len(), results.best);
+/// ```
+pub fn sweep(cfg: &SweepConfig, only: &[String], ctx: &SweepContext) -> Result<SweepResults> {
+    validate(cfg)?;
+    let device = ctx.device;
+    let started = Instant::now();
+    std::fs::create_dir_all(&cfg.out)
+        .with_context(|| format!("{}: cannot create", cfg.out.display()))?;
+    let data = match &cfg.data.dir {
+        Some(d) => d.clone(),
+        None => {
+            let out = cfg.out.join("data");
+            let Some(rt) = &ctx.runtime else {
+                bail!(
+                    "{}: the sweep's datasets must be generated, but no runtime was given (set data.dir to existing datasets)",
+                    out.display()
+                );
+            };
+            generate_data(&cfg.data, &out, rt)?;
+            out
+        }
+    };
+    let (dp, dq) = (data.join("dp"), data.join("dq"));
+    let mut datasets = Vec::new();
+    for (name, dir) in [("D_p", &dp), ("D_q", &dq)] {
+        let rollout = match cfg.train.policy {
+            Policy::Chunk(spec) => Some(spec),
+            Policy::FullPlan => None,
+        };
+        let report = evaluate_dataset(dir, cfg.eval.criteria.as_ref(), rollout)?;
+        datasets.push(DatasetResult {
+            name: format!("{name} ({})", dataset_generator(dir)?),
+            dir: dir.clone(),
+            metrics: report.metrics,
+            psd_slope: dataset_psd(dir)?.slope,
+        });
+    }
+    let env = environment_of(ambient_datasets::Dataset::open(&dp)?.scene());
+    let mut specs = runs(cfg, &dp, &dq);
+    if !only.is_empty() {
+        if let Some(bad) = only.iter().find(|n| !specs.iter().any(|s| &s.name == *n)) {
+            let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+            bail!(
+                "--only {bad}: no such run; the grid has {}",
+                names.join(", ")
+            );
+        }
+        specs.retain(|s| only.contains(&s.name));
+    }
+    let mut results = Vec::new();
+    for (k, spec) in specs.iter().enumerate() {
+        tracing::info!("run {}/{}: {}", k + 1, specs.len(), spec.name);
+        results.push(run_one(cfg, spec, env.as_ref(), device)?);
+    }
+    let best = best_runs(&results);
+    let out = SweepResults {
+        format: "ambient-sweep".into(),
+        format_version: 1,
+        config: cfg.clone(),
+        datasets,
+        runs: results,
+        best,
+        wall_time_s: started.elapsed().as_secs_f64(),
+    };
+    write_reports(cfg, env.as_ref(), &out, &ctx.command)?;
+    Ok(out)
+}
+
+fn validate(cfg: &SweepConfig) -> Result<()> {
+    let in_unit = |field: &str, v: &[f64]| -> Result<()> {
+        match v.iter().find(|x| !(0.0..=1.0).contains(*x)) {
+            Some(bad) => bail!("grid.{field} = {bad}: must lie in [0, 1]"),
+            None => Ok(()),
+        }
+    };
+    in_unit("cotrain_alpha", &cfg.grid.cotrain_alpha)?;
+    in_unit("ambient_sigma_tmin", &cfg.grid.ambient_sigma_tmin)?;
+    in_unit("ablation_sigma_tmin", &cfg.grid.ablation_sigma_tmin)?;
+    if cfg.eval.queries == 0 || cfg.eval.best_of == 0 {
+        bail!("eval.queries and eval.best_of must be at least 1");
+    }
+    if let Some(label) = &cfg.eval.label {
+        let plain = |c: char| c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-');
+        if label.is_empty() || !label.chars().all(plain) {
+            bail!(
+                "eval.label = {label:?}: must be a non-empty name of letters, digits, '.', '_' or '-' (it names folders and files)"
+            );
+        }
+    }
+    if let Some(tau) = cfg.eval.low_pass_time_constant {
+        let Policy::Chunk(spec) = cfg.train.policy else {
+            bail!(
+                "eval.low_pass_time_constant = {tau}: filters a chunk policy's executed positions, but train.policy plans full plans"
+            );
+        };
+        ChunkSpec {
+            low_pass_time_constant: tau,
+            ..spec
+        }
+        .check()
+        .map_err(|e| HarnessError::Invalid(format!("eval.low_pass_time_constant = {tau}: {e}")))?;
+    }
+    if let Some(sel) = cfg.eval.select_snapshot {
+        if cfg.snapshot_every == 0 {
+            bail!(
+                "eval.select_snapshot needs snapshot_every > 0 (there is nothing to select from)"
+            );
+        }
+        if sel.queries == 0 {
+            bail!("eval.select_snapshot.queries = 0: must be at least 1");
+        }
+        if sel.seed == cfg.eval.seed {
+            bail!(
+                "eval.select_snapshot.seed = {}: must differ from eval.seed, or the snapshot is chosen on the reported queries",
+                sel.seed
+            );
+        }
+    }
+    Ok(())
+}
+
+fn dataset_generator(dir: &Path) -> Result<String> {
+    let ds = ambient_datasets::Dataset::open(dir)?;
+    let g = &ds.manifest().generator;
+    Ok(format!("{} {}, {} plans", g.backend, g.name, ds.len()))
+}
+
+/// What a run folder records about the run it holds, so a changed config is noticed.
+const RUN_FILE: &str = "run.json";
+
+/// Trains (or resumes) and evaluates one run; a run whose `eval/eval.json` exists for
+/// the same config is read back instead of redone.
+fn run_one(
+    cfg: &SweepConfig,
+    spec: &RunSpec,
+    env: &dyn Environment,
+    device: tch::Device,
+) -> Result<RunResult> {
+    let dir = &spec.run.out;
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let record = serde_json::to_value(&spec.run)?;
+    let run_file = dir.join(RUN_FILE);
+    if let Ok(text) = std::fs::read_to_string(&run_file) {
+        // Parsed, so fields added since with their defaults compare as equal.
+        let old: RunConfig = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a run record", run_file.display()))?;
+        if serde_json::to_value(&old)? != record {
+            bail!(
+                "{}: this run folder was trained with another config; remove it or choose another `out`",
+                dir.display()
+            );
+        }
+    } else {
+        write_atomic(&run_file, serde_json::to_string_pretty(&record)?.as_bytes())
+            .with_context(|| format!("{}: cannot write", run_file.display()))?;
+    }
+    let eval_dir = dir.join(cfg.eval.named("eval"));
+    let ckpt = dir.join("checkpoint");
+    let timing = dir.join("train-time.json");
+    let config = cfg.eval.config(env, cfg.eval.queries, cfg.eval.seed);
+    let done = Trainer::locate(&ckpt).join("checkpoint.json").exists()
+        && Trainer::read_meta(&ckpt)?.step >= spec.run.train.steps;
+    if !done {
+        let t0 = Instant::now();
+        train_run(&spec.run, true, None, device)?;
+        let secs = t0.elapsed().as_secs_f64();
+        write_atomic(
+            &timing,
+            serde_json::json!({ "wall_time_s": secs })
+                .to_string()
+                .as_bytes(),
+        )
+        .with_context(|| format!("{}: cannot write", timing.display()))?;
+    }
+    let (chosen, snapshot_step, snapshots) = match cfg.eval.select_snapshot {
+        None => (ckpt.clone(), None, Vec::new()),
+        Some(sel) => {
+            let (k, scores) = select_snapshot(cfg, sel, dir, env, device)?;
+            let step = scores[k].step;
+            (snapshot_dir(dir, step), Some(step), scores)
+        }
+    };
+    let report = cached_or_evaluate(&chosen, env, &config, device, &eval_dir)?;
+    println!("{}", one_line(&report));
+    let train_wall_time_s = std::fs::read_to_string(&timing)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["wall_time_s"].as_f64());
+    Ok(RunResult {
+        name: spec.name.clone(),
+        method: spec.method,
+        parameter: spec.value,
+        metrics: report.metrics,
+        checkpoint: chosen,
+        snapshot_step,
+        snapshots,
+        eval: eval_dir.join("eval.json"),
+        train_wall_time_s,
+        eval_wall_time_s: report.wall_time_s,
+    })
+}
+
+/// The report in `out` if it evaluated `ckpt` with `config`, else a fresh evaluation.
+fn cached_or_evaluate(
+    ckpt: &Path,
+    env: &dyn Environment,
+    config: &EvalConfig,
+    device: tch::Device,
+    out: &Path,
+) -> Result<EvalReport> {
+    let json = out.join("eval.json");
+    if let Ok(text) = std::fs::read_to_string(&json) {
+        let r: EvalReport = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not an eval report", json.display()))?;
+        let same_step = r.checkpoint_step == Some(Trainer::read_meta(ckpt)?.step);
+        if r.path == ckpt
+            && same_step
+            && serde_json::to_value(&r.config)? == serde_json::to_value(config)?
+        {
+            return Ok(r);
+        }
+    }
+    evaluate_checkpoint(ckpt, env, config, device, out)
+}
+
+/// Evaluates every snapshot of the run in `dir` on the validation queries, writes the
+/// learning curve to `dir/snapshots.csv` (`snapshots-LABEL.csv` for a labelled
+/// evaluation), and returns every snapshot's figures with the
+/// index of the one to report: the highest validation success; among those within one
+/// point of it, the smoothest.
+fn select_snapshot(
+    cfg: &SweepConfig,
+    sel: SnapshotSelection,
+    dir: &Path,
+    env: &dyn Environment,
+    device: tch::Device,
+) -> Result<(usize, Vec<SnapshotScore>)> {
+    let found = snapshots(dir)?;
+    if found.is_empty() {
+        bail!(
+            "{}: no snapshots to select from (the run was trained without snapshot_every; remove the folder to retrain it)",
+            dir.join("snapshots").display()
+        );
+    }
+    let config = cfg.eval.config(env, sel.queries, sel.seed);
+    let mut rows = Vec::new();
+    let mut csv = String::from(
+        "step,success_rate,success_ci_lower,success_ci_upper,smoothness,smoothness_se\n",
+    );
+    for (step, path) in found {
+        let out = dir
+            .join(cfg.eval.named("validation"))
+            .join(format!("step-{step:06}"));
+        let m = cached_or_evaluate(&path, env, &config, device, &out)?.metrics;
+        let (s, se) = m
+            .smoothness
+            .map_or((f64::NAN, f64::NAN), |s| (s.mean, s.standard_error));
+        csv.push_str(&format!(
+            "{step},{},{},{},{s},{se}\n",
+            m.success_rate, m.success_ci.lower, m.success_ci.upper
+        ));
+        rows.push(SnapshotScore { step, metrics: m });
+    }
+    let path = dir.join(cfg.eval.named("snapshots") + ".csv");
+    write_atomic(&path, csv.as_bytes())
+        .with_context(|| format!("{}: cannot write", path.display()))?;
+    let Some(k) = pick_best(&rows.iter().map(|r| &r.metrics).collect::<Vec<_>>()) else {
+        bail!("{}: no snapshot was evaluated", dir.display());
+    };
+    tracing::info!(
+        "{}: snapshot of step {} selected",
+        dir.display(),
+        rows[k].step
+    );
+    Ok((k, rows))
+}
+
+/// Index of the highest success rate; among those within one percentage point of it,
+/// the smoothest (mean over successful plans; none counts as roughest).
+pub fn pick_best(metrics: &[&Metrics]) -> Option<usize> {
+    let top = metrics
+        .iter()
+        .map(|m| m.success_rate)
+        .max_by(f64::total_cmp)?;
+    let smooth = |m: &Metrics| m.smoothness.map_or(f64::INFINITY, |s| s.mean);
+    (0..metrics.len())
+        .filter(|&k| metrics[k].success_rate >= top - 0.01)
+        .min_by(|&a, &b| smooth(metrics[a]).total_cmp(&smooth(metrics[b])))
+}
+
+/// Generates (or resumes) the sweep's D_p and D_q into `out/dp` and `out/dq`.
+pub fn generate_data(data: &SweepData, out: &Path, rt: &Runtime) -> Result<()> {
+    let report = match data.environment {
+        SweepEnvironment::Maze => {
+            let mut cfg = MazeDatasetsConfig::default();
+            cfg.dp.count = data.dp;
+            cfg.dq.count = data.dq;
+            cfg.common.seed = data.seed;
+            if let Some(h) = data.horizon {
+                cfg.common.horizon = h;
+            }
+            if let Some(p) = &data.dq_planner {
+                cfg.dq.planner = DqPlanner::parse(p).ok_or_else(|| {
+                    HarnessError::Invalid(format!(
+                        "data.dq_planner = {p:?}: expected ompl-rrt, native-rrt, ompl-rrt-connect or native-rrt-connect"
+                    ))
+                })?;
+            }
+            let maze = match &data.scene {
+                Some(p) => Maze::load(p).map_err(ambient_datasets::DatasetError::from)?,
+                None => Maze::default_maze(),
+            };
+            generate_maze_datasets(out, &maze, &cfg, rt)?
+        }
+        SweepEnvironment::Shelf => {
+            let mut cfg = ArmDatasetsConfig::default();
+            cfg.dp.count = data.dp;
+            cfg.dq.count = data.dq;
+            cfg.common.seed = data.seed;
+            if let Some(h) = data.horizon {
+                cfg.common.horizon = h;
+            }
+            if let Some(p) = &data.dq_planner {
+                cfg.dq.plan.planner = ArmPlannerKind::parse(p).ok_or_else(|| {
+                    HarnessError::Invalid(format!(
+                        "data.dq_planner = {p:?}: expected native-rrt-connect or ompl-rrt-connect"
+                    ))
+                })?;
+            }
+            let scene = match &data.scene {
+                Some(p) => ArmScene::load(p).map_err(ambient_datasets::DatasetError::from)?,
+                None => ArmScene::default_shelf(),
+            };
+            generate_arm_datasets(out, &scene, &cfg, rt)?
+        }
+    };
+    tracing::info!(
+        "datasets in {}: D_p in {:.0} s, D_q in {:.0} s",
+        out.display(),
+        report.dp_seconds,
+        report.dq_seconds
+    );
+    Ok(())
+}
+
+/// The PSD of one dataset, normalised over its own plans.
+pub fn dataset_psd(dir: &Path) -> Result<Psd> {
+    let ds = Dataset::open(dir)?;
+    if ds.is_empty() {
+        bail!("{}: the dataset has no plans", dir.display());
+    }
+    Ok(average_psd(
+        ds.plans(),
+        ds.len(),
+        ds.horizon(),
+        ds.dof(),
+        &ds.bounds(),
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ambient_nmp::diffusion::Prediction;
+    use ambient_nmp::loss::LossKind;
+
+    fn shipped(name: &str) -> SweepConfig {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../configs")
+            .join(name);
+        let cfg: SweepConfig =
+            crate::harness::read_config(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        validate(&cfg).unwrap();
+        if let Policy::Chunk(spec) = cfg.train.policy {
+            spec.check().unwrap();
+        }
+        cfg
+    }
+
+    #[test]
+    fn the_shipped_sweeps_parse_and_the_v_sweep_differs_only_in_its_target() {
+        shipped("maze_sweep.toml");
+        let x0 = shipped("maze_closed_loop.toml");
+        let v = shipped("maze_closed_loop_v.toml");
+        assert_eq!(
+            (x0.train.prediction, v.train.prediction),
+            (Prediction::Sample, Prediction::V)
+        );
+        // Same grid, data, budget and evaluation: the v sweep reads the x0 sweep's data.
+        assert_eq!(v.data.dir.as_deref(), Some(x0.out.join("data").as_path()));
+        let same = SweepConfig {
+            out: x0.out.clone(),
+            data: SweepData {
+                dir: None,
+                ..v.data.clone()
+            },
+            train: TrainConfig {
+                prediction: Prediction::Sample,
+                ..v.train.clone()
+            },
+            ..v
+        };
+        assert_eq!(same, x0);
+    }
+
+    #[test]
+    fn the_long_v_sweep_differs_from_the_v_sweep_only_in_budget_snapshots_and_out() {
+        let v = shipped("maze_closed_loop_v.toml");
+        let long = shipped("maze_closed_loop_v_long.toml");
+        assert_eq!(long.train.steps, 3 * v.train.steps);
+        assert_eq!(long.train.steps % long.snapshot_every, 0);
+        let sel = long
+            .eval
+            .select_snapshot
+            .expect("the long sweep selects snapshots");
+        assert_ne!(sel.seed, long.eval.seed);
+        let same = SweepConfig {
+            out: v.out.clone(),
+            snapshot_every: 0,
+            eval: SweepEval {
+                select_snapshot: None,
+                ..long.eval.clone()
+            },
+            train: TrainConfig {
+                steps: v.train.steps,
+                ..long.train.clone()
+            },
+            ..long
+        };
+        assert_eq!(same, v);
+    }
+
+    #[test]
+    fn the_low_pass_and_ambient_loss_sweeps_reuse_or_extend_the_long_v_sweep() {
+        let long = shipped("maze_closed_loop_v_long.toml");
+        let (dp, dq) = (Path::new("dp"), Path::new("dq"));
+        let records = |c: &SweepConfig| -> Vec<(String, serde_json::Value)> {
+            runs(c, dp, dq)
+                .into_iter()
+                .map(|r| (r.name, serde_json::to_value(&r.run).unwrap()))
+                .collect()
+        };
+        // The low-pass sweep evaluates the long sweep's runs as they are trained: every
+        // run's record (what decides retraining) is identical, and only [eval] differs.
+        let low_pass = shipped("maze_closed_loop_v_long_low_pass.toml");
+        assert_eq!(records(&low_pass), records(&long));
+        assert_eq!(low_pass.eval.low_pass_time_constant, Some(0.1));
+        let label = low_pass.eval.label.clone().expect("a labelled evaluation");
+        assert_ne!(low_pass.eval.named("eval"), "eval");
+        assert_eq!(
+            SweepConfig {
+                eval: SweepEval {
+                    label: None,
+                    low_pass_time_constant: None,
+                    ..low_pass.eval.clone()
+                },
+                ..low_pass
+            },
+            long,
+            "{label}"
+        );
+        // The Ambient-loss sweep trains the same Ambient runs with the other loss only.
+        let loss = shipped("maze_closed_loop_v_long_ambient_loss.toml");
+        assert!(matches!(loss.train.loss, LossKind::Ambient { .. }));
+        assert_eq!(loss.grid.ambient_sigma_tmin, long.grid.ambient_sigma_tmin);
+        assert!(!loss.grid.filter && loss.grid.cotrain_alpha.is_empty());
+        assert_ne!(loss.out, long.out);
+        let same = SweepConfig {
+            out: long.out.clone(),
+            grid: long.grid.clone(),
+            train: TrainConfig {
+                loss: long.train.loss,
+                ..loss.train.clone()
+            },
+            ..loss
+        };
+        assert_eq!(same, long);
+    }
+
+    #[test]
+    fn snapshot_selection_needs_snapshots_and_its_own_queries() {
+        let mut cfg = shipped("maze_closed_loop_v_long.toml");
+        cfg.snapshot_every = 0;
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("snapshot_every"), "{e}");
+        cfg.snapshot_every = 100;
+        cfg.eval.select_snapshot = Some(SnapshotSelection {
+            queries: 50,
+            seed: cfg.eval.seed,
+        });
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("eval.select_snapshot.seed = 1"), "{e}");
+        cfg.eval.select_snapshot = Some(SnapshotSelection {
+            queries: 0,
+            seed: 7,
+        });
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("queries = 0"), "{e}");
+    }
+
+    #[test]
+    fn an_evaluation_label_names_files_and_the_low_pass_needs_a_chunk_policy() {
+        let mut cfg = shipped("maze_closed_loop_v_long.toml");
+        cfg.eval.label = Some("low pass".into());
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("eval.label = \"low pass\""), "{e}");
+        cfg.eval.label = Some("lp-0.1".into());
+        assert_eq!(cfg.eval.named("results"), "results-lp-0.1");
+        cfg.eval.low_pass_time_constant = Some(-1.0);
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("eval.low_pass_time_constant = -1"), "{e}");
+        cfg.eval.low_pass_time_constant = Some(0.1);
+        validate(&cfg).unwrap();
+        cfg.train.policy = Policy::FullPlan;
+        let e = validate(&cfg).unwrap_err().to_string();
+        assert!(e.contains("full plans"), "{e}");
+    }
+
+    /// `successes` of 1,000 plans, each successful one of smoothness `smooth`.
+    fn metrics(successes: usize, smooth: f64) -> Metrics {
+        let check = |success: bool| crate::PlanCheck {
+            colliding_checks: usize::from(!success),
+            max_penetration: 0.0,
+            start_error: 0.0,
+            goal_error: 0.0,
+            success,
+        };
+        let checks: Vec<_> = (0..1000).map(|k| check(k < successes)).collect();
+        crate::summarize(&checks, &vec![smooth; 1000])
+    }
+
+    #[test]
+    fn pick_best_takes_the_smoothest_within_one_point_of_the_top_success() {
+        // 70.0 % is top; 69.1 % is within a point and smoothest; 68.9 % is not within.
+        let m = [
+            metrics(700, 50.0),
+            metrics(691, 40.0),
+            metrics(689, 10.0),
+            metrics(695, 45.0),
+        ];
+        assert_eq!(pick_best(&m.iter().collect::<Vec<_>>()), Some(1));
+        assert_eq!(pick_best(&m[2..3].iter().collect::<Vec<_>>()), Some(0));
+        assert_eq!(pick_best(&[]), None);
+    }
+}
