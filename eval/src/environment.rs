@@ -8,11 +8,13 @@
 //! let env = MazeEnvironment::new(ambient_scenes::Maze::default_maze());
 //! let queries = env.held_out_queries(3, 7).unwrap();
 //! assert_eq!((env.dof(), queries.len()), (2, 3));
-//! // A plan that jumps straight from start to goal, through walls: not a success.
+//! // A plan that jumps straight from start to goal: its ends are on the query (to f32
+//! // rounding); whether it succeeds depends on the walls in between.
 //! let q = &queries[0];
 //! let plan: Vec<f32> = q.start.iter().chain(&q.goal).map(|&v| v as f32).collect();
 //! let check = env.check_plan(&plan, q, &env.default_criteria());
-//! assert_eq!(check.start_error, 0.0);
+//! assert!(check.start_error < 1e-6 && check.goal_error < 1e-6);
+//! assert_eq!(check.success, check.colliding_checks == 0);
 //! ```
 
 use rayon::prelude::*;

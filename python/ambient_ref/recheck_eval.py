@@ -4,7 +4,11 @@ usage: python recheck_eval.py EVAL_DIR
 Reads EVAL_DIR/plans.safetensors and prints JSON with, for the selected plan of each
 query: the number of successes (from the stored per-candidate flags), the mean smoothness
 over successful plans recomputed with scipy.interpolate.CubicSpline, and the largest
-distance of a selected plan's first/last waypoint from its query.
+distance of a selected plan's first/last waypoint from its query. Over every candidate:
+whether each success flag equals "no colliding check and both ends within the report's
+tolerances" (end errors recomputed here from the plans), and whether each selected index
+follows the best-of-N rule (fewest colliding checks, then smallest maximum penetration,
+then lowest smoothness, then the first).
 """
 
 import json
@@ -37,6 +41,22 @@ def main():
         ]
     )
     stored = d["smoothness"][np.arange(q), sel]
+    crit = report["config"]["criteria"]
+    all_lengths = d.get("lengths", np.full((q, n), h))
+    first = plans[:, :, 0, :]
+    last = plans[np.arange(q)[:, None], np.arange(n)[None, :], all_lengths - 1, :]
+    start_err = np.linalg.norm(first - d["starts"][:, None, :], axis=2)
+    goal_err = np.linalg.norm(last - d["goals"][:, None, :], axis=2)
+    colliding = d["colliding_checks"]
+    expected_ok = (colliding == 0) & (start_err <= crit["start_tolerance"] + 1e-6) & (goal_err <= crit["goal_tolerance"] + 1e-6)
+    # Ends within 1e-6 of a tolerance are float32 rounding, not a disagreement.
+    edge = (np.abs(start_err - crit["start_tolerance"]) < 1e-6) | (np.abs(goal_err - crit["goal_tolerance"]) < 1e-6)
+    flags_agree = bool(((expected_ok == ok.astype(bool)) | edge).all())
+    rule = True
+    if "max_penetration" in d:
+        for i in range(q):
+            keys = [(int(colliding[i, j]), float(d["max_penetration"][i, j]), float(d["smoothness"][i, j]), j) for j in range(n)]
+            rule &= min(keys)[3] == int(sel[i])
     out = {
         "queries": int(q),
         "candidates": int(n),
@@ -47,6 +67,8 @@ def main():
         "max_goal_error": float(np.linalg.norm(np.array([p[-1] for p in chosen]) - d["goals"], axis=1).max()),
         "max_length": int(lengths.max()),
         "selected_in_range": bool(((sel >= 0) & (sel < n)).all()),
+        "success_flags_agree": flags_agree,
+        "selection_follows_rule": bool(rule),
     }
     json.dump(out, sys.stdout)
 

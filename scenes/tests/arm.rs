@@ -525,3 +525,85 @@ fn the_shipped_default_shelf_is_the_generated_one() {
     let shipped = ArmScene::load(&path).unwrap();
     assert_eq!(shipped.to_json(), ArmScene::default_shelf().to_json());
 }
+
+#[test]
+fn culled_signed_distance_equals_the_full_clearance_minimum_bit_for_bit() {
+    // The shelf and, for other shapes (cylinders), a few MotionBenchMaker scenes; random
+    // configurations in the joint limits, and near-contact ones between them.
+    let mut scenes = vec![ArmScene::default_shelf().checker().clone()];
+    let problems = ambient_scenes::arm::mbm::load_problems(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mbm/panda_mbm.json"),
+        CylinderModel::Vamp,
+    )
+    .unwrap();
+    scenes.extend(
+        problems
+            .iter()
+            .step_by(50)
+            .map(|p| p.scene.checker().clone()),
+    );
+    let mut r = rng(23);
+    let (mut negative, mut total) = (0, 0);
+    for checker in &scenes {
+        let robot = checker.robot();
+        for _ in 0..300 {
+            let q: Vec<f64> = (0..7)
+                .map(|i| r.gen_range(robot.lower()[i]..=robot.upper()[i]))
+                .collect();
+            let full = checker.clearance(&q).minimum();
+            assert_eq!(
+                checker.signed_distance(&q).to_bits(),
+                full.to_bits(),
+                "{q:?}"
+            );
+            negative += (full < 0.0) as usize;
+            total += 1;
+        }
+    }
+    // Both signs are exercised.
+    assert!(
+        negative > total / 10 && negative < total * 9 / 10,
+        "{negative} of {total}"
+    );
+    let mut q = PANDA_HOME.to_vec();
+    q[3] = f64::NAN;
+    assert!(scenes[0].signed_distance(&q).is_nan());
+}
+
+#[test]
+fn segment_penetration_verdicts_hold_at_every_finely_sampled_configuration() {
+    // Random short segments in the shelf, many grazing or entering obstacles: an Ok
+    // verdict means no sample of a 1/2000 spacing penetrates more than allowed; an Err
+    // names a parameter where the penetration exceeds allowed − resolution.
+    let scene = ArmScene::default_shelf();
+    let checker = scene.checker();
+    let robot = scene.robot();
+    let mut r = rng(31);
+    let (allowed, resolution) = (0.02, 1e-4);
+    let (mut ok, mut deep) = (0, 0);
+    while ok < 40 || deep < 40 {
+        let a: Vec<f64> = (0..7)
+            .map(|i| r.gen_range(robot.lower()[i]..=robot.upper()[i]))
+            .collect();
+        let b: Vec<f64> = a.iter().map(|x| x + r.gen_range(-0.3..0.3)).collect();
+        let at = |t: f64| -> Vec<f64> { a.iter().zip(&b).map(|(x, y)| x + t * (y - x)).collect() };
+        match checker.segment_penetration(&a, &b, allowed, resolution) {
+            Ok(deepest) => {
+                let worst = (0..=2000)
+                    .map(|k| checker.signed_distance(&at(k as f64 / 2000.0)))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(worst >= -allowed, "{worst} after Ok");
+                assert!(
+                    deepest <= (-worst).max(0.0) + 1e-12,
+                    "{deepest} deeper than {worst}"
+                );
+                ok += 1;
+            }
+            Err(e) => {
+                let d = checker.signed_distance(&at(e.t));
+                assert!(d + allowed < resolution + 1e-12 && (e.penetration + d).abs() < 1e-12);
+                deep += 1;
+            }
+        }
+    }
+}

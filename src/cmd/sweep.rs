@@ -19,6 +19,10 @@ pub struct SweepArgs {
     /// Replace the training steps of every run.
     #[arg(long)]
     steps: Option<usize>,
+    /// Use the datasets in this folder (holding `dp/` and `dq/`) instead of generating
+    /// the config's `[data]`.
+    #[arg(long)]
+    data: Option<PathBuf>,
     /// Replace the number of evaluation queries.
     #[arg(long)]
     queries: Option<usize>,
@@ -44,7 +48,13 @@ pub fn run(a: SweepArgs) -> Result<()> {
     if let Some(q) = a.queries {
         cfg.eval.queries = q;
     }
+    if let Some(d) = &a.data {
+        cfg.data.dir = Some(d.clone());
+    }
     let mut command = format!("ambient sweep --config {}", a.config.display());
+    if let Some(d) = &a.data {
+        command.push_str(&format!(" --data {}", d.display()));
+    }
     if !a.only.is_empty() {
         command.push_str(&format!(" --only {}", a.only.join(",")));
     }

@@ -305,6 +305,28 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_shelf_planners_are_the_sweeps_runs_at_the_papers_optima() {
+        let ambient = shipped("shelf_ambient.toml");
+        let cotrain = shipped("shelf_cotrain.toml");
+        let filter = shipped("shelf_filter.toml");
+        assert!(matches!(ambient.train.recipe, Recipe::Ambient { .. }));
+        assert_eq!(ambient.data.dq[0].sigma_tmin, 0.025);
+        assert!(matches!(cotrain.train.recipe, Recipe::Cotrain { alpha } if alpha == 0.091));
+        assert_eq!(filter.train.recipe, Recipe::Filter);
+        assert!(filter.data.dq.is_empty());
+        // The same network, budget and optimiser as the sweep's runs.
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/shelf_sweep.toml");
+        let sweep: crate::harness::SweepConfig = crate::harness::read_config(&path).unwrap();
+        for run in [&ambient, &cotrain, &filter] {
+            let same = TrainConfig {
+                recipe: sweep.train.recipe,
+                ..run.train.clone()
+            };
+            assert_eq!(same, sweep.train);
+        }
+    }
+
+    #[test]
     fn the_shipped_maze_planners_are_one_planner_under_three_recipes() {
         let ambient = shipped("maze_ambient.toml");
         let cotrain = shipped("maze_cotrain.toml");

@@ -409,7 +409,7 @@ pub struct SweepContext {
 /// any), and writes `results.{json,md}` and the Pareto plot.
 ///
 /// ```no_run
-/// use crate::harness::{read_config, sweep, SweepConfig, SweepContext};
+/// use ambient_eval::harness::{read_config, sweep, SweepConfig, SweepContext};
 /// let mut cfg: SweepConfig = read_config("configs/maze_sweep.toml".as_ref()).unwrap();
 /// cfg.data.dir = Some("runs/maze-sweep/data".into()); // datasets generated before
 /// cfg.train.steps = 200;
@@ -892,6 +892,32 @@ mod tests {
             ..loss
         };
         assert_eq!(same, long);
+    }
+
+    #[test]
+    fn the_shelf_sweeps_share_their_runs_and_bracket_the_papers_optima() {
+        let n1 = shipped("shelf_sweep.toml");
+        let best = shipped("shelf_sweep_best_of_100.toml");
+        assert_eq!(n1.data.environment, SweepEnvironment::Shelf);
+        assert_eq!((n1.train.model.dof, n1.train.policy), (7, Policy::FullPlan));
+        assert!(n1.grid.cotrain_alpha.contains(&0.091));
+        assert!(n1.grid.ambient_sigma_tmin.contains(&0.025));
+        // The best-of-100 file differs only in [eval]: it retrains nothing, and its
+        // queries are the first ones of the same held-out stream.
+        assert_eq!((best.eval.best_of, best.eval.seed), (100, n1.eval.seed));
+        assert_ne!(best.eval.named("eval"), n1.eval.named("eval"));
+        assert_eq!(
+            SweepConfig {
+                eval: n1.eval.clone(),
+                ..best
+            },
+            n1
+        );
+        let (dp, dq) = (Path::new("dp"), Path::new("dq"));
+        let names: Vec<String> = runs(&n1, dp, dq).into_iter().map(|r| r.name).collect();
+        for run in ["filter", "cotrain-alpha-0.091", "ambient-sigma-0.025"] {
+            assert!(names.iter().any(|n| n == run), "{run} not in {names:?}");
+        }
     }
 
     #[test]

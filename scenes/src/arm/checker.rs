@@ -87,9 +87,20 @@ pub struct ArmChecker {
     /// Sphere index pairs of the enabled self-collision link pairs.
     self_sphere_pairs: Vec<(usize, usize)>,
     /// Per link: bounding sphere of its spheres (centre in the link frame, radius), for
-    /// culling in [`ArmChecker::contacts_within`].
+    /// culling in [`ArmChecker::contacts_within`] and [`ArmChecker::signed_distance`].
     link_bounds: Vec<(Vector3<f64>, f64)>,
+    /// Per obstacle: bounding sphere (world centre, radius), for culling.
+    obstacle_bounds: Vec<(Vector3<f64>, f64)>,
+    /// [`Robot::sphere_reach_bounds`]: per sphere, per joint, m per rad.
+    sphere_reach: Vec<Vec<f64>>,
+    /// Per link: the range of its spheres in [`Robot::spheres`] (they are grouped by
+    /// link), empty for links without spheres.
+    link_spheres: Vec<std::ops::Range<usize>>,
 }
+
+/// Slack (m) on the culling bounds of [`ArmChecker::signed_distance`], so that rounding
+/// in a bound never skips the pair that holds the minimum.
+const CULL_SLACK: f64 = 1e-9;
 
 impl ArmChecker {
     /// A checker for `robot` with its root at `base` among `obstacles` (world frame).
@@ -117,12 +128,33 @@ impl ArmChecker {
                 (c, r)
             })
             .collect();
+        let obstacle_bounds = obstacles
+            .iter()
+            .map(|o| (o.pose.translation.vector, o.shape.bounding_radius()))
+            .collect();
+        let sphere_reach = robot.sphere_reach_bounds();
+        let link_spheres = (0..robot.links().len())
+            .map(|l| {
+                let first = spheres.iter().position(|s| s.link == l);
+                let count = spheres.iter().filter(|s| s.link == l).count();
+                match first {
+                    // Contiguous only if every sphere of the link lies in the range;
+                    // otherwise the culled walk falls back to scanning (see below).
+                    Some(f) if spheres[f..f + count].iter().all(|s| s.link == l) => f..f + count,
+                    Some(_) => 0..spheres.len(),
+                    None => 0..0,
+                }
+            })
+            .collect();
         Self {
             robot: Arc::new(robot),
             base,
             obstacles,
             self_sphere_pairs,
             link_bounds,
+            obstacle_bounds,
+            sphere_reach,
+            link_spheres,
         }
     }
 
@@ -166,8 +198,42 @@ impl ArmChecker {
 
     /// Minimum signed distance (m) over the environment and self-collision pairs:
     /// the clearance when positive, minus the deepest penetration when negative.
+    ///
+    /// Equal to [`Clearance::minimum`] of [`ArmChecker::clearance`] for a finite `q`
+    /// (NaN for a non-finite one), computed with bounding-sphere culling: an obstacle is
+    /// skipped for a link (or a sphere) whose bounding spheres are farther apart than the
+    /// smallest distance found so far, which leaves the minimum unchanged.
     pub fn signed_distance(&self, q: &[f64]) -> f64 {
-        self.clearance(q).minimum()
+        if q.iter().any(|v| !v.is_finite()) {
+            return f64::NAN;
+        }
+        let poses = self.robot.link_poses(&self.base, q);
+        let centers = self.robot.sphere_centers_from(&poses);
+        let spheres = self.robot.spheres();
+        let mut best = f64::INFINITY;
+        for &(i, j) in &self.self_sphere_pairs {
+            best =
+                best.min((centers[i] - centers[j]).norm() - spheres[i].radius - spheres[j].radius);
+        }
+        for (link, (pose, &(local, link_radius))) in poses.iter().zip(&self.link_bounds).enumerate()
+        {
+            if link_radius < 0.0 {
+                continue;
+            }
+            let link_center = pose * nalgebra::Point3::from(local);
+            for (obstacle, &(oc, or)) in self.obstacles.iter().zip(&self.obstacle_bounds) {
+                if (link_center.coords - oc).norm() - or - link_radius - CULL_SLACK >= best {
+                    continue;
+                }
+                for (c, s) in centers.iter().zip(spheres).filter(|(_, s)| s.link == link) {
+                    if (c - oc).norm() - or - s.radius - CULL_SLACK >= best {
+                        continue;
+                    }
+                    best = best.min(obstacle.signed_distance(c) - s.radius);
+                }
+            }
+        }
+        best
     }
 
     /// Certifies the straight joint-space segment `a → b` (rad) collision-free
@@ -213,17 +279,21 @@ impl ArmChecker {
     }
 
     /// Whether the straight joint-space segment `a → b` (rad) penetrates nothing by more
-    /// than `allowed` (m) anywhere, by the conservative advancement of
-    /// [`ArmChecker::certify_segment`] applied to `d(q) + allowed`: from each visited
-    /// configuration the walk steps `Δt = (d(q) + allowed) / (2V)`, which keeps every
-    /// distance ≥ −`allowed` up to the next. It fails where `d(q) + allowed` falls below
-    /// `resolution` (m), so a segment whose deepest penetration lies within `resolution`
-    /// under `allowed` may be judged too deep (never the reverse); the walk takes at most
-    /// `2V / resolution` steps.
+    /// than `allowed` (m) anywhere, by conservative advancement with per-sphere speed
+    /// bounds: sphere `i` moves at most `V_i = Σ_j R_ij |b_j − a_j|` per unit of the
+    /// segment's parameter ([`Robot::sphere_reach_bounds`]), so from each visited
+    /// configuration the walk steps the smallest of `(d_i + allowed) / V_i` over the
+    /// spheres' obstacle distances and `(d_ik + allowed) / (V_i + V_k)` over the
+    /// self-collision pairs, which keeps every distance ≥ −`allowed` up to the next. It
+    /// fails where the minimum distance `d(q)` has `d(q) + allowed` below `resolution`
+    /// (m), so a segment whose deepest penetration lies within `resolution` under
+    /// `allowed` may be judged too deep (never the reverse). Per-sphere bounds take far
+    /// fewer steps than [`ArmChecker::certify_segment`]'s single bound when the spheres
+    /// near obstacles move slowly.
     ///
     /// Returns the deepest penetration (m, ≥ 0) at the configurations visited (a lower
     /// bound of the segment's, exact at the ends), or where and how deep it was found
-    /// too deep.
+    /// too deep (infinitely, for a non-finite end).
     ///
     /// ```
     /// use ambient_scenes::arm::{ArmScene, PANDA_HOME};
@@ -240,36 +310,93 @@ impl ArmChecker {
         allowed: f64,
         resolution: f64,
     ) -> Result<f64, TooDeep> {
-        let r = self.robot.sphere_speed_bounds();
-        let v: f64 = r
+        let too_deep = |t: f64, d: f64| TooDeep {
+            t,
+            penetration: if d.is_nan() { f64::INFINITY } else { -d },
+        };
+        if a.iter().chain(b).any(|v| !v.is_finite()) {
+            return Err(too_deep(0.0, f64::NAN));
+        }
+        // Sphere i moves at most V_i = Σ_j R_ij |b_j − a_j| per unit of t.
+        let speeds: Vec<f64> = self
+            .sphere_reach
             .iter()
-            .zip(a.iter().zip(b))
-            .map(|(rj, (x, y))| rj * (y - x).abs())
-            .sum();
+            .map(|r| {
+                r.iter()
+                    .zip(a.iter().zip(b))
+                    .map(|(rj, (x, y))| rj * (y - x).abs())
+                    .sum()
+            })
+            .collect();
         let at = |t: f64| -> Vec<f64> { a.iter().zip(b).map(|(x, y)| x + t * (y - x)).collect() };
         let (mut t, mut deepest) = (0.0f64, 0.0f64);
         loop {
-            let d = self.signed_distance(&at(t));
+            let (d, step) = self.depth_and_step(&at(t), &speeds, allowed);
             if d.is_nan() || d + allowed < resolution {
-                return Err(TooDeep {
-                    t,
-                    penetration: if d.is_nan() { f64::INFINITY } else { -d },
-                });
+                return Err(too_deep(t, d));
             }
             deepest = deepest.max(-d);
-            if t >= 1.0 || v == 0.0 {
-                // The far end is checked exactly, whatever the walk's last step.
-                let d = self.signed_distance(b);
-                if d.is_nan() || d + allowed < resolution {
-                    return Err(TooDeep {
-                        t: 1.0,
-                        penetration: if d.is_nan() { f64::INFINITY } else { -d },
-                    });
-                }
-                return Ok(deepest.max(-d));
+            if t >= 1.0 {
+                return Ok(deepest);
             }
-            t = (t + (d + allowed) / (2.0 * v)).min(1.0);
+            // The far end is always visited: the last step lands on it exactly.
+            t = if step.is_finite() {
+                (t + step).min(1.0)
+            } else {
+                1.0
+            };
         }
+    }
+
+    /// At `q`: the minimum signed distance (m), and the largest step of the segment's
+    /// parameter over which no distance can fall below −`allowed`, given the spheres'
+    /// `speeds` (m per unit of the parameter): min over spheres of
+    /// `(d_i + allowed) / V_i` against obstacles and `(d_ik + allowed) / (V_i + V_k)` for
+    /// self-collision pairs. Obstacles are culled by bounding spheres wherever they can
+    /// change neither figure.
+    fn depth_and_step(&self, q: &[f64], speeds: &[f64], allowed: f64) -> (f64, f64) {
+        let poses = self.robot.link_poses(&self.base, q);
+        let centers = self.robot.sphere_centers_from(&poses);
+        let spheres = self.robot.spheres();
+        let (mut dmin, mut step) = (f64::INFINITY, f64::INFINITY);
+        let ratio = |d: f64, v: f64| {
+            if v > 0.0 {
+                (d + allowed) / v
+            } else {
+                f64::INFINITY
+            }
+        };
+        for &(i, k) in &self.self_sphere_pairs {
+            let d = (centers[i] - centers[k]).norm() - spheres[i].radius - spheres[k].radius;
+            dmin = dmin.min(d);
+            step = step.min(ratio(d, speeds[i] + speeds[k]));
+        }
+        for (link, (pose, &(local, link_radius))) in poses.iter().zip(&self.link_bounds).enumerate()
+        {
+            if link_radius < 0.0 {
+                continue;
+            }
+            let range = self.link_spheres[link].clone();
+            let link_speed = speeds[range.clone()].iter().copied().fold(0.0, f64::max);
+            let link_center = pose * nalgebra::Point3::from(local);
+            for (obstacle, &(oc, or)) in self.obstacles.iter().zip(&self.obstacle_bounds) {
+                let lower = (link_center.coords - oc).norm() - or - link_radius - CULL_SLACK;
+                if lower >= dmin && ratio(lower, link_speed) >= step {
+                    continue;
+                }
+                for i in range.clone().filter(|&i| spheres[i].link == link) {
+                    let c = &centers[i];
+                    let lower = (c - oc).norm() - or - spheres[i].radius - CULL_SLACK;
+                    if lower >= dmin && ratio(lower, speeds[i]) >= step {
+                        continue;
+                    }
+                    let d = obstacle.signed_distance(c) - spheres[i].radius;
+                    dmin = dmin.min(d);
+                    step = step.min(ratio(d, speeds[i]));
+                }
+            }
+        }
+        (dmin, step)
     }
 
     /// Every sphere's clearance at `q`.

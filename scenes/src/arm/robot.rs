@@ -421,22 +421,51 @@ impl Robot {
     /// ```
     pub fn sphere_speed_bounds(&self) -> Vec<f64> {
         let mut bound = vec![0.0f64; self.dof()];
-        for s in &self.spheres {
-            // Distance bound from the current link's joint frame origin.
-            let mut reach = s.center.norm() + s.radius;
-            let mut l = Some(s.link);
-            while let Some(k) = l {
-                let link = &self.links[k];
-                match link.motion {
-                    JointMotion::Revolute { index, .. } => bound[index] = bound[index].max(reach),
-                    JointMotion::Prismatic { index, .. } => bound[index] = 1.0f64.max(bound[index]),
-                    JointMotion::Fixed => {}
-                }
-                reach += link.origin.translation.vector.norm();
-                l = link.parent;
+        for reach in self.sphere_reach_bounds() {
+            for (b, r) in bound.iter_mut().zip(reach) {
+                *b = b.max(r);
             }
         }
         bound
+    }
+
+    /// Per sphere, per actuated joint `j`: the bound of [`Robot::sphere_speed_bounds`]
+    /// for that sphere alone (0 for joints that do not move it), so sphere `i` moves at
+    /// most `Σ_j R_ij |q̇_j|`.
+    ///
+    /// ```
+    /// use ambient_scenes::arm::Robot;
+    /// let robot = Robot::panda();
+    /// let reach = robot.sphere_reach_bounds();
+    /// assert_eq!(reach.len(), robot.spheres().len());
+    /// // The hand's spheres move with every joint; the base link's with none.
+    /// assert!(reach.iter().any(|r| r.iter().all(|&x| x > 0.0)));
+    /// ```
+    pub fn sphere_reach_bounds(&self) -> Vec<Vec<f64>> {
+        self.spheres
+            .iter()
+            .map(|s| {
+                let mut bound = vec![0.0f64; self.dof()];
+                // Distance bound from the current link's joint frame origin.
+                let mut reach = s.center.norm() + s.radius;
+                let mut l = Some(s.link);
+                while let Some(k) = l {
+                    let link = &self.links[k];
+                    match link.motion {
+                        JointMotion::Revolute { index, .. } => {
+                            bound[index] = bound[index].max(reach)
+                        }
+                        JointMotion::Prismatic { index, .. } => {
+                            bound[index] = 1.0f64.max(bound[index])
+                        }
+                        JointMotion::Fixed => {}
+                    }
+                    reach += link.origin.translation.vector.norm();
+                    l = link.parent;
+                }
+                bound
+            })
+            .collect()
     }
 
     /// Whether `q` lies inside the joint limits (inclusive).

@@ -101,6 +101,25 @@ impl Shape {
         }
     }
 
+    /// Radius (m) of the smallest ball about the shape frame's origin that holds the
+    /// shape.
+    ///
+    /// ```
+    /// use ambient_scenes::arm::Shape;
+    /// assert_eq!(Shape::Box { half_extents: [3.0, 4.0, 0.0] }.bounding_radius(), 5.0);
+    /// assert_eq!(Shape::Capsule { radius: 1.0, length: 2.0 }.bounding_radius(), 2.0);
+    /// ```
+    pub fn bounding_radius(&self) -> f64 {
+        match *self {
+            Shape::Box {
+                half_extents: [x, y, z],
+            } => (x * x + y * y + z * z).sqrt(),
+            Shape::Cylinder { radius, length } => radius.hypot(length / 2.0),
+            Shape::Capsule { radius, length } => radius + length / 2.0,
+            Shape::Sphere { radius } => radius,
+        }
+    }
+
     /// Signed distance (m) from `p` (shape frame) to the shape: positive outside,
     /// minus the penetration depth inside.
     ///
