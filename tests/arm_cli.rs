@@ -986,6 +986,61 @@ fn a_tiny_shelf_sweep_trains_evaluates_and_its_files_recheck_in_python() {
         &["eval", "--checkpoint", s(&ckpt), "--penetration=-1"],
         &["--penetration -1"],
     );
+    // Classical planners on the same held-out queries and metrics, with planning time:
+    // raw RRTConnect paths are rougher than shortcut ones, which are rougher than
+    // optimised ones (the smoothness the datasets' recipes rest on).
+    let mut smoothness = Vec::new();
+    for planner in ["native-rrt-connect", "shortcut", "trajopt-native"] {
+        let e = dir.path().join(format!("eval-{planner}"));
+        let args = [
+            "eval",
+            "--planner",
+            planner,
+            "--queries",
+            "3",
+            "--out",
+            s(&e),
+        ];
+        run_ok(&args);
+        let r = read(&e.join("eval.json"));
+        assert_eq!(r["subject"], "planner");
+        assert_eq!(r["config"]["query_seed"], report["config"]["query_seed"]);
+        assert!(
+            r["planning_time"]["median_s"].as_f64().unwrap() > 0.0,
+            "{r}"
+        );
+        let re = python_json(&[script.as_os_str(), e.as_os_str()]);
+        assert_eq!(re["successes"], r["metrics"]["successes"], "{planner}");
+        assert_eq!(re["success_flags_agree"], true, "{planner}: {re}");
+        smoothness.push(r["metrics"]["smoothness_all"]["mean"].as_f64().unwrap());
+    }
+    assert!(
+        smoothness[0] > smoothness[1] && smoothness[1] > smoothness[2],
+        "{smoothness:?}"
+    );
+    run_err(
+        &["eval", "--planner", "rrt-star"],
+        &["--planner \"rrt-star\"", "shortcut"],
+    );
+
+    // Best-of-N latency: N plans for one query, every one checked, the best kept.
+    let bench = dir.path().join("best-of.json");
+    let args = [
+        "bench",
+        "best-of",
+        "--checkpoint",
+        s(&ckpt),
+        "--queries",
+        "1",
+    ];
+    run_ok(&[&args[..], &["--n", "4", "--out", s(&bench)]].concat());
+    let b = read(&bench);
+    assert_eq!((b["queries"].as_u64(), b["n"].as_u64()), (Some(1), Some(4)));
+    let (total, sample) = (
+        b["median_total_ms"].as_f64().unwrap(),
+        b["median_sample_ms"].as_f64().unwrap(),
+    );
+    assert!(sample > 0.0 && total >= sample, "{b}");
     let line = run_ok(&["eval", "--dataset", s(&out.join("data/dp"))]);
     assert!(
         String::from_utf8_lossy(&line.stdout).contains("success 100.0 %"),

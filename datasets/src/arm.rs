@@ -412,6 +412,26 @@ pub struct ArmDrakeDpSolver<'a> {
     pub horizon: usize,
 }
 
+impl<'a> ArmDrakeDpSolver<'a> {
+    /// The solver for `dp`'s pipeline and Drake settings, with its worker pool started
+    /// from `rt` (workers start on first use; each job may take twice the solver's
+    /// time limit plus a minute before it counts as lost).
+    pub fn new(scene: &'a ArmScene, dp: &ArmDpConfig, horizon: usize, rt: &Runtime) -> Self {
+        let init = WorkerInit::DrakeKto {
+            scene: Box::new(scene.spec().clone()),
+            config: dp.drake.clone(),
+            trajopt: Box::new(dp.pipeline.trajopt.clone()),
+        };
+        let timeout = Duration::from_secs_f64(dp.drake.time_limit_s * 2.0 + 60.0);
+        Self {
+            scene,
+            pipeline: dp.pipeline.clone(),
+            pool: pool(rt, &init, timeout),
+            horizon,
+        }
+    }
+}
+
 impl SlotSolver for ArmDrakeDpSolver<'_> {
     fn solve(
         &self,
@@ -566,18 +586,7 @@ pub fn generate_arm_datasets(
             generate_slots(&dp_dir, &entry, &dp_spec, &source, &solver, rt.progress)?
         }
         ArmDpSolver::Drake => {
-            let init = WorkerInit::DrakeKto {
-                scene: Box::new(scene.spec().clone()),
-                config: cfg.dp.drake.clone(),
-                trajopt: Box::new(cfg.dp.pipeline.trajopt.clone()),
-            };
-            let timeout = Duration::from_secs_f64(cfg.dp.drake.time_limit_s * 2.0 + 60.0);
-            let solver = ArmDrakeDpSolver {
-                scene,
-                pipeline: cfg.dp.pipeline.clone(),
-                pool: pool(rt, &init, timeout),
-                horizon: c.horizon,
-            };
+            let solver = ArmDrakeDpSolver::new(scene, &cfg.dp, c.horizon, rt);
             generate_slots(&dp_dir, &entry, &dp_spec, &source, &solver, rt.progress)?
         }
     };

@@ -31,6 +31,9 @@ pub enum BenchCommand {
     Mbm(super::mbm::MbmBenchArgs),
     /// Native trajectory optimisation vs Drake's KTO on the same shelf queries.
     Trajopt(super::bench_trajopt::TrajOptBenchArgs),
+    /// Best-of-N planning latency of a trained planner: N plans for one query, checked
+    /// and the best kept.
+    BestOf(super::bench_best_of::BestOfBenchArgs),
 }
 
 #[derive(Args)]
@@ -329,6 +332,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
         BenchCommand::Ik(a) => ik(a),
         BenchCommand::Mbm(a) => super::mbm::run(a),
         BenchCommand::Trajopt(a) => super::bench_trajopt::run(a),
+        BenchCommand::BestOf(a) => super::bench_best_of::run(a),
     }
 }
 

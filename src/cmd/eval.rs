@@ -5,9 +5,11 @@ use anyhow::{bail, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
+use ambient_datasets::arm::ArmDatasetsConfig;
 use ambient_eval::environment::{load_environment, ArmEnvironment, Environment, MazeEnvironment};
 use ambient_eval::harness::{
-    evaluate_checkpoint, evaluate_dataset, one_line, write_report, EvalConfig,
+    evaluate_checkpoint, evaluate_classical, evaluate_dataset, one_line, write_report,
+    ClassicalPlanner, EvalConfig,
 };
 use ambient_eval::SuccessCriteria;
 use ambient_nmp::diffusion::Sampler;
@@ -19,8 +21,20 @@ use ambient_scenes::Maze;
 #[derive(Args)]
 pub struct EvalArgs {
     /// Checkpoint folder (holding checkpoint.json).
-    #[arg(long, conflicts_with = "dataset", required_unless_present = "dataset")]
+    #[arg(long, conflicts_with_all = ["dataset", "planner"], required_unless_present_any = ["dataset", "planner"])]
     checkpoint: Option<PathBuf>,
+    /// Score a classical arm planner on the same held-out queries instead:
+    /// native-rrt-connect, ompl-rrt-connect, shortcut, trajopt-native or trajopt-drake
+    /// (with the dataset generator's settings, or those of `--planner-config`).
+    #[arg(long, conflicts_with = "dataset")]
+    planner: Option<String>,
+    /// TOML `ArmDatasetsConfig` whose planner, pipeline and Drake settings `--planner`
+    /// uses (default: `ambient generate shelf`'s).
+    #[arg(long, requires = "planner")]
+    planner_config: Option<PathBuf>,
+    /// Worker processes for OMPL and Drake planners.
+    #[arg(long, default_value_t = 1)]
+    workers: usize,
     /// Evaluate a dataset's own plans against their queries instead.
     #[arg(long)]
     dataset: Option<PathBuf>,
@@ -86,7 +100,7 @@ fn parse_sampler(text: &str) -> std::result::Result<Sampler, String> {
 }
 
 /// The evaluation scene: `--scene`, else the default scene for the checkpoint's dof.
-fn environment(scene: Option<&Path>, ckpt: &Path) -> Result<Box<dyn Environment>> {
+pub fn environment(scene: Option<&Path>, ckpt: &Path) -> Result<Box<dyn Environment>> {
     if let Some(path) = scene {
         return Ok(load_environment(path)?);
     }
@@ -121,7 +135,32 @@ fn criteria(env: &dyn Environment, a: &EvalArgs) -> Result<SuccessCriteria> {
 }
 
 pub fn run(a: EvalArgs) -> Result<()> {
-    let report = if let Some(dir) = &a.dataset {
+    let report = if let Some(name) = &a.planner {
+        let Some(planner) = ClassicalPlanner::parse(name) else {
+            let names: Vec<&str> = ClassicalPlanner::ALL.iter().map(|p| p.name()).collect();
+            bail!("--planner {name:?}: expected one of {}", names.join(", "));
+        };
+        let scene = match &a.scene {
+            Some(p) => ArmScene::load(p)?,
+            None => ArmScene::default_shelf(),
+        };
+        let env = ArmEnvironment::new(scene);
+        let data: ArmDatasetsConfig = match &a.planner_config {
+            Some(p) => super::read_config(p)?,
+            None => ArmDatasetsConfig::default(),
+        };
+        let criteria = criteria(&env, &a)?;
+        let config = EvalConfig {
+            queries_from: a.queries_from.clone(),
+            ..EvalConfig::held_out(&env, a.queries, a.best_of, a.seed, criteria)
+        };
+        let out = a
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from(format!("eval-{}", planner.name())));
+        let rt = super::generate::runtime(Some(a.workers))?;
+        evaluate_classical(&env, planner, &data, &config, Some(&rt), &out)?
+    } else if let Some(dir) = &a.dataset {
         let out = a.out.clone().unwrap_or_else(|| dir.join("eval"));
         let ds = ambient_datasets::Dataset::open(dir)?;
         let env = ambient_eval::environment::environment_of(ds.scene());
@@ -153,6 +192,15 @@ pub fn run(a: EvalArgs) -> Result<()> {
             &out,
         )?
     };
-    println!("{}", one_line(&report));
+    match &report.planning_time {
+        Some(t) => println!(
+            "{}; planning time median {:.1} ms, {} of {} queries unplanned",
+            one_line(&report),
+            1e3 * t.median_s,
+            t.failures,
+            report.metrics.count
+        ),
+        None => println!("{}", one_line(&report)),
+    }
     Ok(())
 }

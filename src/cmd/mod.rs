@@ -2,6 +2,7 @@
 
 pub mod annotate;
 pub mod bench;
+pub mod bench_best_of;
 pub mod bench_trajopt;
 pub mod collide;
 pub mod dataset;

@@ -37,7 +37,7 @@ const PLOTTED_QUERIES: usize = 16;
 pub struct EvalReport {
     pub format: String,
     pub format_version: u32,
-    /// `checkpoint` or `dataset`.
+    /// `checkpoint`, `dataset` or `planner` (a classical planner).
     pub subject: String,
     pub path: PathBuf,
     pub scene: SceneRef,
@@ -54,6 +54,9 @@ pub struct EvalReport {
     pub candidate_metrics: Metrics,
     /// Training step of the checkpoint, if any.
     pub checkpoint_step: Option<usize>,
+    /// For a classical planner (`subject = "planner"`): its planning time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planning_time: Option<super::classical::PlanningTime>,
     pub wall_time_s: f64,
 }
 
@@ -68,7 +71,7 @@ pub struct SceneRef {
 }
 
 impl SceneRef {
-    fn of(env: &dyn Environment) -> Self {
+    pub(crate) fn of(env: &dyn Environment) -> Self {
         Self {
             name: env.name().into(),
             hash: env.content_hash().into(),
@@ -291,6 +294,7 @@ pub fn evaluate_checkpoint(
         metrics: summarize(&sc, &ss),
         candidate_metrics: summarize(&cc, &cs),
         checkpoint_step: Some(meta.step),
+        planning_time: None,
         wall_time_s: started.elapsed().as_secs_f64(),
     };
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
@@ -487,6 +491,7 @@ pub fn evaluate_dataset(
         candidate_metrics: metrics.clone(),
         metrics,
         checkpoint_step: None,
+        planning_time: None,
         wall_time_s: started.elapsed().as_secs_f64(),
     })
 }

@@ -46,6 +46,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod classical;
 pub mod config;
 pub mod error;
 pub mod evaluate;
@@ -53,6 +54,7 @@ mod report;
 pub mod run;
 pub mod sweep;
 
+pub use classical::{evaluate_classical, ClassicalPlanner, PlanningTime};
 pub use config::read_config;
 pub use error::{HarnessError, Result};
 pub use evaluate::{
