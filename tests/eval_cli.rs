@@ -375,9 +375,19 @@ fn psd_and_demo_run_end_to_end_on_tiny_settings() {
         "4",
         "--queries",
         "4",
+        "--best-of",
+        "2",
     ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("results.md"), "{stdout}");
+    // Best of 1 and best of N side by side, the second from the same trained runs.
+    assert!(
+        stdout.contains("best of 1") && stdout.contains("best of 2"),
+        "{stdout}"
+    );
+    let best = json(&demo.join("results-best-of-2.json"));
+    assert_eq!(best["config"]["eval"]["best_of"], 2);
+    assert_eq!(best["runs"].as_array().unwrap().len(), 3);
     for f in [
         "results.md",
         "results.json",

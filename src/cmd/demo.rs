@@ -1,6 +1,8 @@
-//! `ambient demo`: the main job on small embedded defaults — generate a small maze
-//! dataset pair, train data filtering, one co-training and one Ambient planner,
-//! evaluate them and write the report and plots (minutes on 2 cores).
+//! `ambient demo`: the main job on embedded defaults — generate the paper-sized maze
+//! dataset pair (50 GCS + 5,000 RRT plans), train data filtering, co-training and
+//! Ambient with the shipped maze planner's network and optimiser at a demo budget,
+//! evaluate each best-of-1 and best-of-N on the same held-out queries, and write the
+//! reports and plots (about 10 minutes on 2 cores).
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -9,10 +11,12 @@ use std::path::PathBuf;
 use ambient_datasets::plot::plot_datasets;
 use ambient_datasets::Dataset;
 
-use ambient_eval::harness::{sweep, Grid, SweepConfig, SweepContext};
+use ambient_eval::harness::{sweep, Grid, RunConfig, SweepConfig, SweepContext};
 
-/// The paper's sweep file, whose training settings the demo shares.
+/// The paper's sweep file: the demo's data, evaluation and recipes.
 const SWEEP_CONFIG: &str = include_str!("../../configs/maze_sweep.toml");
+/// The shipped maze planner: the demo's network, optimiser and sampler.
+const PLANNER_CONFIG: &str = include_str!("../../configs/maze_ambient.toml");
 
 #[derive(Args)]
 pub struct DemoArgs {
@@ -20,17 +24,21 @@ pub struct DemoArgs {
     #[arg(long, default_value = "runs/demo")]
     out: PathBuf,
     /// D_p samples (GCS).
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 50)]
     dp: usize,
     /// D_q samples (OMPL RRT).
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, default_value_t = 5000)]
     dq: usize,
-    /// Training steps per planner.
-    #[arg(long, default_value_t = 1000)]
+    /// Training steps per planner (the shipped maze planner trains 9,000: 58 % best of 1,
+    /// 98.9 % best of 16 on 1,000 queries, docs/RESULTS.md).
+    #[arg(long, default_value_t = 2500)]
     steps: usize,
     /// Held-out evaluation queries per planner.
     #[arg(long, default_value_t = 200)]
     queries: usize,
+    /// Plans per query of the second evaluation (best of N, the paper's selection).
+    #[arg(long, default_value_t = 16)]
+    best_of: usize,
     #[arg(long, default_value = "cpu")]
     device: String,
 }
@@ -39,6 +47,10 @@ pub struct DemoArgs {
 pub fn demo_config(a: &DemoArgs) -> Result<SweepConfig> {
     let mut cfg: SweepConfig =
         toml::from_str(SWEEP_CONFIG).context("configs/maze_sweep.toml (embedded)")?;
+    let planner: RunConfig =
+        toml::from_str(PLANNER_CONFIG).context("configs/maze_ambient.toml (embedded)")?;
+    // Each run sets its own recipe; everything else is the shipped planner's.
+    cfg.train = planner.train;
     cfg.out = a.out.clone();
     cfg.data.dp = a.dp;
     cfg.data.dq = a.dq;
@@ -56,12 +68,13 @@ pub fn demo_config(a: &DemoArgs) -> Result<SweepConfig> {
 pub fn run(a: DemoArgs) -> Result<()> {
     let cfg = demo_config(&a)?;
     let command = format!(
-        "ambient demo --out {} --dp {} --dq {} --steps {} --queries {}",
+        "ambient demo --out {} --dp {} --dq {} --steps {} --queries {} --best-of {}",
         a.out.display(),
         a.dp,
         a.dq,
         a.steps,
-        a.queries
+        a.queries,
+        a.best_of
     );
     let ctx = SweepContext {
         device: super::train::device(&a.device)?,
@@ -69,16 +82,41 @@ pub fn run(a: DemoArgs) -> Result<()> {
         command,
     };
     let results = sweep(&cfg, &[], &ctx)?;
+    // The same trained runs, best of N: a sweep that differs only in [eval] retrains
+    // nothing.
+    let mut best = cfg.clone();
+    best.eval.best_of = a.best_of;
+    best.eval.label = Some(format!("best-of-{}", a.best_of));
+    let best_results = sweep(&best, &[], &ctx)?;
     let data = a.out.join("data");
     let dp = Dataset::open(&data.join("dp"))?;
     let dq = Dataset::open(&data.join("dq"))?;
     let svg = a.out.join("datasets.svg");
     plot_datasets(dp.maze()?, &[&dp, &dq], 20, &svg)?;
     println!(
-        "\ndemo finished in {:.0} s ({} planners).\n  report: {}\n  plots:  {}, {}, {}\n  per-planner plans: {}/runs/<name>/eval/plans.svg",
-        results.wall_time_s,
+        "\n{} held-out maze queries, {} training steps per planner (the paper-scale figures: docs/RESULTS.md):",
+        a.queries, a.steps
+    );
+    println!(
+        "  {:<22} {:>12} {:>12}",
+        "planner",
+        "best of 1",
+        format!("best of {}", a.best_of)
+    );
+    for (one, many) in results.runs.iter().zip(&best_results.runs) {
+        println!(
+            "  {:<22} {:>10.1} % {:>10.1} %",
+            one.name,
+            100.0 * one.metrics.success_rate,
+            100.0 * many.metrics.success_rate
+        );
+    }
+    println!(
+        "\ndemo finished in {:.0} s ({} planners).\n  reports: {}, {}\n  plots:  {}, {}, {}\n  per-planner plans: {}/runs/<name>/eval/plans.svg",
+        results.wall_time_s + best_results.wall_time_s,
         results.runs.len(),
         a.out.join("results.md").display(),
+        a.out.join(format!("results-best-of-{}.md", a.best_of)).display(),
         a.out.join("pareto.svg").display(),
         a.out.join("pareto.png").display(),
         svg.display(),

@@ -11,7 +11,6 @@ use std::path::Path;
 use std::time::Instant;
 
 use ambient_datasets::arm::{ArmDatasetsConfig, ArmDrakeDpSolver, ArmNativeDpSolver, ArmRawSolver};
-use ambient_datasets::atomic::write_atomic;
 use ambient_datasets::generate::Runtime;
 use ambient_datasets::slots::{SlotJob, SlotQuery, SlotSolver};
 use ambient_planners::arm_plan::{ArmPlanConfig, ArmPlannerKind};
@@ -20,7 +19,7 @@ use ambient_scenes::arm::ArmScene;
 use ambient_scenes::seed::derive_seed;
 
 use super::error::{bail, Context, HarnessError, Result};
-use super::evaluate::{eval_queries, EvalConfig, EvalReport, SceneRef};
+use super::evaluate::{eval_queries, write_plans, write_report, EvalConfig, EvalReport, SceneRef};
 use crate::environment::{ArmEnvironment, Environment, ShownPlan};
 use crate::{mean_se, summarize, MeanSe, PlanCheck, Smoothness};
 
@@ -238,60 +237,19 @@ pub fn evaluate_classical(
         wall_time_s: started.elapsed().as_secs_f64(),
     };
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
-    let (qn, d, h) = (queries.len() as i64, dof as i64, horizon as i64);
-    let flat = |f: fn(&crate::environment::EnvQuery) -> &Vec<f64>| -> Vec<f32> {
-        queries
-            .iter()
-            .flat_map(|x| f(x).iter().map(|&v| v as f32))
-            .collect()
-    };
-    let tensors = [
-        (
-            "starts",
-            tch::Tensor::from_slice(&flat(|x| &x.start)).reshape([qn, d]),
-        ),
-        (
-            "goals",
-            tch::Tensor::from_slice(&flat(|x| &x.goal)).reshape([qn, d]),
-        ),
-        (
-            "plans",
-            tch::Tensor::from_slice(&plans).reshape([qn, 1, h, d]),
-        ),
+    let per_query: Vec<Vec<f32>> = plans
+        .chunks_exact(horizon * dof)
+        .map(<[f32]>::to_vec)
+        .collect();
+    let extra = vec![
         ("planned", tch::Tensor::from_slice(&planned)),
-        (
-            "selected",
-            tch::Tensor::from_slice(&vec![0i64; queries.len()]),
-        ),
-        (
-            "success",
-            tch::Tensor::from_slice(&checks.iter().map(|c| c.success as u8).collect::<Vec<_>>())
-                .reshape([qn, 1]),
-        ),
-        (
-            "colliding_checks",
-            tch::Tensor::from_slice(
-                &checks
-                    .iter()
-                    .map(|c| c.colliding_checks as i64)
-                    .collect::<Vec<_>>(),
-            )
-            .reshape([qn, 1]),
-        ),
-        (
-            "smoothness",
-            tch::Tensor::from_slice(&values).reshape([qn, 1]),
-        ),
         ("planning_time_s", tch::Tensor::from_slice(&times)),
     ];
-    let path = out.join("plans.safetensors");
-    let tmp = out.join(".plans.safetensors.tmp");
-    tch::Tensor::write_safetensors(&tensors, &tmp)
-        .and_then(|_| std::fs::rename(&tmp, &path).map_err(tch::TchError::from))
-        .with_context(|| format!("{}: cannot write", path.display()))?;
-    let json = out.join("eval.json");
-    write_atomic(&json, serde_json::to_string_pretty(&report)?.as_bytes())
-        .with_context(|| format!("{}: cannot write", json.display()))?;
+    let selected = vec![0i64; queries.len()];
+    write_plans(
+        out, &queries, dof, 1, &per_query, &selected, &checks, &values, extra,
+    )?;
+    write_report(&report, out)?;
     let shown: Vec<ShownPlan> = (0..queries.len().min(16))
         .filter(|&i| planned[i] == 1)
         .map(|i| ShownPlan {

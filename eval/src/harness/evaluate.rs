@@ -298,7 +298,17 @@ pub fn evaluate_checkpoint(
         wall_time_s: started.elapsed().as_secs_f64(),
     };
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
-    write_plans(out, &queries, dof, n, &all_plans, &selected, &cc, &cs)?;
+    write_plans(
+        out,
+        &queries,
+        dof,
+        n,
+        &all_plans,
+        &selected,
+        &cc,
+        &cs,
+        Vec::new(),
+    )?;
     write_report(&report, out)?;
     let shown: Vec<ShownPlan> = queries
         .iter()
@@ -322,9 +332,10 @@ pub fn evaluate_checkpoint(
     Ok(report)
 }
 
-/// Writes every candidate with its checks into `out/plans.safetensors` (atomically).
+/// Writes every candidate with its checks, and the `extra` tensors, into
+/// `out/plans.safetensors` (atomically).
 #[allow(clippy::too_many_arguments)]
-fn write_plans(
+pub(crate) fn write_plans(
     out: &Path,
     queries: &[EnvQuery],
     dof: usize,
@@ -333,6 +344,7 @@ fn write_plans(
     selected: &[i64],
     checks: &[PlanCheck],
     smoothness: &[f64],
+    extra: Vec<(&str, tch::Tensor)>,
 ) -> Result<()> {
     let (q, d, n64) = (queries.len() as i64, dof as i64, n as i64);
     let flat = |f: fn(&EnvQuery) -> &Vec<f64>| -> Vec<f32> {
@@ -343,7 +355,7 @@ fn write_plans(
     };
     // Rollouts differ in length: each is padded with its last position.
     let (padded, lengths, longest) = pad_rollouts(all_plans, dof);
-    let tensors = [
+    let mut tensors = vec![
         (
             "starts",
             tch::Tensor::from_slice(&flat(|x| &x.start)).reshape([q, d]),
@@ -386,6 +398,7 @@ fn write_plans(
             tch::Tensor::from_slice(smoothness).reshape([q, n64]),
         ),
     ];
+    tensors.extend(extra);
     let plans_path = out.join("plans.safetensors");
     let tmp = out.join(".plans.safetensors.tmp");
     tch::Tensor::write_safetensors(&tensors, &tmp)
