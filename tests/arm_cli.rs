@@ -992,12 +992,15 @@ fn a_tiny_shelf_sweep_trains_evaluates_and_its_files_recheck_in_python() {
     let mut smoothness = Vec::new();
     for planner in ["native-rrt-connect", "shortcut", "trajopt-native"] {
         let e = dir.path().join(format!("eval-{planner}"));
+        // The sweep's evaluation seed (1): the same held-out queries as its runs.
         let args = [
             "eval",
             "--planner",
             planner,
             "--queries",
             "3",
+            "--seed",
+            "1",
             "--out",
             s(&e),
         ];
