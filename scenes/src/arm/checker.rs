@@ -225,7 +225,9 @@ impl ArmChecker {
                 if (link_center.coords - oc).norm() - or - link_radius - CULL_SLACK >= best {
                     continue;
                 }
-                for (c, s) in centers.iter().zip(spheres).filter(|(_, s)| s.link == link) {
+                let range = self.link_spheres[link].clone();
+                for i in range.filter(|&i| spheres[i].link == link) {
+                    let (c, s) = (&centers[i], &spheres[i]);
                     if (c - oc).norm() - or - s.radius - CULL_SLACK >= best {
                         continue;
                     }
