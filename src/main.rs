@@ -52,6 +52,8 @@ enum Command {
     Psd(cmd::psd::PsdArgs),
     /// Success, smoothness and best-of-N of a checkpoint (or a dataset's own plans).
     Eval(cmd::eval::EvalArgs),
+    /// Show a scene and its plans in meshcat: live on 127.0.0.1, or `--html` to one file.
+    View(cmd::view::ViewArgs),
     /// The main job on small defaults: generate, summarise and plot a maze dataset.
     Demo(cmd::demo::DemoArgs),
     /// Serve OMPL/GCS queries on stdin/stdout (started by the dataset generator).
@@ -94,6 +96,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Psd(a) => cmd::psd::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Annotate(a) => cmd::annotate::run(a),
+        Command::View(a) => cmd::view::run(a),
         Command::BridgeWorker => unreachable!("handled before argument parsing"),
     }
 }

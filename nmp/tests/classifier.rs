@@ -15,7 +15,7 @@ const H: i64 = 32;
 fn curves(n: i64, a: f64, seed: i64) -> Tensor {
     tch::manual_seed(seed);
     let s = Tensor::linspace(0.0, 1.0, H, (Kind::Float, Device::Cpu));
-    let phase = Tensor::rand([n, 2, 1], (Kind::Float, Device::Cpu)) * 6.28;
+    let phase = Tensor::rand([n, 2, 1], (Kind::Float, Device::Cpu)) * std::f64::consts::TAU;
     let amp = Tensor::rand([n, 2, 1], (Kind::Float, Device::Cpu)) * 0.5 + 0.2;
     let smooth = (s.view([1, 1, H]) * 3.0 + phase).sin() * amp;
     let jitter = Tensor::randn([n, 2, H], (Kind::Float, Device::Cpu)) * a;

@@ -255,5 +255,5 @@ fn drake_agrees_with_our_signed_distance_along_optimised_trajectories() {
     assert!(worst < 1e-6, "largest signed-distance difference {worst} m");
     // Drake, too, finds the optimised states clear, and some of them close (the
     // optimiser works against the obstacles).
-    assert!(closest >= 0.0 && closest < 0.05, "closest {closest} m");
+    assert!((0.0..0.05).contains(&closest), "closest {closest} m");
 }

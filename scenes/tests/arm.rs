@@ -312,7 +312,7 @@ fn shelf_generator_is_deterministic_and_keeps_its_invariants() {
         // Points of interest hold no obstacle centre and no object overlaps another.
         for poi in &spec.points_of_interest {
             let c = poi.point_at([0.0; 3]);
-            for o in &a.checker().obstacles()[..] {
+            for o in a.checker().obstacles() {
                 assert!(
                     o.signed_distance(&c) > 0.0,
                     "seed {seed}: {} centre inside an obstacle",

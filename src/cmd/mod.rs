@@ -18,6 +18,7 @@ pub mod scene;
 pub mod sweep;
 pub mod train;
 pub mod trajopt;
+pub mod view;
 
 use anyhow::{Context, Result};
 use serde::de::DeserializeOwned;

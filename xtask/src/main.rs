@@ -13,7 +13,10 @@
 //! The venv lives outside the clone at `<cache>/venv-<hash>`, where `<hash>` is the first
 //! 16 hex digits of the SHA-256 of `python/requirements.txt` and `<cache>` is
 //! `$AMBIENT_CACHE_DIR`, else `$XDG_CACHE_HOME/ambient`, else `~/.cache/ambient` — the
-//! rule `ambient_planners::python_env` follows at run time. It must exist before cargo
+//! rule `ambient_planners::python_env` follows at run time. When requirements.txt only
+//! adds pins to those of an existing complete venv, the new ones are installed into it
+//! and `venv-<new hash>` becomes a link to it. `test` also installs Debian's `chromium`
+//! (the viewer's browser test) when it is missing. It must exist before cargo
 //! builds: pyo3 (and later torch-sys) read the interpreter at build time.
 
 use sha2::{Digest, Sha256};
@@ -71,6 +74,11 @@ fn ensure_venv() -> Result<PathBuf, String> {
     if venv.join(READY).exists() {
         return Ok(venv);
     }
+    if std::env::var_os("AMBIENT_VENV").is_none() {
+        if let Some(old) = extendable_venv(&req)? {
+            return extend_venv(&old, &venv, &req, &hash);
+        }
+    }
     eprintln!(
         "xtask: creating the Python venv {} from {}",
         venv.display(),
@@ -107,6 +115,164 @@ fn ensure_venv() -> Result<PathBuf, String> {
     std::fs::write(venv.join(READY), format!("{hash}\n"))
         .map_err(|e| format!("{}: {e}", venv.display()))?;
     Ok(venv)
+}
+
+/// The `name==version` pins of a requirements file, names normalised as in a wheel's
+/// `.dist-info` directory (lower case, `-` and `.` as `_`).
+fn pins(req: &Path) -> Result<Vec<(String, String)>, String> {
+    let text = std::fs::read_to_string(req).map_err(|e| format!("{}: {e}", req.display()))?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let (name, version) = line.split_once("==").ok_or_else(|| {
+            format!(
+                "{}:{}: {line:?} is not of the form name==version",
+                req.display(),
+                i + 1
+            )
+        })?;
+        out.push((normalise(name), version.trim().to_string()));
+    }
+    Ok(out)
+}
+
+fn normalise(name: &str) -> String {
+    name.trim().to_lowercase().replace(['-', '.'], "_")
+}
+
+/// Installed distributions of a venv as (normalised name, version).
+fn installed(venv: &Path) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let Ok(libs) = std::fs::read_dir(venv.join("lib")) else {
+        return out;
+    };
+    for lib in libs.flatten() {
+        let Ok(entries) = std::fs::read_dir(lib.path().join("site-packages")) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if let Some(stem) = name.strip_suffix(".dist-info") {
+                if let Some((n, v)) = stem.rsplit_once('-') {
+                    out.push((normalise(n), v.to_string()));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// A complete venv that already holds every pin of `req` it has at all, at exactly the
+/// pinned version: adding pins to requirements.txt then installs only what is new
+/// (minutes saved: torch and Drake are several GB) instead of rebuilding the venv.
+fn extendable_venv(req: &Path) -> Result<Option<PathBuf>, String> {
+    let wanted = pins(req)?;
+    let Ok(entries) = std::fs::read_dir(cache_root()) else {
+        return Ok(None);
+    };
+    let mut best: Option<(usize, PathBuf)> = None;
+    for e in entries.flatten() {
+        let path = e.path();
+        let name = e.file_name().to_string_lossy().to_string();
+        // Real directories only: a link is an earlier extension of one of them.
+        if !name.starts_with("venv-") || path.is_symlink() || !path.join(READY).exists() {
+            continue;
+        }
+        let have = installed(&path);
+        let mut matched = 0;
+        let compatible = wanted
+            .iter()
+            .all(|(n, v)| match have.iter().find(|(hn, _)| hn == n) {
+                None => true,
+                Some((_, hv)) if hv == v => {
+                    matched += 1;
+                    true
+                }
+                Some(_) => false,
+            });
+        if compatible && matched > 0 && best.as_ref().is_none_or(|(m, _)| matched > *m) {
+            best = Some((matched, path));
+        }
+    }
+    Ok(best.map(|(_, p)| p))
+}
+
+/// Installs `req` into the complete venv `old` and links `venv` to it.
+fn extend_venv(old: &Path, venv: &Path, req: &Path, hash: &str) -> Result<PathBuf, String> {
+    eprintln!(
+        "xtask: adding the new pins of {} to the venv {}",
+        req.display(),
+        old.display()
+    );
+    let py = old.join("bin").join("python");
+    run(Command::new(&py)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "-r",
+        ])
+        .arg(req))?;
+    let have = installed(old);
+    for (n, v) in pins(req)? {
+        if !have.iter().any(|(hn, hv)| *hn == n && *hv == v) {
+            return Err(format!(
+                "after installing {} into {}, {n}=={v} is not installed",
+                req.display(),
+                old.display()
+            ));
+        }
+    }
+    if venv.is_symlink() {
+        std::fs::remove_file(venv).map_err(|e| format!("{}: {e}", venv.display()))?;
+    } else if venv.exists() {
+        std::fs::remove_dir_all(venv).map_err(|e| format!("{}: {e}", venv.display()))?;
+    }
+    // A link, not a copy: the venv's scripts name their own directory, so it cannot move.
+    std::os::unix::fs::symlink(old, venv).map_err(|e| format!("{}: {e}", venv.display()))?;
+    std::fs::write(old.join(format!("{READY}-{hash}")), format!("{hash}\n"))
+        .map_err(|e| format!("{}: {e}", old.display()))?;
+    Ok(venv.to_path_buf())
+}
+
+/// Installs Debian's `chromium` (the viewer tests' browser) when it is missing, as the
+/// front door installs the venv. Skipped where apt-get is absent or not run as root.
+fn ensure_chromium() -> Result<(), String> {
+    let found = |name: &str| {
+        std::env::var_os("PATH")
+            .is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(name).is_file()))
+    };
+    if found("chromium") {
+        return Ok(());
+    }
+    let root = Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0");
+    if !found("apt-get") || !root {
+        eprintln!("xtask: chromium is missing and cannot be installed here (needs apt-get as root); the viewer's browser test will fail");
+        return Ok(());
+    }
+    eprintln!("xtask: installing Debian's chromium for the viewer's browser test");
+    run(Command::new("apt-get")
+        .args(["-o", "DPkg::Lock::Timeout=120", "update", "-qq"])
+        .env("DEBIAN_FRONTEND", "noninteractive"))?;
+    run(Command::new("apt-get")
+        .args([
+            "-o",
+            "DPkg::Lock::Timeout=120",
+            "install",
+            "-y",
+            "-qq",
+            "--no-install-recommends",
+            "chromium",
+        ])
+        .env("DEBIAN_FRONTEND", "noninteractive"))
 }
 
 /// The environment cargo and the binaries need, as (name, value) pairs.
@@ -159,6 +325,7 @@ fn main() -> ExitCode {
             }
             "test" => {
                 let venv = ensure_venv()?;
+                ensure_chromium()?;
                 let mut a = strings(&["test", "--workspace"]);
                 a.extend(rest);
                 cargo(&venv, &a)

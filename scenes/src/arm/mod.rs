@@ -30,7 +30,7 @@ pub mod srdf;
 
 pub use batch::{BatchChecker, LANES};
 pub use checker::{ArmChecker, Clearance, SphereClearance, TooDeep};
-pub use robot::{ConfigurationError, Robot, PANDA_HOME};
+pub use robot::{ConfigurationError, Robot, Visual, VisualGeometry, PANDA_HOME};
 pub use scene::{ArmScene, ArmSceneSpec, PointOfInterest, TargetClass};
 pub use shape::{Obstacle, Pose, Shape};
 pub use shelf::ShelfConfig;

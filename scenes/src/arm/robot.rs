@@ -59,6 +59,35 @@ pub struct Sphere {
     pub radius: f64,
 }
 
+/// What a URDF `<visual>` draws: a primitive, or a mesh file named as the URDF names it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum VisualGeometry {
+    /// Full side lengths (m) along the visual frame's x, y, z.
+    Box { size: [f64; 3] },
+    /// A cylinder along the visual frame's z (m).
+    Cylinder { radius: f64, length: f64 },
+    /// A capsule along z: `length` between the cap centres (m).
+    Capsule { radius: f64, length: f64 },
+    /// A ball (m).
+    Sphere { radius: f64 },
+    /// A mesh file, `filename` exactly as in the URDF (for example
+    /// `meshes/visual/link1.obj`), scaled per axis.
+    Mesh { filename: String, scale: [f64; 3] },
+}
+
+/// One URDF `<visual>`: a geometry fixed in its link's frame, for viewers only (the
+/// collision model is the spheres).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Visual {
+    /// Index of the link it is fixed to.
+    pub link: usize,
+    /// Pose of the geometry in the link frame (URDF `<visual><origin>`).
+    pub origin: Isometry3<f64>,
+    pub geometry: VisualGeometry,
+    /// RGBA in [0, 1] when the visual's material gives a colour.
+    pub rgba: Option<[f64; 4]>,
+}
+
 /// A serial robot: links in topological order, actuated joints, spheres, self pairs.
 ///
 /// ```
@@ -79,6 +108,7 @@ pub struct Robot {
     spheres: Vec<Sphere>,
     self_pairs: Vec<(usize, usize)>,
     end_effector: usize,
+    visuals: Vec<Visual>,
 }
 
 impl Robot {
@@ -228,6 +258,7 @@ impl Robot {
         }
         let mut links = Vec::with_capacity(order.len());
         let mut spheres = Vec::new();
+        let mut visuals = Vec::new();
         for (new, &old) in order.iter().enumerate() {
             let urdf_link = &model.links[old];
             let (parent, joint_name, origin, motion) = match parent_joint[old] {
@@ -290,6 +321,40 @@ impl Robot {
                         ))
                     }
                 }
+            }
+            for (v, vis) in urdf_link.visual.iter().enumerate() {
+                let field = format!("link[{}].visual[{v}]", urdf_link.name);
+                let origin = pose(&vis.origin.xyz.0, &vis.origin.rpy.0)
+                    .ok_or_else(|| bad(field.clone(), format!("{:?}", vis.origin), "not finite"))?;
+                let geometry = match &vis.geometry {
+                    urdf_rs::Geometry::Box { size } => VisualGeometry::Box { size: size.0 },
+                    urdf_rs::Geometry::Cylinder { radius, length } => VisualGeometry::Cylinder {
+                        radius: *radius,
+                        length: *length,
+                    },
+                    urdf_rs::Geometry::Capsule { radius, length } => VisualGeometry::Capsule {
+                        radius: *radius,
+                        length: *length,
+                    },
+                    urdf_rs::Geometry::Sphere { radius } => {
+                        VisualGeometry::Sphere { radius: *radius }
+                    }
+                    urdf_rs::Geometry::Mesh { filename, scale } => VisualGeometry::Mesh {
+                        filename: filename.clone(),
+                        scale: scale.map(|s| s.0).unwrap_or([1.0; 3]),
+                    },
+                };
+                let rgba = vis
+                    .material
+                    .as_ref()
+                    .and_then(|m| m.color.as_ref())
+                    .map(|c| c.rgba.0);
+                visuals.push(Visual {
+                    link: new,
+                    origin,
+                    geometry,
+                    rgba,
+                });
             }
             links.push(Link {
                 name: urdf_link.name.clone(),
@@ -356,6 +421,7 @@ impl Robot {
             spheres,
             self_pairs,
             end_effector,
+            visuals,
         })
     }
 
@@ -392,6 +458,20 @@ impl Robot {
         &self.velocity
     }
     /// All collision spheres, grouped by link in link order.
+    /// The URDF's `<visual>` geometries, in link order (for viewers).
+    ///
+    /// ```
+    /// use ambient_scenes::arm::{Robot, VisualGeometry};
+    /// let panda = Robot::panda();
+    /// assert!(panda.visuals().iter().any(|v| matches!(
+    ///     &v.geometry,
+    ///     VisualGeometry::Mesh { filename, .. } if filename == "meshes/visual/link1.obj"
+    /// )));
+    /// ```
+    pub fn visuals(&self) -> &[Visual] {
+        &self.visuals
+    }
+
     pub fn spheres(&self) -> &[Sphere] {
         &self.spheres
     }
