@@ -74,7 +74,8 @@ fn main() {
         .with_target(false)
         .init();
     if let Err(e) = run(Cli::parse()) {
-        eprintln!("error: {e:#}");
+        // One line, whatever a cause echoes from a bad file.
+        eprintln!("error: {}", ambient_scenes::io::one_line(&format!("{e:#}")));
         std::process::exit(1);
     }
 }

@@ -346,7 +346,7 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
             "--goal",
             "4.5,4.5",
         ],
-        &["--start", "dof 2"],
+        &["--start", "has 1 values", "dof is 2"],
     );
     let nan_out = tmp.path().join("nan.safetensors");
     run_err(
@@ -364,6 +364,75 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
         &["--start", "NaN", "finite"],
     );
     assert!(!nan_out.exists(), "no plans written for a NaN start");
+    // One validation path for queries: outside the maze, inside a wall, wrong scene.
+    let wall = ambient_scenes::Maze::default_maze().walls()[0];
+    let in_wall = format!("{},{}", wall.center[0], wall.center[1]);
+    for (goal, needles) in [
+        ("99,4.5", &["--goal", "outside the maze's bounds"][..]),
+        (
+            in_wall.as_str(),
+            &["--goal", "inside a wall or its 0.1 m padding"][..],
+        ),
+    ] {
+        run_err(
+            &[
+                "plan",
+                "--checkpoint",
+                s(&ckpt),
+                "--start",
+                "0.5,0.5",
+                "--goal",
+                goal,
+                "--out",
+                s(&nan_out),
+            ],
+            needles,
+        );
+        assert!(!nan_out.exists());
+    }
+    run_err(
+        &[
+            "plan",
+            "--checkpoint",
+            s(&ckpt),
+            "--start",
+            "0.5,0.5",
+            "--goal",
+            "4.5,4.5",
+            "--scene",
+            s(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/shelf-seed0.json")),
+        ],
+        &["dof 2", "dof 7"],
+    );
+    // Every reader fuzzed briefly (the long run is `ambient bench fuzz`, docs/BENCHMARKS.md):
+    // no panics, every rejection one line naming its file.
+    let fuzz = tmp.path().join("fuzz.json");
+    run_ok(&[
+        "bench",
+        "fuzz",
+        "--inputs",
+        "150",
+        "--dataset",
+        s(&data.join("dq")),
+        "--checkpoint",
+        s(&ckpt),
+        "--out",
+        s(&fuzz),
+    ]);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&fuzz).unwrap()).unwrap();
+    let targets = report["targets"].as_array().unwrap();
+    assert_eq!(targets.len(), 12, "{report}");
+    for t in targets {
+        assert_eq!(t["inputs"], 150, "{t}");
+        assert_eq!(
+            (t["panics"].as_u64(), t["rejected_unclearly"].as_u64()),
+            (Some(0), Some(0)),
+            "{t}"
+        );
+        // The mutations reach the readers' checks: most inputs are rejected.
+        assert!(t["rejected_clearly"].as_u64().unwrap() > 30, "{t}");
+    }
     run_err(
         &[
             "plan",

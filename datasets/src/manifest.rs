@@ -138,10 +138,11 @@ impl Manifest {
     /// Reads and checks the manifest at `path`.
     pub fn load(path: &Path) -> Result<Self, DatasetError> {
         let text = std::fs::read_to_string(path).map_err(DatasetError::io(path))?;
-        let m: Manifest = serde_json::from_str(&text).map_err(|e| DatasetError::Manifest {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        let m: Manifest =
+            ambient_scenes::io::parse_json(&text).map_err(|message| DatasetError::Manifest {
+                path: path.to_path_buf(),
+                message,
+            })?;
         let bad = |message: String| DatasetError::Manifest {
             path: path.to_path_buf(),
             message,

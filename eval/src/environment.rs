@@ -25,6 +25,7 @@ use ambient_datasets::plot::{plot_joint_curves, plot_panels, JointCurve, Panel, 
 use ambient_datasets::{DatasetError, DatasetScene};
 use ambient_scenes::arm::queries::{sample_query, ArmQueryConfig};
 use ambient_scenes::arm::ArmScene;
+use ambient_scenes::QueryError;
 use ambient_scenes::{Maze, QuerySampler, SamplerConfig};
 
 use crate::success::{check_arm_plan, check_maze_plan, PlanCheck, SuccessCriteria};
@@ -89,6 +90,10 @@ pub trait Environment: Send + Sync {
     fn query_sampling(&self) -> QuerySampling;
     /// Held-out queries `0..n` of the stream `seed` (deterministic, in order).
     fn held_out_queries(&self, n: usize, seed: u64) -> Result<Vec<EnvQuery>, EnvError>;
+    /// Checks a user-given start or goal `q`, named `argument` in the error: the one
+    /// validation path of `ambient_scenes::query_check` (finite, the dof, in bounds or
+    /// joint limits, not in collision).
+    fn check_query(&self, q: &[f64], argument: &str) -> Result<(), QueryError>;
     /// Checks a row-major `[L, dof]` plan against `query`.
     fn check_plan(&self, plan: &[f32], query: &EnvQuery, criteria: &SuccessCriteria) -> PlanCheck;
     /// Draws `plans` into an SVG at `out`, titled `title`.
@@ -174,6 +179,10 @@ impl Environment for MazeEnvironment {
             })
             .collect())
     }
+    fn check_query(&self, q: &[f64], argument: &str) -> Result<(), QueryError> {
+        self.maze.check_query(q, argument)
+    }
+
     fn check_plan(&self, plan: &[f32], query: &EnvQuery, criteria: &SuccessCriteria) -> PlanCheck {
         let p = |v: &[f64]| [v[0], v[1]];
         check_maze_plan(&self.maze, plan, p(&query.start), p(&query.goal), criteria)
@@ -289,6 +298,10 @@ impl Environment for ArmEnvironment {
         found.truncate(n);
         Ok(found)
     }
+    fn check_query(&self, q: &[f64], argument: &str) -> Result<(), QueryError> {
+        self.scene.check_query(q, argument)
+    }
+
     fn check_plan(&self, plan: &[f32], query: &EnvQuery, criteria: &SuccessCriteria) -> PlanCheck {
         check_arm_plan(
             self.scene.checker(),

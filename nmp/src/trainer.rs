@@ -382,9 +382,15 @@ impl Trainer {
     pub fn read_meta(dir: &Path) -> Result<CheckpointMeta, TrainError> {
         let path = Self::locate(dir).join("checkpoint.json");
         let text = std::fs::read_to_string(&path).map_err(|e| ck(&path, e))?;
-        serde_json::from_str(&text).map_err(|e| TrainError::Checkpoint {
+        // serde_path_to_error names the field at fault (`config.model.down_dims[1]`).
+        let mut de = serde_json::Deserializer::from_str(&text);
+        serde_path_to_error::deserialize(&mut de).map_err(|e| TrainError::Checkpoint {
             path,
-            message: format!("not a valid checkpoint: {e}"),
+            message: format!(
+                "not a valid checkpoint: field `{}`: {}",
+                e.path(),
+                e.inner()
+            ),
         })
     }
 

@@ -6,14 +6,14 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The scene file could not be read.
-    #[error("{}: cannot read scene file: {source}", path.display())]
+    /// (The OS error is part of the message, not a chained source: printed once.)
+    #[error("{}: cannot read scene file: {error}", path.display())]
     Read {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The scene file is not valid scene JSON.
-    #[error("{}: not a valid scene file: {message}", path.display())]
+    #[error("{}: not a valid {} file: {message}", path.display(), kind_of(path))]
     Parse { path: PathBuf, message: String },
     /// A field holds a value the scene cannot use.
     #[error("{}: field `{field}` = {value}: {reason}", path.display())]
@@ -24,10 +24,18 @@ pub enum SceneError {
         reason: String,
     },
     /// The scene could not be written.
-    #[error("{}: cannot write scene file: {source}", path.display())]
+    #[error("{}: cannot write scene file: {error}", path.display())]
     Write {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
+}
+
+/// What a file is, by its extension, for error messages.
+fn kind_of(path: &std::path::Path) -> &'static str {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("urdf") => "URDF",
+        Some("srdf") => "SRDF",
+        _ => "scene",
+    }
 }

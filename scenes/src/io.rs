@@ -18,9 +18,9 @@ impl Maze {
 
     /// Parses scene JSON; `path` names the source in errors.
     pub fn from_json(text: &str, path: &Path) -> Result<Self, SceneError> {
-        let spec: MazeSpec = serde_json::from_str(text).map_err(|e| SceneError::Parse {
+        let spec: MazeSpec = crate::io::parse_json(text).map_err(|message| SceneError::Parse {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            message,
         })?;
         Self::from_spec(spec, path)
     }
@@ -36,20 +36,58 @@ impl Maze {
     }
 }
 
+/// Parses JSON `text` as `T`; an error names the field at fault and where it is
+/// (`field `obstacles[3].pose.position`: invalid type: string "x", expected f64 at line
+/// 40 column 22`), so a bad file can be fixed without guessing.
+///
+/// ```
+/// let e = ambient_scenes::io::parse_json::<Vec<[f64; 2]>>("[[1, 2], [3, \"x\"]]").unwrap_err();
+/// assert!(e.starts_with("field `[1][1]`:"), "{e}");
+/// ```
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        one_line(&if path.is_empty() || path == "." {
+            e.inner().to_string()
+        } else {
+            format!("field `{path}`: {}", e.inner())
+        })
+    })
+}
+
+/// `text` with control characters escaped (`\n` for a newline): messages that echo a
+/// bad file's content stay one line.
+///
+/// ```
+/// assert_eq!(ambient_scenes::io::one_line("a\nb\tc"), "a\\nb\\tc");
+/// ```
+pub fn one_line(text: &str) -> String {
+    text.chars()
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect()
+}
+
 /// The text of `path`, or a [`SceneError::Read`] naming it.
-pub(crate) fn read_text(path: &Path) -> Result<String, SceneError> {
-    std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+pub fn read_text(path: &Path) -> Result<String, SceneError> {
+    std::fs::read_to_string(path).map_err(|error| SceneError::Read {
         path: path.to_path_buf(),
-        source,
+        error,
     })
 }
 
 /// Writes `text` to `path` through a temporary file and a rename, so that a reader
 /// never sees half a file.
 pub(crate) fn write_text_atomic(path: &Path, text: &str) -> Result<(), SceneError> {
-    let err = |source| SceneError::Write {
+    let err = |error| SceneError::Write {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let tmp = path.with_extension("json.tmp");
     std::fs::write(&tmp, text).map_err(err)?;

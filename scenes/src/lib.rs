@@ -22,6 +22,7 @@ pub mod error;
 pub mod generator;
 pub mod io;
 pub mod maze;
+pub mod query_check;
 pub mod sampler;
 pub mod seed;
 
@@ -29,4 +30,5 @@ pub use aabb::Aabb;
 pub use error::SceneError;
 pub use generator::MazeConfig;
 pub use maze::{Bounds2, Maze};
+pub use query_check::QueryError;
 pub use sampler::{Query, QuerySampler, SamplerConfig};

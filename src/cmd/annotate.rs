@@ -6,6 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
+use ambient_datasets::atomic::write_atomic;
 use ambient_datasets::Dataset;
 use ambient_nmp::classifier::{annotate, Annotation, ClassifierConfig};
 use ambient_nmp::diffusion::{Diffusion, Prediction};
@@ -94,9 +95,13 @@ fn write_outputs(
         "tau": ann.tau, "threshold": ann.threshold, "t_min": ann.t_min, "sigma_tmin": ann.sigma_tmin,
         "final_bce": ann.final_loss,
     });
-    std::fs::write(
-        out.join("annotation.json"),
-        serde_json::to_string_pretty(&json)? + "\n",
+    let write = |name: &str, bytes: &[u8]| -> Result<()> {
+        let path = out.join(name);
+        write_atomic(&path, bytes).with_context(|| format!("{}: cannot write", path.display()))
+    };
+    write(
+        "annotation.json",
+        (serde_json::to_string_pretty(&json)? + "\n").as_bytes(),
     )?;
     let mut csv = String::from("t,sigma,mean_c_q,mean_c_p\n");
     for t in 0..ann.mean_q.len() {
@@ -107,20 +112,27 @@ fn write_outputs(
             ann.mean_p[t]
         );
     }
-    std::fs::write(out.join("curve.csv"), csv)?;
+    write("curve.csv", csv.as_bytes())?;
     let n = ann.sample_sigma_tmin.len() as i64;
     let tmin = tch::Tensor::from_slice(&ann.sample_sigma_tmin).to_kind(tch::Kind::Float);
     let tmax = tch::Tensor::zeros([n], (tch::Kind::Float, tch::Device::Cpu));
-    tch::Tensor::write_safetensors(
-        &[("sigma_tmin", tmin), ("sigma_tmax", tmax)],
-        out.join("sigma.safetensors"),
-    )?;
-    plot_curve(&out.join("curve.svg"), ann).context("drawing curve.svg")
+    let sigma = out.join("sigma.safetensors");
+    let tmp = super::temporary_sibling(&sigma);
+    tch::Tensor::write_safetensors(&[("sigma_tmin", tmin), ("sigma_tmax", tmax)], &tmp)
+        .map_err(anyhow::Error::from)
+        .and_then(|()| std::fs::rename(&tmp, &sigma).map_err(anyhow::Error::from))
+        .map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            anyhow::anyhow!("{}: cannot write: {e}", sigma.display())
+        })?;
+    let mut svg = String::new();
+    plot_curve(&mut svg, ann).context("drawing curve.svg")?;
+    write("curve.svg", svg.as_bytes())
 }
 
-fn plot_curve(path: &Path, ann: &Annotation) -> Result<()> {
+fn plot_curve(svg: &mut String, ann: &Annotation) -> Result<()> {
     ambient_datasets::plot::register_fonts();
-    let root = SVGBackend::new(path, (640, 420)).into_drawing_area();
+    let root = SVGBackend::with_string(svg, (640, 420)).into_drawing_area();
     root.fill(&WHITE)?;
     let steps = ann.mean_q.len() as f64;
     let mut chart = ChartBuilder::on(&root)

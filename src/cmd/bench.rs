@@ -34,6 +34,8 @@ pub enum BenchCommand {
     /// Best-of-N planning latency of a trained planner: N plans for one query, checked
     /// and the best kept.
     BestOf(super::bench_best_of::BestOfBenchArgs),
+    /// Every file reader fed mutated valid files: panics and unclear errors counted.
+    Fuzz(super::bench_fuzz::FuzzBenchArgs),
 }
 
 #[derive(Args)]
@@ -333,6 +335,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
         BenchCommand::Mbm(a) => super::mbm::run(a),
         BenchCommand::Trajopt(a) => super::bench_trajopt::run(a),
         BenchCommand::BestOf(a) => super::bench_best_of::run(a),
+        BenchCommand::Fuzz(a) => super::bench_fuzz::run(a),
     }
 }
 
@@ -609,8 +612,11 @@ fn rrt(a: RrtBenchArgs) -> Result<()> {
     }
     if let Some(out) = &a.out {
         super::ensure_parent(out)?;
-        std::fs::write(out, serde_json::to_string_pretty(&report)? + "\n")
-            .with_context(|| format!("{}: cannot write", out.display()))?;
+        ambient_datasets::atomic::write_atomic(
+            out,
+            (serde_json::to_string_pretty(&report)? + "\n").as_bytes(),
+        )
+        .with_context(|| format!("{}: cannot write", out.display()))?;
     }
     Ok(())
 }

@@ -116,8 +116,11 @@ pub fn run(a: BestOfBenchArgs) -> Result<()> {
     );
     if let Some(out) = &a.out {
         super::ensure_parent(out)?;
-        std::fs::write(out, serde_json::to_string_pretty(&figures)?)
-            .with_context(|| format!("{}: cannot write", out.display()))?;
+        ambient_datasets::atomic::write_atomic(
+            out,
+            serde_json::to_string_pretty(&figures)?.as_bytes(),
+        )
+        .with_context(|| format!("{}: cannot write", out.display()))?;
     }
     Ok(())
 }

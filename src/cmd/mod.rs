@@ -3,6 +3,7 @@
 pub mod annotate;
 pub mod bench;
 pub mod bench_best_of;
+pub mod bench_fuzz;
 pub mod bench_trajopt;
 pub mod collide;
 pub mod dataset;
@@ -41,6 +42,15 @@ pub fn ensure_parent(path: &Path) -> Result<()> {
             .with_context(|| format!("{}: cannot create folder", parent.display()))?;
     }
     Ok(())
+}
+
+/// A temporary file beside `path` (same folder, so a rename onto `path` is atomic).
+pub fn temporary_sibling(path: &Path) -> std::path::PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
 }
 
 /// Reads the TOML config at `path` as `T`; a bad file gives one error line naming the

@@ -1,6 +1,6 @@
 //! `ambient plan`: sample plans from a checkpoint for one query.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -32,24 +32,23 @@ pub struct PlanArgs {
     out: PathBuf,
     #[arg(long, default_value = "cpu")]
     device: String,
+    /// The scene the start and goal are checked in (and the checkpoint was trained on);
+    /// default: the built-in maze or shelf, by the checkpoint's dof.
+    #[arg(long)]
+    scene: Option<PathBuf>,
 }
 
 pub fn run(a: PlanArgs) -> Result<()> {
-    let t = Trainer::load_for_sampling(&a.checkpoint, super::train::device(&a.device)?)?;
+    // One validation path for queries: the checkpoint's scene decides what a valid
+    // start or goal is (a NaN, a point outside the maze or inside a wall never reaches
+    // the sampler, which would turn it into plausible-looking plans).
+    let env = super::eval::environment(a.scene.as_deref(), &a.checkpoint)?;
+    ambient_eval::harness::checked_meta(&a.checkpoint, env.as_ref())?;
     for (name, v) in [("--start", &a.start), ("--goal", &a.goal)] {
-        if v.len() != t.dof {
-            bail!(
-                "{name} has {} values; the checkpoint plans for dof {}",
-                v.len(),
-                t.dof
-            );
-        }
-        // A NaN or infinity would flow through the sampler into plans that look
-        // like output; refuse it here.
-        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-            bail!("{name} has the value {x}: every coordinate must be a finite number");
-        }
+        let q: Vec<f64> = v.iter().map(|x| *x as f64).collect();
+        env.check_query(&q, name)?;
     }
+    let t = Trainer::load_for_sampling(&a.checkpoint, super::train::device(&a.device)?)?;
     super::ensure_parent(&a.out)?;
     let d = t.dof as i64;
     let tensors = if let Policy::Chunk(spec) = t.config.policy {
@@ -81,7 +80,14 @@ pub fn run(a: PlanArgs) -> Result<()> {
         );
         vec![("plans", t.sample(&a.start, &a.goal, a.n, a.seed))]
     };
-    tch::Tensor::write_safetensors(&tensors, &a.out)
-        .with_context(|| format!("{}: cannot write", a.out.display()))?;
+    // Through a temporary sibling and a rename: a failed write leaves no partial file.
+    let tmp = super::temporary_sibling(&a.out);
+    let written = tch::Tensor::write_safetensors(&tensors, &tmp)
+        .map_err(anyhow::Error::from)
+        .and_then(|()| std::fs::rename(&tmp, &a.out).map_err(anyhow::Error::from));
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        bail!("{}: cannot write: {e}", a.out.display());
+    }
     Ok(())
 }

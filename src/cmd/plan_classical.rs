@@ -79,7 +79,7 @@ pub fn run(a: PlanClassicalArgs) -> Result<()> {
         }
     };
     for (what, q) in [("--start", &start), ("--goal", &goal)] {
-        scene.robot().check_configuration(q, what)?;
+        scene.check_query(q, what)?;
     }
     if let Some(h) = a.horizon {
         if h < 2 {

@@ -287,7 +287,7 @@ fn keep_rows_before(csv: &Path, step: usize) -> Result<()> {
                 .is_none_or(|s| s <= step)
         })
         .collect();
-    std::fs::write(csv, kept.join("\n") + "\n")
+    ambient_datasets::atomic::write_atomic(csv, (kept.join("\n") + "\n").as_bytes())
         .with_context(|| format!("{}: cannot rewrite", csv.display()))
 }
 

@@ -79,9 +79,9 @@ impl ProblemSet {
     /// Reads `problems.json`.
     pub fn load(path: &Path) -> Result<Self, SceneError> {
         let text = crate::io::read_text(path)?;
-        serde_json::from_str(&text).map_err(|e| SceneError::Parse {
+        crate::io::parse_json(&text).map_err(|message| SceneError::Parse {
             path: path.to_path_buf(),
-            message: e.to_string(),
+            message,
         })
     }
 }
@@ -90,9 +90,9 @@ impl ProblemSet {
 /// (last, so a complete `problems.json` means a complete set).
 pub fn write_mbm_set(instances: &[MbmInstance], dir: &Path) -> Result<ProblemSet, SceneError> {
     let mkdir = |p: &Path| {
-        std::fs::create_dir_all(p).map_err(|source| SceneError::Write {
+        std::fs::create_dir_all(p).map_err(|error| SceneError::Write {
             path: p.to_path_buf(),
-            source,
+            error,
         })
     };
     let mut problems = Vec::with_capacity(instances.len());
@@ -186,10 +186,11 @@ impl QueryFile {
     /// robot's length, finite, inside the joint limits, clear by the scene's clearance.
     pub fn load(path: &Path, scene: &super::ArmScene) -> Result<Self, SceneError> {
         let text = crate::io::read_text(path)?;
-        let file: QueryFile = serde_json::from_str(&text).map_err(|e| SceneError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        let file: QueryFile =
+            crate::io::parse_json(&text).map_err(|message| SceneError::Parse {
+                path: path.to_path_buf(),
+                message,
+            })?;
         for (i, q) in file.queries.iter().enumerate() {
             for (name, v) in [("start", &q.start), ("goal", &q.goal)] {
                 let what = format!("queries[{i}].{name}");

@@ -128,9 +128,9 @@ pub fn parse_problems(
     path: &Path,
     cylinders: CylinderModel,
 ) -> Result<Vec<MbmInstance>, SceneError> {
-    let file: MbmFile = serde_json::from_str(text).map_err(|e| SceneError::Parse {
+    let file: MbmFile = crate::io::parse_json(text).map_err(|message| SceneError::Parse {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        message,
     })?;
     let bad = |field: String, value: String, reason: &str| SceneError::Invalid {
         path: path.to_path_buf(),

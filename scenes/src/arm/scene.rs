@@ -254,10 +254,11 @@ impl ArmScene {
 
     /// Parses scene JSON; `path` names the source in errors.
     pub fn from_json(text: &str, path: &Path) -> Result<Self, SceneError> {
-        let spec: ArmSceneSpec = serde_json::from_str(text).map_err(|e| SceneError::Parse {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
+        let spec: ArmSceneSpec =
+            crate::io::parse_json(text).map_err(|message| SceneError::Parse {
+                path: path.to_path_buf(),
+                message,
+            })?;
         Self::from_spec(spec, path)
     }
 
@@ -315,17 +316,7 @@ impl ArmScene {
     /// Checks a start or goal: the robot's length, finite, inside the joint limits, and
     /// at least [`ArmScene::clearance`] from everything. `what` names the argument.
     pub fn check_query_configuration(&self, q: &[f64], what: &str) -> Result<(), String> {
-        self.robot()
-            .check_configuration(q, what)
-            .map_err(|e| e.to_string())?;
-        let d = self.checker.signed_distance(q);
-        if d < self.clearance() {
-            return Err(format!(
-                "{what} = {q:?} has clearance {d:.4} m, below the scene's {} m",
-                self.clearance()
-            ));
-        }
-        Ok(())
+        self.check_query(q, what).map_err(|e| e.to_string())
     }
 }
 

@@ -1,0 +1,504 @@
+//! `ambient bench fuzz`: every file reader fed mutated copies of valid files.
+//!
+//! A seeded mutator (bit flips, interesting bytes and numbers, deleted, duplicated and
+//! spliced ranges, truncation) rewrites a valid seed file of each format, the reader
+//! runs under `catch_unwind`, and each outcome is counted: accepted, rejected with a
+//! clear error (one line naming the file), rejected unclearly, or a panic. The first few
+//! panics and unclear errors are kept in `--out`'s folder as reproducers. Deterministic
+//! by `--seed`.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use ambient_scenes::arm::robot::{PANDA_END_EFFECTOR, PANDA_SRDF, PANDA_URDF};
+use ambient_scenes::arm::{ArmScene, Robot};
+use ambient_scenes::Maze;
+
+#[derive(Args)]
+pub struct FuzzBenchArgs {
+    /// Mutated inputs per target.
+    #[arg(long, default_value_t = 1000)]
+    inputs: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Comma-separated targets (default: all that have seeds).
+    #[arg(long, value_delimiter = ',')]
+    targets: Vec<String>,
+    /// A complete dataset folder: seeds for the manifest and shard targets.
+    #[arg(long)]
+    dataset: Option<PathBuf>,
+    /// A checkpoint folder: seeds for the checkpoint JSON and weights targets.
+    #[arg(long)]
+    checkpoint: Option<PathBuf>,
+    /// Write the figures as JSON here (reproducers go beside it).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// How one target fared.
+#[derive(Debug, Default, Serialize)]
+struct TargetReport {
+    target: String,
+    inputs: usize,
+    accepted: usize,
+    rejected_clearly: usize,
+    rejected_unclearly: usize,
+    panics: usize,
+    seconds: f64,
+    inputs_per_second: f64,
+    /// Up to three unclear error messages, for the record.
+    unclear_examples: Vec<String>,
+}
+
+/// Bytes that often break parsers: JSON, XML and TOML punctuation, digits, NUL, high bytes.
+const INTERESTING_BYTES: &[u8] = b"\0\xff\"{}[],:-+0123456789.eE<>/=nN\n\\ \t#'";
+/// Numbers that often break validators.
+const INTERESTING_NUMBERS: &[&str] = &[
+    "0",
+    "-0",
+    "-1",
+    "1e308",
+    "-1e308",
+    "1e-320",
+    "NaN",
+    "nan",
+    "inf",
+    "-inf",
+    "1e999",
+    "18446744073709551616",
+    "9223372036854775807",
+    "-9223372036854775808",
+    "4294967296",
+    "0.0000001",
+    "1000000000",
+];
+
+/// One mutation of `input` (which stays non-empty unless truncated to nothing).
+fn mutate(input: &[u8], others: &[Vec<u8>], rng: &mut ChaCha8Rng) -> Vec<u8> {
+    let mut v = input.to_vec();
+    for _ in 0..rng.gen_range(1..=4) {
+        if v.is_empty() {
+            v.push(b'{');
+        }
+        let n = v.len();
+        match rng.gen_range(0..8) {
+            0 => {
+                let i = rng.gen_range(0..n);
+                v[i] ^= 1 << rng.gen_range(0..8);
+            }
+            1 => {
+                let i = rng.gen_range(0..n);
+                v[i] = INTERESTING_BYTES[rng.gen_range(0..INTERESTING_BYTES.len())];
+            }
+            2 => {
+                let i = rng.gen_range(0..n);
+                let len = rng.gen_range(1..=16.min(n - i));
+                v.drain(i..i + len);
+            }
+            3 => {
+                let i = rng.gen_range(0..n);
+                let len = rng.gen_range(1..=64.min(n - i));
+                let chunk = v[i..i + len].to_vec();
+                let at = rng.gen_range(0..=v.len());
+                v.splice(at..at, chunk);
+            }
+            4 => v.truncate(rng.gen_range(0..n)),
+            5 => {
+                // Replace one number (a run of digits and signs) by an interesting one.
+                let digits: Vec<usize> = (0..n).filter(|&i| v[i].is_ascii_digit()).collect();
+                if let Some(&i) = digits.get(rng.gen_range(0..digits.len().max(1))) {
+                    let is_num = |c: u8| c.is_ascii_digit() || b".-+eE".contains(&c);
+                    let (mut a, mut b) = (i, i);
+                    while a > 0 && is_num(v[a - 1]) {
+                        a -= 1;
+                    }
+                    while b < n && is_num(v[b]) {
+                        b += 1;
+                    }
+                    let num = INTERESTING_NUMBERS[rng.gen_range(0..INTERESTING_NUMBERS.len())];
+                    v.splice(a..b, num.bytes());
+                }
+            }
+            6 => {
+                if let Some(other) = others.get(rng.gen_range(0..others.len().max(1))) {
+                    if !other.is_empty() {
+                        let cut = rng.gen_range(0..n);
+                        let from = rng.gen_range(0..other.len());
+                        v.truncate(cut);
+                        v.extend_from_slice(&other[from..]);
+                    }
+                }
+            }
+            _ => {
+                // Swap two bytes far apart (reorders structure).
+                let (i, j) = (rng.gen_range(0..n), rng.gen_range(0..n));
+                v.swap(i, j);
+            }
+        }
+    }
+    v
+}
+
+/// A reader under test: writes nothing, reads the file at the path it is given.
+type Reader = Box<dyn Fn(&Path) -> Result<()>>;
+
+/// One target: its seed files' bytes, the file name the mutated input is written to
+/// (inside its own folder, for readers that take a folder) and the reader.
+struct Target {
+    name: &'static str,
+    seeds: Vec<Vec<u8>>,
+    file: &'static str,
+    /// Files copied unchanged beside the mutated one (a checkpoint's other files).
+    companions: Vec<(String, Vec<u8>)>,
+    reader: Reader,
+}
+
+fn repo_file(rel: &str) -> Result<Vec<u8>> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(rel);
+    std::fs::read(&path).with_context(|| format!("{}: cannot read the seed", path.display()))
+}
+
+/// The first `k` problems of each scenario of the shipped MotionBenchMaker file (a
+/// small seed).
+fn mbm_seed(k: usize) -> Result<Vec<u8>> {
+    let mut v: serde_json::Value =
+        serde_json::from_slice(&repo_file("scenes/assets/mbm/panda_mbm.json")?)?;
+    if let Some(scenarios) = v["problems"].as_object_mut() {
+        for (_, list) in scenarios.iter_mut() {
+            if let Some(a) = list.as_array_mut() {
+                a.truncate(k);
+            }
+        }
+    }
+    Ok(serde_json::to_vec_pretty(&v)?)
+}
+
+fn targets(a: &FuzzBenchArgs) -> Result<Vec<Target>> {
+    use ambient_eval::harness::{read_config, RunConfig, SweepConfig};
+    use ambient_scenes::arm::files::QueryFile;
+    use ambient_scenes::arm::queries::{sample_queries, ArmQueryConfig};
+
+    let shelf = ArmScene::default_shelf();
+    let cfg = ArmQueryConfig::default();
+    let queries = QueryFile::new(
+        &shelf,
+        0,
+        cfg.clone(),
+        2,
+        sample_queries(&shelf, 2, 0, &cfg),
+    );
+    let mut t = vec![
+        Target {
+            name: "maze-scene",
+            seeds: vec![repo_file("scenes/assets/maze-seed0.json")?],
+            file: "maze.json",
+            companions: vec![],
+            reader: Box::new(|p| Maze::load(p).map(drop).map_err(Into::into)),
+        },
+        Target {
+            name: "arm-scene",
+            seeds: vec![repo_file("scenes/assets/shelf-seed0.json")?],
+            file: "shelf.json",
+            companions: vec![],
+            reader: Box::new(|p| ArmScene::load(p).map(drop).map_err(Into::into)),
+        },
+        Target {
+            name: "urdf",
+            seeds: vec![PANDA_URDF.as_bytes().to_vec()],
+            file: "panda.urdf",
+            companions: vec![],
+            reader: Box::new(|p| {
+                let text = ambient_scenes::io::read_text(p)?;
+                Robot::from_urdf_srdf(
+                    &text,
+                    p,
+                    PANDA_SRDF,
+                    Path::new("panda.srdf"),
+                    PANDA_END_EFFECTOR,
+                )
+                .map(drop)
+                .map_err(Into::into)
+            }),
+        },
+        Target {
+            name: "srdf",
+            seeds: vec![PANDA_SRDF.as_bytes().to_vec()],
+            file: "panda.srdf",
+            companions: vec![],
+            reader: Box::new(|p| {
+                let text = ambient_scenes::io::read_text(p)?;
+                Robot::from_urdf_srdf(
+                    PANDA_URDF,
+                    Path::new("panda.urdf"),
+                    &text,
+                    p,
+                    PANDA_END_EFFECTOR,
+                )
+                .map(drop)
+                .map_err(Into::into)
+            }),
+        },
+        Target {
+            name: "mbm-problems",
+            seeds: vec![mbm_seed(3)?],
+            file: "problems.json",
+            companions: vec![],
+            reader: Box::new(|p| {
+                ambient_scenes::arm::mbm::load_problems(
+                    p,
+                    ambient_scenes::arm::mbm::CylinderModel::Vamp,
+                )
+                .map(drop)
+                .map_err(Into::into)
+            }),
+        },
+        Target {
+            name: "query-file",
+            seeds: vec![serde_json::to_vec_pretty(&queries)?],
+            file: "queries.json",
+            companions: vec![],
+            reader: Box::new(move |p| QueryFile::load(p, &shelf).map(drop).map_err(Into::into)),
+        },
+        Target {
+            name: "run-config",
+            seeds: vec![
+                repo_file("configs/maze_ambient.toml")?,
+                repo_file("configs/shelf_ambient.toml")?,
+            ],
+            file: "run.toml",
+            companions: vec![],
+            reader: Box::new(|p| read_config::<RunConfig>(p).map(drop).map_err(Into::into)),
+        },
+        Target {
+            name: "sweep-config",
+            seeds: vec![
+                repo_file("configs/maze_sweep.toml")?,
+                repo_file("configs/shelf_sweep.toml")?,
+            ],
+            file: "sweep.toml",
+            companions: vec![],
+            reader: Box::new(|p| read_config::<SweepConfig>(p).map(drop).map_err(Into::into)),
+        },
+    ];
+    if let Some(dir) = &a.dataset {
+        let manifest = std::fs::read(dir.join("manifest.json"))
+            .with_context(|| format!("{}: no manifest.json", dir.display()))?;
+        let m = ambient_datasets::Manifest::load(&dir.join("manifest.json"))?;
+        let shard = m
+            .shards
+            .first()
+            .with_context(|| format!("{}: no shards", dir.display()))?;
+        let shard_bytes = std::fs::read(dir.join(&shard.file))?;
+        let (h, d) = (m.horizon, m.dof);
+        t.push(Target {
+            name: "manifest",
+            seeds: vec![manifest],
+            file: "manifest.json",
+            companions: vec![],
+            reader: Box::new(|p| {
+                ambient_datasets::Manifest::load(p)
+                    .map(drop)
+                    .map_err(Into::into)
+            }),
+        });
+        t.push(Target {
+            name: "shard",
+            seeds: vec![shard_bytes],
+            file: "shard.safetensors",
+            companions: vec![],
+            reader: Box::new(move |p| {
+                ambient_datasets::shard::ShardData::read(p, h, d)
+                    .map(drop)
+                    .map_err(Into::into)
+            }),
+        });
+    }
+    if let Some(dir) = &a.checkpoint {
+        let dir = ambient_nmp::trainer::Trainer::locate(dir);
+        let read = |f: &str| {
+            std::fs::read(dir.join(f)).with_context(|| format!("{}: no {f}", dir.display()))
+        };
+        let (json, model, ema) = (
+            read("checkpoint.json")?,
+            read("model.safetensors")?,
+            read("ema.safetensors")?,
+        );
+        let load = |p: &Path| -> Result<()> {
+            let dir = p.parent().expect("inside its folder");
+            ambient_nmp::trainer::Trainer::load_for_sampling(dir, tch::Device::Cpu)
+                .map(drop)
+                .map_err(Into::into)
+        };
+        t.push(Target {
+            name: "checkpoint-json",
+            seeds: vec![json.clone()],
+            file: "checkpoint.json",
+            companions: vec![
+                ("model.safetensors".into(), model.clone()),
+                ("ema.safetensors".into(), ema.clone()),
+            ],
+            reader: Box::new(load),
+        });
+        t.push(Target {
+            name: "checkpoint-weights",
+            seeds: vec![model],
+            file: "model.safetensors",
+            companions: vec![
+                ("checkpoint.json".into(), json),
+                ("ema.safetensors".into(), ema),
+            ],
+            reader: Box::new(load),
+        });
+    }
+    if !a.targets.is_empty() {
+        for name in &a.targets {
+            if !t.iter().any(|x| x.name == name) {
+                bail!(
+                    "--targets: unknown or seedless target {name:?} (have: {}; manifest and shard need --dataset, checkpoint-* need --checkpoint)",
+                    t.iter().map(|x| x.name).collect::<Vec<_>>().join(", ")
+                );
+            }
+        }
+        t.retain(|x| a.targets.iter().any(|n| n == x.name));
+    }
+    Ok(t)
+}
+
+/// A clear rejection: one line that names the file read.
+fn clear(message: &str, file: &str) -> bool {
+    !message.trim().is_empty() && !message.contains('\n') && message.contains(file)
+}
+
+fn fuzz_target(
+    t: &Target,
+    a: &FuzzBenchArgs,
+    work: &Path,
+    keep: Option<&Path>,
+) -> Result<TargetReport> {
+    let dir = work.join(t.name);
+    std::fs::create_dir_all(&dir)?;
+    for (name, bytes) in &t.companions {
+        std::fs::write(dir.join(name), bytes)?;
+    }
+    let path = dir.join(t.file);
+    // The seed itself must be accepted, or the target tests nothing.
+    std::fs::write(&path, &t.seeds[0])?;
+    (t.reader)(&path).with_context(|| format!("target {}: its seed is rejected", t.name))?;
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed ^ fxhash(t.name));
+    let mut r = TargetReport {
+        target: t.name.into(),
+        ..TargetReport::default()
+    };
+    let started = Instant::now();
+    for k in 0..a.inputs {
+        let seed = &t.seeds[rng.gen_range(0..t.seeds.len())];
+        let input = mutate(seed, &t.seeds, &mut rng);
+        std::fs::write(&path, &input)?;
+        r.inputs += 1;
+        match catch_unwind(AssertUnwindSafe(|| (t.reader)(&path))) {
+            Ok(Ok(())) => r.accepted += 1,
+            Ok(Err(e)) => {
+                let msg = format!("{e:#}");
+                if clear(&msg, t.file) {
+                    r.rejected_clearly += 1;
+                } else {
+                    r.rejected_unclearly += 1;
+                    if r.unclear_examples.len() < 3 {
+                        r.unclear_examples.push(msg);
+                        if let Some(k_dir) = keep {
+                            std::fs::write(
+                                k_dir.join(format!("unclear-{}-{k}-{}", t.name, t.file)),
+                                &input,
+                            )?;
+                        }
+                    }
+                }
+            }
+            Err(_) => {
+                r.panics += 1;
+                if let Some(k_dir) = keep {
+                    if r.panics <= 3 {
+                        std::fs::write(
+                            k_dir.join(format!("panic-{}-{k}-{}", t.name, t.file)),
+                            &input,
+                        )?;
+                    }
+                }
+            }
+        }
+    }
+    r.seconds = started.elapsed().as_secs_f64();
+    r.inputs_per_second = r.inputs as f64 / r.seconds.max(1e-9);
+    Ok(r)
+}
+
+/// A stable per-target stream offset (FNV-1a).
+fn fxhash(s: &str) -> u64 {
+    s.bytes().fold(0xcbf29ce484222325, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x100000001b3)
+    })
+}
+
+pub fn run(a: FuzzBenchArgs) -> Result<()> {
+    let targets = targets(&a)?;
+    let work = tempfile::tempdir()?;
+    let keep = match &a.out {
+        Some(out) => {
+            super::ensure_parent(out)?;
+            let d = out.with_extension("reproducers");
+            std::fs::create_dir_all(&d)?;
+            Some(d)
+        }
+        None => None,
+    };
+    // Panics are counted, not printed: silence the default hook while fuzzing.
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    let mut reports = Vec::new();
+    let mut failure = None;
+    for t in &targets {
+        match fuzz_target(t, &a, work.path(), keep.as_deref()) {
+            Ok(r) => {
+                println!(
+                    "{:<20} {:>8} inputs  {:>7.0}/s  accepted {:>6}  clear {:>7}  unclear {:>4}  panics {:>4}",
+                    r.target, r.inputs, r.inputs_per_second, r.accepted, r.rejected_clearly, r.rejected_unclearly, r.panics
+                );
+                for e in &r.unclear_examples {
+                    println!("    unclear: {e}");
+                }
+                reports.push(r);
+            }
+            Err(e) => {
+                failure = Some(e);
+                break;
+            }
+        }
+    }
+    std::panic::set_hook(hook);
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    if let Some(out) = &a.out {
+        let body = serde_json::json!({
+            "inputs_per_target": a.inputs, "seed": a.seed, "targets": reports,
+        });
+        ambient_datasets::atomic::write_atomic(
+            out,
+            serde_json::to_string_pretty(&body)?.as_bytes(),
+        )
+        .with_context(|| format!("{}: cannot write", out.display()))?;
+    }
+    let panics: usize = reports.iter().map(|r| r.panics).sum();
+    let unclear: usize = reports.iter().map(|r| r.rejected_unclearly).sum();
+    if panics + unclear > 0 {
+        bail!("{panics} panics and {unclear} unclear rejections (reproducers beside --out)");
+    }
+    Ok(())
+}
