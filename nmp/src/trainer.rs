@@ -140,7 +140,19 @@ fn build_net(vs: &nn::VarStore, config: &TrainConfig, dof: usize) -> Conditional
 }
 
 /// Why `config` cannot train or sample, if it cannot.
+/// The most diffusion steps a config may ask for (the paper uses 100).
+const MAX_DIFFUSION_STEPS: usize = 100_000;
+/// The longest horizon a checkpoint may declare (waypoints or chunk actions).
+const MAX_HORIZON: usize = 65_536;
+
 fn check_config(config: &TrainConfig) -> Result<(), TrainError> {
+    config.model.check().map_err(TrainError::Data)?;
+    if !(1..=MAX_DIFFUSION_STEPS).contains(&config.diffusion_steps) {
+        return Err(TrainError::Data(format!(
+            "diffusion_steps = {}: must be 1 to {MAX_DIFFUSION_STEPS}",
+            config.diffusion_steps
+        )));
+    }
     if let Policy::Chunk(spec) = &config.policy {
         spec.check().map_err(TrainError::Data)?;
         if config.inpaint_endpoints {
@@ -386,11 +398,21 @@ impl Trainer {
         let mut de = serde_json::Deserializer::from_str(&text);
         serde_path_to_error::deserialize(&mut de).map_err(|e| TrainError::Checkpoint {
             path,
+            // Control characters escaped: a value echoed from the file stays on one line.
             message: format!(
                 "not a valid checkpoint: field `{}`: {}",
                 e.path(),
                 e.inner()
-            ),
+            )
+            .chars()
+            .flat_map(|c| {
+                if c.is_control() {
+                    c.escape_default().collect::<Vec<_>>()
+                } else {
+                    vec![c]
+                }
+            })
+            .collect(),
         })
     }
 
@@ -428,6 +450,24 @@ impl Trainer {
             path: dir.join("checkpoint.json"),
             message: e.to_string(),
         })?;
+        let bad = |message: String| TrainError::Checkpoint {
+            path: dir.join("checkpoint.json"),
+            message,
+        };
+        if !(1..=MAX_HORIZON).contains(&meta.horizon) {
+            return Err(bad(format!(
+                "horizon = {}: must be 1 to {MAX_HORIZON}",
+                meta.horizon
+            )));
+        }
+        if meta.normalizer.lower.len() != meta.dof || meta.normalizer.upper.len() != meta.dof {
+            return Err(bad(format!(
+                "normalizer: {} lower and {} upper bounds for dof {}",
+                meta.normalizer.lower.len(),
+                meta.normalizer.upper.len(),
+                meta.dof
+            )));
+        }
         let schedule = NoiseSchedule::squaredcos_cap_v2(meta.config.diffusion_steps);
         let vs = nn::VarStore::new(device);
         let net = build_net(&vs, &meta.config, meta.dof);
@@ -465,9 +505,16 @@ impl Trainer {
             ("ema.safetensors", &mut self.ema_vs),
         ] {
             let path = dir.join(file);
-            vs.load(&path).map_err(|e| TrainError::Checkpoint {
-                path: path.clone(),
-                message: format!("cannot load weights: {e}"),
+            vs.load(&path).map_err(|e| {
+                // libtorch appends a C++ backtrace: keep its first line, the reason.
+                let text = e.to_string();
+                let reason = text.lines().next().unwrap_or("").trim();
+                TrainError::Checkpoint {
+                    path: path.clone(),
+                    message: format!(
+                        "cannot load weights: {reason} (the network checkpoint.json's `config.model` describes does not match this file)"
+                    ),
+                }
             })?;
         }
         Ok(())

@@ -30,6 +30,63 @@ pub struct UnetConfig {
     pub cond_predict_scale: bool,
 }
 
+/// The largest channel count a level may have (the paper's widest U-Net uses 1,024).
+pub const MAX_CHANNELS: i64 = 2048;
+/// The most resolution levels (each halves the horizon).
+pub const MAX_LEVELS: usize = 5;
+/// The largest temporal kernel.
+pub const MAX_KERNEL: i64 = 15;
+
+impl UnetConfig {
+    /// Why the network cannot be built, naming the field: sizes must be positive and
+    /// bounded (a corrupt file must not ask for a network of billions of parameters),
+    /// the kernel odd, and the GroupNorm groups must divide every level's channels.
+    ///
+    /// ```
+    /// use ambient_nmp::unet::UnetConfig;
+    /// assert!(UnetConfig::default().check().is_ok());
+    /// let wide = UnetConfig { down_dims: vec![64, 1_000_000], ..UnetConfig::default() };
+    /// assert!(wide.check().unwrap_err().contains("model.down_dims[1]"));
+    /// ```
+    pub fn check(&self) -> Result<(), String> {
+        if self.down_dims.is_empty() || self.down_dims.len() > MAX_LEVELS {
+            return Err(format!(
+                "model.down_dims = {:?}: needs 1 to {MAX_LEVELS} levels",
+                self.down_dims
+            ));
+        }
+        for (i, &d) in self.down_dims.iter().enumerate() {
+            if !(1..=MAX_CHANNELS).contains(&d) {
+                return Err(format!(
+                    "model.down_dims[{i}] = {d}: must be 1 to {MAX_CHANNELS}"
+                ));
+            }
+            if self.n_groups < 1 || d % self.n_groups != 0 {
+                return Err(format!(
+                    "model.n_groups = {}: must divide every level's channels (model.down_dims[{i}] = {d})",
+                    self.n_groups
+                ));
+            }
+        }
+        if !(1..=MAX_CHANNELS).contains(&self.step_embed_dim) {
+            return Err(format!(
+                "model.step_embed_dim = {}: must be 1 to {MAX_CHANNELS}",
+                self.step_embed_dim
+            ));
+        }
+        if !(1..=MAX_KERNEL).contains(&self.kernel_size) || self.kernel_size % 2 == 0 {
+            return Err(format!(
+                "model.kernel_size = {}: must be odd, 1 to {MAX_KERNEL}",
+                self.kernel_size
+            ));
+        }
+        if !(1..=64).contains(&self.dof) {
+            return Err(format!("model.dof = {}: must be 1 to 64", self.dof));
+        }
+        Ok(())
+    }
+}
+
 impl Default for UnetConfig {
     fn default() -> Self {
         Self {

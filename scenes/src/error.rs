@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use crate::io::one_line;
+
 /// What went wrong with a scene, naming the file and the field at fault.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
@@ -13,10 +15,11 @@ pub enum SceneError {
         error: std::io::Error,
     },
     /// The scene file is not valid scene JSON.
-    #[error("{}: not a valid {} file: {message}", path.display(), kind_of(path))]
+    #[error("{}: not a valid {} file: {}", path.display(), kind_of(path), one_line(message))]
     Parse { path: PathBuf, message: String },
     /// A field holds a value the scene cannot use.
-    #[error("{}: field `{field}` = {value}: {reason}", path.display())]
+    // Values echo the file: control characters are escaped so the message stays one line.
+    #[error("{}: field `{}` = {}: {}", path.display(), one_line(field), one_line(value), one_line(reason))]
     Invalid {
         path: PathBuf,
         field: String,

@@ -144,7 +144,7 @@ impl Robot {
         };
         let model = urdf_rs::read_from_string(urdf).map_err(|e| SceneError::Parse {
             path: urdf_path.to_path_buf(),
-            message: crate::io::one_line(&e.to_string()),
+            message: e.to_string(),
         })?;
         if model.links.is_empty() {
             return Err(bad("robot.link".into(), "[]".into(), "no links"));
