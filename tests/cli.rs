@@ -404,6 +404,31 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
         ],
         &["dof 2", "dof 7"],
     );
+    // A write that fails at the end (the destination is a folder) leaves nothing behind.
+    let taken = tmp.path().join("taken.safetensors");
+    std::fs::create_dir_all(taken.join("inside")).unwrap();
+    run_err(
+        &[
+            "plan",
+            "--checkpoint",
+            s(&ckpt),
+            "--start",
+            "0.5,0.5",
+            "--goal",
+            "4.5,4.5",
+            "--out",
+            s(&taken),
+        ],
+        &["taken.safetensors", "cannot write"],
+    );
+    assert!(taken.join("inside").is_dir());
+    let leftovers: Vec<_> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .map(|e| e.file_name())
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     // Every reader fuzzed briefly (the long run is `ambient bench fuzz`, docs/BENCHMARKS.md):
     // no panics, every rejection one line naming its file.
     let fuzz = tmp.path().join("fuzz.json");

@@ -227,6 +227,18 @@ fn bad_view_inputs_give_one_clear_error_and_no_file() {
     );
     assert_eq!(e.matches("No such file").count(), 1, "{e}");
     assert!(!out.exists(), "no output after failures");
+    // The HTML write failing at its rename (a folder in the way) leaves no temporary file.
+    let taken = dir.path().join("taken.html");
+    std::fs::create_dir_all(taken.join("inside")).unwrap();
+    run_err(
+        &["view", "--scene", s(&maze), "--html", s(&taken)],
+        &["taken.html"],
+    );
+    assert!(taken.join("inside").is_dir());
+    assert!(std::fs::read_dir(dir.path())
+        .unwrap()
+        .flatten()
+        .all(|e| !e.file_name().to_string_lossy().contains(".tmp-")));
     let leftovers: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()
         .flatten()

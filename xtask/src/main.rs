@@ -101,7 +101,16 @@ fn ensure_venv() -> Result<PathBuf, String> {
         "--upgrade",
         "pip",
     ]))?;
-    run(Command::new(&py)
+    pip_install_requirements(&py, &req)?;
+    // The marker is written last: an interrupted install is redone next time.
+    std::fs::write(venv.join(READY), format!("{hash}\n"))
+        .map_err(|e| format!("{}: {e}", venv.display()))?;
+    Ok(venv)
+}
+
+/// `py -m pip install -r req`, quietly.
+fn pip_install_requirements(py: &Path, req: &Path) -> Result<(), String> {
+    run(Command::new(py)
         .args([
             "-m",
             "pip",
@@ -110,11 +119,7 @@ fn ensure_venv() -> Result<PathBuf, String> {
             "--disable-pip-version-check",
             "-r",
         ])
-        .arg(&req))?;
-    // The marker is written last: an interrupted install is redone next time.
-    std::fs::write(venv.join(READY), format!("{hash}\n"))
-        .map_err(|e| format!("{}: {e}", venv.display()))?;
-    Ok(venv)
+        .arg(req))
 }
 
 /// The `name==version` pins of a requirements file, names normalised as in a wheel's
@@ -208,16 +213,7 @@ fn extend_venv(old: &Path, venv: &Path, req: &Path, hash: &str) -> Result<PathBu
         old.display()
     );
     let py = old.join("bin").join("python");
-    run(Command::new(&py)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--disable-pip-version-check",
-            "-r",
-        ])
-        .arg(req))?;
+    pip_install_requirements(&py, req)?;
     let have = installed(old);
     for (n, v) in pins(req)? {
         if !have.iter().any(|(hn, hv)| *hn == n && *hv == v) {
