@@ -447,7 +447,7 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&fuzz).unwrap()).unwrap();
     let targets = report["targets"].as_array().unwrap();
-    assert_eq!(targets.len(), 12, "{report}");
+    assert_eq!(targets.len(), 13, "{report}");
     for t in targets {
         assert_eq!(t["inputs"], 150, "{t}");
         assert_eq!(

@@ -199,7 +199,7 @@ fn bad_view_inputs_give_one_clear_error_and_no_file() {
             "--html",
             s(&out),
         ],
-        &["waypoint", "finite"],
+        &["plans.safetensors", "plans[0]", "finite"],
     );
     // A dataset index out of range is checked the same way; a missing dataset is named.
     run_err(

@@ -180,6 +180,36 @@ fn mbm_seed(k: usize) -> Result<Vec<u8>> {
     Ok(serde_json::to_vec_pretty(&v)?)
 }
 
+/// A small evaluation plans file as `ambient eval` writes it (2 maze queries, 3
+/// candidates of 8 waypoints): the viewer's reader is fed mutations of it.
+fn eval_plans_seed() -> Result<Vec<u8>> {
+    use safetensors::tensor::TensorView;
+    use safetensors::Dtype;
+    let (q, n, l, d) = (2usize, 3usize, 8usize, 2usize);
+    let plans: Vec<f32> = (0..q * n * l * d)
+        .map(|i| 0.5 + 4.0 * ((i / d) % l) as f32 / (l - 1) as f32)
+        .collect();
+    let f32s = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let i64s = |v: &[i64]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let tensors: Vec<(&str, Dtype, Vec<usize>, Vec<u8>)> = vec![
+        ("starts", Dtype::F32, vec![q, d], f32s(&vec![0.5; q * d])),
+        ("goals", Dtype::F32, vec![q, d], f32s(&vec![4.5; q * d])),
+        ("plans", Dtype::F32, vec![q, n, l, d], f32s(&plans)),
+        (
+            "lengths",
+            Dtype::I64,
+            vec![q, n],
+            i64s(&vec![l as i64; q * n]),
+        ),
+        ("selected", Dtype::I64, vec![q], i64s(&[0, 2])),
+    ];
+    let views: Vec<(&str, TensorView)> = tensors
+        .iter()
+        .map(|(name, dt, shape, bytes)| Ok((*name, TensorView::new(*dt, shape.clone(), bytes)?)))
+        .collect::<Result<_>>()?;
+    Ok(safetensors::serialize(views, &None)?)
+}
+
 fn targets(a: &FuzzBenchArgs) -> Result<Vec<Target>> {
     use ambient_eval::harness::{read_config, RunConfig, SweepConfig};
     use ambient_scenes::arm::files::QueryFile;
@@ -287,6 +317,18 @@ fn targets(a: &FuzzBenchArgs) -> Result<Vec<Target>> {
             reader: Box::new(|p| read_config::<SweepConfig>(p).map(drop).map_err(Into::into)),
         },
     ];
+    let maze = ambient_viewer::view::ViewScene::Maze(Box::new(Maze::default_maze()));
+    t.push(Target {
+        name: "eval-plans",
+        seeds: vec![eval_plans_seed()?],
+        file: "plans.safetensors",
+        companions: vec![],
+        reader: Box::new(move |p| {
+            ambient_viewer::plans::read_eval_plans(p, &maze, 1, true)
+                .and_then(|q| ambient_viewer::view::check_query(&maze, &q))
+                .map_err(Into::into)
+        }),
+    });
     if let Some(dir) = &a.dataset {
         let manifest = std::fs::read(dir.join("manifest.json"))
             .with_context(|| format!("{}: no manifest.json", dir.display()))?;

@@ -209,10 +209,34 @@ pub fn read_eval_plans(
             ));
         }
         let base = (query * n + j) * l * d;
-        Ok((0..len as usize)
+        let waypoints: Vec<Vec<f64>> = (0..len as usize)
             .map(|k| plans.values[base + k * d..base + (k + 1) * d].to_vec())
-            .collect())
+            .collect();
+        if let Some((k, w)) = waypoints
+            .iter()
+            .enumerate()
+            .find(|(_, w)| w.iter().any(|v| !v.is_finite()))
+        {
+            return Err(ViewerError::invalid(
+                file,
+                format!("plans[{query}][{j}][{k}]"),
+                format!("{w:?}"),
+                "values must be finite",
+            ));
+        }
+        Ok(waypoints)
     };
+    for (name, t) in [("starts", &starts), ("goals", &goals)] {
+        let row = &t.values[query * d..(query + 1) * d];
+        if row.iter().any(|v| !v.is_finite()) {
+            return Err(ViewerError::invalid(
+                file,
+                format!("{name}[{query}]"),
+                format!("{row:?}"),
+                "values must be finite",
+            ));
+        }
+    }
     let mut out = Vec::new();
     if candidates {
         for j in 0..n {
