@@ -20,6 +20,8 @@ pub const FIRST_PORT: u16 = 7000;
 pub const PORT_TRIES: u16 = 100;
 /// The longest request head read (bytes).
 const MAX_HEAD: usize = 16 * 1024;
+/// How long a client may take to send its request head.
+const HEAD_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
 
 /// A bound, not yet serving, viewer.
 pub struct Server {
@@ -85,17 +87,24 @@ impl Server {
 /// Peeks the request head without consuming it (a websocket upgrade reads it itself).
 fn peek_head(stream: &TcpStream) -> std::io::Result<String> {
     let mut buf = vec![0u8; MAX_HEAD];
+    let started = std::time::Instant::now();
     loop {
         let n = stream.peek(&mut buf)?;
         let text = String::from_utf8_lossy(&buf[..n]).to_string();
         if text.contains("\r\n\r\n") || n == 0 || n == MAX_HEAD {
             return Ok(text);
         }
+        // peek returns at once while a partial head waits: bound the wait here too.
+        if started.elapsed() > HEAD_TIMEOUT {
+            return Err(std::io::ErrorKind::TimedOut.into());
+        }
         std::thread::sleep(std::time::Duration::from_millis(5));
     }
 }
 
 fn handle(mut stream: TcpStream, frames: &[Vec<u8>], files: &ViewerFiles) -> std::io::Result<()> {
+    // A client that never finishes its request head releases its thread.
+    stream.set_read_timeout(Some(HEAD_TIMEOUT))?;
     let head = peek_head(&stream)?;
     let upgrade = head.lines().any(|l| {
         let l = l.to_ascii_lowercase();
@@ -103,6 +112,8 @@ fn handle(mut stream: TcpStream, frames: &[Vec<u8>], files: &ViewerFiles) -> std
     });
     if upgrade {
         let mut ws = tungstenite::accept(stream).map_err(std::io::Error::other)?;
+        // An open page stays connected as long as it likes.
+        ws.get_ref().set_read_timeout(None)?;
         for f in frames {
             ws.send(tungstenite::Message::Binary(f.clone().into()))
                 .map_err(std::io::Error::other)?;
