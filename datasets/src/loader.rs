@@ -45,6 +45,27 @@ impl DatasetScene {
         })
     }
 
+    /// Reads the scene file at `path`, of either kind: an arm scene when its `format` is
+    /// `ambient-scene/arm`, else a maze (whose reader names any problem).
+    pub fn load_file(path: &Path) -> Result<Self, ambient_scenes::SceneError> {
+        let text = ambient_scenes::io::read_text(path)?;
+        let arm = serde_json::from_str::<serde_json::Value>(&text)
+            .is_ok_and(|v| v["format"] == ambient_scenes::arm::scene::ARM_SCENE_FORMAT);
+        Ok(if arm {
+            DatasetScene::Arm(Box::new(ArmScene::from_json(&text, path)?))
+        } else {
+            DatasetScene::Maze(Box::new(Maze::from_json(&text, path)?))
+        })
+    }
+
+    /// Coordinates per waypoint: 2 for the maze, the robot's dof for the arm.
+    pub fn dof(&self) -> usize {
+        match self {
+            DatasetScene::Maze(_) => 2,
+            DatasetScene::Arm(a) => a.robot().dof(),
+        }
+    }
+
     /// `sha256:<hex>` content hash.
     pub fn content_hash(&self) -> &str {
         match self {

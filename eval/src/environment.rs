@@ -111,14 +111,9 @@ pub fn environment_of(scene: &DatasetScene) -> Box<dyn Environment> {
 /// The environment of the scene file at `path`: an arm scene when its `format` is
 /// `ambient-scene/arm`, else a maze (whose reader names any problem).
 pub fn load_environment(path: &Path) -> Result<Box<dyn Environment>, ambient_scenes::SceneError> {
-    let arm = std::fs::read_to_string(path)
-        .ok()
-        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
-        .is_some_and(|v| v["format"] == ambient_scenes::arm::scene::ARM_SCENE_FORMAT);
-    Ok(if arm {
-        Box::new(ArmEnvironment::new(ArmScene::load(path)?))
-    } else {
-        Box::new(MazeEnvironment::new(Maze::load(path)?))
+    Ok(match DatasetScene::load_file(path)? {
+        DatasetScene::Maze(m) => Box::new(MazeEnvironment::new(*m)),
+        DatasetScene::Arm(a) => Box::new(ArmEnvironment::new(*a)),
     })
 }
 

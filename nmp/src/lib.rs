@@ -15,6 +15,7 @@ pub mod loss;
 pub mod policy;
 pub mod recipe;
 pub mod schedule;
+pub mod tensor_file;
 pub mod train;
 pub mod trainer;
 pub mod unet;

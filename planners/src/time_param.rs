@@ -15,16 +15,35 @@ use crate::plan::Plan;
 /// assert_eq!(plan.times(), &[0.0, 3.0, 5.0]);
 /// ```
 pub fn time_parameterize<const D: usize>(states: &[[f64; D]], v_max: &[f64; D]) -> Plan {
+    let times = fastest_times(states, v_max);
+    let waypoints = states.iter().flat_map(|s| s.iter().copied()).collect();
+    Plan::new(D, times, waypoints)
+}
+
+/// The waypoint times (s) of [`time_parameterize`] for states of any length (rows of
+/// `v_max.len()` coordinates).
+///
+/// ```
+/// use ambient_planners::time_param::fastest_times;
+/// let t = fastest_times(&[vec![0.0, 0.0], vec![3.0, 1.0], vec![3.0, 3.0]], &[1.0, 1.0]);
+/// assert_eq!(t, vec![0.0, 3.0, 5.0]);
+/// ```
+pub fn fastest_times<S: AsRef<[f64]>>(states: &[S], v_max: &[f64]) -> Vec<f64> {
     let mut times = Vec::with_capacity(states.len());
     let mut t = 0.0;
-    times.push(t);
+    if !states.is_empty() {
+        times.push(t);
+    }
     for w in states.windows(2) {
-        let dt = (0..D)
-            .map(|i| (w[1][i] - w[0][i]).abs() / v_max[i])
+        let (a, b) = (w[0].as_ref(), w[1].as_ref());
+        let dt = a
+            .iter()
+            .zip(b)
+            .zip(v_max)
+            .map(|((x, y), v)| (y - x).abs() / v)
             .fold(0.0, f64::max);
         t += dt;
         times.push(t);
     }
-    let waypoints = states.iter().flat_map(|s| s.iter().copied()).collect();
-    Plan::new(D, times, waypoints)
+    times
 }

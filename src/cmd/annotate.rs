@@ -117,14 +117,8 @@ fn write_outputs(
     let tmin = tch::Tensor::from_slice(&ann.sample_sigma_tmin).to_kind(tch::Kind::Float);
     let tmax = tch::Tensor::zeros([n], (tch::Kind::Float, tch::Device::Cpu));
     let sigma = out.join("sigma.safetensors");
-    let tmp = super::temporary_sibling(&sigma);
-    tch::Tensor::write_safetensors(&[("sigma_tmin", tmin), ("sigma_tmax", tmax)], &tmp)
-        .map_err(anyhow::Error::from)
-        .and_then(|()| std::fs::rename(&tmp, &sigma).map_err(anyhow::Error::from))
-        .map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            anyhow::anyhow!("{}: cannot write: {e}", sigma.display())
-        })?;
+    ambient_nmp::tensor_file::write_atomic(&[("sigma_tmin", tmin), ("sigma_tmax", tmax)], &sigma)
+        .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", sigma.display()))?;
     let mut svg = String::new();
     plot_curve(&mut svg, ann).context("drawing curve.svg")?;
     write("curve.svg", svg.as_bytes())

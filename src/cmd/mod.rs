@@ -44,15 +44,6 @@ pub fn ensure_parent(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// A temporary file beside `path` (same folder, so a rename onto `path` is atomic).
-pub fn temporary_sibling(path: &Path) -> std::path::PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
-}
-
 /// Reads the TOML config at `path` as `T`; a bad file gives one error line naming the
 /// file, the line and column, and the problem.
 pub fn read_config<T: DeserializeOwned>(path: &Path) -> Result<T> {

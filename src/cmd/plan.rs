@@ -1,6 +1,6 @@
 //! `ambient plan`: sample plans from a checkpoint for one query.
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -81,13 +81,6 @@ pub fn run(a: PlanArgs) -> Result<()> {
         vec![("plans", t.sample(&a.start, &a.goal, a.n, a.seed))]
     };
     // Through a temporary sibling and a rename: a failed write leaves no partial file.
-    let tmp = super::temporary_sibling(&a.out);
-    let written = tch::Tensor::write_safetensors(&tensors, &tmp)
-        .map_err(anyhow::Error::from)
-        .and_then(|()| std::fs::rename(&tmp, &a.out).map_err(anyhow::Error::from));
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        bail!("{}: cannot write: {e}", a.out.display());
-    }
-    Ok(())
+    ambient_nmp::tensor_file::write_atomic(&tensors, &a.out)
+        .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", a.out.display()))
 }

@@ -20,17 +20,9 @@ use ambient_scenes::Maze;
 use crate::error::{Result, ViewerError};
 use crate::view::{ViewPlan, ViewQuery, ViewScene};
 
-/// Reads a scene file: an arm scene when its `format` is `ambient-scene/arm`, else a maze.
+/// Reads a scene file of either kind ([`ViewScene::load_file`]).
 pub fn load_scene(path: &Path) -> Result<ViewScene> {
-    let text = std::fs::read_to_string(path).map_err(|e| ViewerError::io(path, e))?;
-    let arm = serde_json::from_str::<serde_json::Value>(&text)
-        .ok()
-        .is_some_and(|v| v["format"] == ambient_scenes::arm::scene::ARM_SCENE_FORMAT);
-    Ok(if arm {
-        ViewScene::Arm(Box::new(ArmScene::from_json(&text, path)?))
-    } else {
-        ViewScene::Maze(Box::new(Maze::load(path)?))
-    })
+    Ok(ViewScene::load_file(path)?)
 }
 
 /// The scene of an evaluation folder (`eval.json`'s `scene`): `scene_file` if given
@@ -38,13 +30,8 @@ pub fn load_scene(path: &Path) -> Result<ViewScene> {
 /// theirs.
 pub fn eval_scene(dir: &Path, scene_file: Option<&Path>) -> Result<ViewScene> {
     let report = dir.join("eval.json");
-    let text = std::fs::read_to_string(&report).map_err(|e| ViewerError::io(&report, e))?;
-    let v: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| ViewerError::invalid(&report, "<json>", "", e.to_string()))?;
-    let hash = v["scene"]["hash"].as_str().ok_or_else(|| {
-        ViewerError::invalid(&report, "scene.hash", &v["scene"]["hash"], "a string")
-    })?;
-    let name = v["scene"]["name"].as_str().unwrap_or("?");
+    let (name, hash) = report_scene(&report)?;
+    let hash = hash.as_str();
     let scene = match scene_file {
         Some(f) => load_scene(f)?,
         None => {
@@ -269,10 +256,7 @@ pub fn read_dataset_plan(dir: &Path, index: usize) -> Result<(ViewScene, ViewQue
             ),
         )
     })?;
-    let scene = match data.scene() {
-        ambient_datasets::DatasetScene::Maze(m) => ViewScene::Maze(m.clone()),
-        ambient_datasets::DatasetScene::Arm(a) => ViewScene::Arm(a.clone()),
-    };
+    let scene = data.scene().clone();
     let (h, d) = (data.horizon(), data.dof());
     let waypoints: Vec<Vec<f64>> = (0..h)
         .map(|k| {
@@ -404,7 +388,7 @@ pub fn resolve(req: &ViewRequest) -> Result<(ViewScene, Option<ViewQuery>)> {
                     // Every file must belong to the same scene when it says which.
                     if let Some(dir) = f.parent().filter(|d| d.join("eval.json").is_file()) {
                         let report = dir.join("eval.json");
-                        let hash = report_hash(&report)?;
+                        let (_, hash) = report_scene(&report)?;
                         check_scene_hash(&scene, &report, &hash)?;
                     }
                 }
@@ -440,14 +424,16 @@ fn scene_for_plans(file: &Path, scene_file: Option<&Path>) -> Result<ViewScene> 
     }
 }
 
-fn report_hash(report: &Path) -> Result<String> {
+/// The `scene` an `eval.json` names: (name, content hash).
+fn report_scene(report: &Path) -> Result<(String, String)> {
     let text = std::fs::read_to_string(report).map_err(|e| ViewerError::io(report, e))?;
     let v: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| ViewerError::invalid(report, "<json>", "", e.to_string()))?;
-    v["scene"]["hash"]
-        .as_str()
-        .map(str::to_string)
-        .ok_or_else(|| ViewerError::invalid(report, "scene.hash", &v["scene"]["hash"], "a string"))
+    let hash = v["scene"]["hash"].as_str().ok_or_else(|| {
+        ViewerError::invalid(report, "scene.hash", &v["scene"]["hash"], "a string")
+    })?;
+    let name = v["scene"]["name"].as_str().unwrap_or("?");
+    Ok((name.to_string(), hash.to_string()))
 }
 
 /// A label for the `k`-th plans file: its folder's name (an evaluation folder), made a

@@ -41,38 +41,8 @@ use crate::style::Style;
 /// The success rule's penetration threshold of the arm (m), as `SuccessCriteria::arm()`.
 pub const ARM_PENETRATION_THRESHOLD: f64 = 0.02;
 
-/// A scene to draw.
-#[derive(Debug, Clone)]
-pub enum ViewScene {
-    Maze(Box<Maze>),
-    Arm(Box<ArmScene>),
-}
-
-impl ViewScene {
-    /// Coordinates per waypoint: 2 for the maze, the robot's dof for the arm.
-    pub fn dof(&self) -> usize {
-        match self {
-            ViewScene::Maze(_) => 2,
-            ViewScene::Arm(a) => a.robot().dof(),
-        }
-    }
-
-    /// The scene's name.
-    pub fn name(&self) -> &str {
-        match self {
-            ViewScene::Maze(m) => m.name(),
-            ViewScene::Arm(a) => a.name(),
-        }
-    }
-
-    /// The scene's content hash.
-    pub fn content_hash(&self) -> &str {
-        match self {
-            ViewScene::Maze(m) => m.content_hash(),
-            ViewScene::Arm(a) => a.content_hash(),
-        }
-    }
-}
+/// A scene to draw: the datasets' scene enum (a maze or an arm scene).
+pub type ViewScene = ambient_datasets::DatasetScene;
 
 /// One plan: waypoints `[H, dof]` and their times (s).
 #[derive(Debug, Clone, PartialEq)]
@@ -403,10 +373,13 @@ fn maze_query(maze: &Maze, q: &ViewQuery, style: &Style, out: &mut Vec<Command>)
 
 // ---------------------------------------------------------------- arm
 
+/// three.js cylinders stand along y, ours (and URDF's) along z: a quarter turn about x.
+fn y_to_z() -> Matrix4<f64> {
+    Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2).to_homogeneous()
+}
+
 fn shape_commands(path: &str, shape: &Shape, color: u32, opacity: f64) -> Vec<Command> {
-    // three.js cylinders stand along y; ours along z.
-    let y_to_z = Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2)
-        .to_homogeneous();
+    let y_to_z = y_to_z();
     match *shape {
         Shape::Box { half_extents: h } => vec![mesh(
             path,
@@ -513,16 +486,11 @@ fn arm_scene(scene: &ArmScene, style: &Style, out: &mut Vec<Command>) -> Result<
                     .with_matrix(&origin)
             }
             VisualGeometry::Cylinder { radius, length }
-            | VisualGeometry::Capsule { radius, length } => {
-                let y_to_z =
-                    Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2)
-                        .to_homogeneous();
-                SceneObject::mesh(
-                    Geometry::cylinder(*radius, *length),
-                    Material::phong(style.robot, 1.0),
-                )
-                .with_matrix(&(origin * y_to_z))
-            }
+            | VisualGeometry::Capsule { radius, length } => SceneObject::mesh(
+                Geometry::cylinder(*radius, *length),
+                Material::phong(style.robot, 1.0),
+            )
+            .with_matrix(&(origin * y_to_z())),
         };
         out.push(Command::set_object(&path, object));
     }
@@ -604,18 +572,7 @@ fn arm_times(scene: &ArmScene, p: &ViewPlan) -> Vec<f64> {
     if let Some(t) = &p.times {
         return t.clone();
     }
-    let v = scene.robot().velocity_limits();
-    let mut t = vec![0.0];
-    for w in p.waypoints.windows(2) {
-        let dt = w[0]
-            .iter()
-            .zip(&w[1])
-            .zip(v)
-            .map(|((a, b), vmax)| (b - a).abs() / vmax)
-            .fold(0.0, f64::max);
-        t.push(t[t.len() - 1] + dt);
-    }
-    t
+    ambient_planners::time_param::fastest_times(&p.waypoints, scene.robot().velocity_limits())
 }
 
 fn arm_query(scene: &ArmScene, q: &ViewQuery, style: &Style, out: &mut Vec<Command>) {

@@ -400,9 +400,7 @@ pub(crate) fn write_plans(
     ];
     tensors.extend(extra);
     let plans_path = out.join("plans.safetensors");
-    let tmp = out.join(".plans.safetensors.tmp");
-    tch::Tensor::write_safetensors(&tensors, &tmp)
-        .and_then(|_| std::fs::rename(&tmp, &plans_path).map_err(tch::TchError::from))
+    ambient_nmp::tensor_file::write_atomic(&tensors, &plans_path)
         .with_context(|| format!("{}: cannot write", plans_path.display()))
 }
 
