@@ -43,11 +43,9 @@ use ambient_scenes::arm::queries::{sample_query, ArmQueryConfig};
 use ambient_scenes::arm::{ArmScene, TargetClass};
 
 use crate::error::DatasetError;
-use crate::generate::{GenerationReport, Runtime};
+use crate::generate::{GenerationReport, Runtime, Which};
 use crate::manifest::{GeneratorInfo, SceneKind};
-use crate::slots::{
-    generate_slots, QuerySource, SceneEntry, SlotJob, SlotQuery, SlotSolver, SlotSpec,
-};
+use crate::slots::{DatasetJob, QuerySource, SceneEntry, SlotJob, SlotQuery, SlotSolver, SlotSpec};
 
 /// Stream tags of the D_p and D_q queries: different, so the two datasets answer
 /// disjoint queries from one distribution.
@@ -533,66 +531,64 @@ fn spec(
     }
 }
 
-/// Generates (or resumes) `out/dp` and `out/dq` on `scene`.
-pub fn generate_arm_datasets(
-    out: &Path,
-    scene: &ArmScene,
+/// The arm's D_p (trajectory optimisation) or D_q (raw RRTConnect) dataset as a job:
+/// what [`generate_arm_datasets`] runs, and what a distributed worker builds to
+/// generate one shard of it.
+pub fn arm_job<'a>(
+    scene: &'a ArmScene,
     cfg: &ArmDatasetsConfig,
     rt: &Runtime,
-) -> Result<GenerationReport, DatasetError> {
+    which: Which,
+) -> Result<DatasetJob<'a>, DatasetError> {
     cfg.validate()?;
     let c = &cfg.common;
     let entry = arm_entry(scene);
-    let source = ArmQueries {
+    let source = Box::new(ArmQueries {
         scene,
         config: c.queries.clone(),
-    };
+    });
     let common = serde_json::to_value(c).expect("serialisable");
     let velocity = scene.robot().velocity_limits().to_vec();
-
-    let t0 = Instant::now();
-    let (dp_name, dp_backend) = match cfg.dp.solver {
-        ArmDpSolver::Native => ("trajopt", "native"),
-        ArmDpSolver::Drake => ("kinematic_trajectory_optimization", "drake"),
-    };
-    let mut dp_params = serde_json::json!({
-        "dp": { "count": cfg.dp.count, "solver": cfg.dp.solver, "pipeline": cfg.dp.pipeline },
-        "common": common,
-        "velocity_limits": velocity,
-        "time_parameterization": "uniform time scaling of the B-spline at the velocity limits",
-    });
-    if cfg.dp.solver == ArmDpSolver::Drake {
-        dp_params["dp"]["drake"] = serde_json::to_value(&cfg.dp.drake).expect("serialisable");
-    }
-    let dp_spec = spec(
-        "dp",
-        cfg.dp.count,
-        GeneratorInfo {
-            name: dp_name.into(),
-            backend: dp_backend.into(),
-            params: dp_params,
-        },
-        c,
-        DP_QUERY_STREAM,
-    );
-    let dp_dir = out.join("dp");
-    let dp = match cfg.dp.solver {
-        ArmDpSolver::Native => {
-            let solver = ArmNativeDpSolver {
+    if which == Which::Dp {
+        let (dp_name, dp_backend) = match cfg.dp.solver {
+            ArmDpSolver::Native => ("trajopt", "native"),
+            ArmDpSolver::Drake => ("kinematic_trajectory_optimization", "drake"),
+        };
+        let mut dp_params = serde_json::json!({
+            "dp": { "count": cfg.dp.count, "solver": cfg.dp.solver, "pipeline": cfg.dp.pipeline },
+            "common": common,
+            "velocity_limits": velocity,
+            "time_parameterization": "uniform time scaling of the B-spline at the velocity limits",
+        });
+        if cfg.dp.solver == ArmDpSolver::Drake {
+            dp_params["dp"]["drake"] = serde_json::to_value(&cfg.dp.drake).expect("serialisable");
+        }
+        let dp_spec = spec(
+            "dp",
+            cfg.dp.count,
+            GeneratorInfo {
+                name: dp_name.into(),
+                backend: dp_backend.into(),
+                params: dp_params,
+            },
+            c,
+            DP_QUERY_STREAM,
+        );
+        let solver: Box<dyn SlotSolver + 'a> = match cfg.dp.solver {
+            ArmDpSolver::Native => Box::new(ArmNativeDpSolver {
                 scene,
                 pipeline: cfg.dp.pipeline.clone(),
                 horizon: c.horizon,
-            };
-            generate_slots(&dp_dir, &entry, &dp_spec, &source, &solver, rt.progress)?
-        }
-        ArmDpSolver::Drake => {
-            let solver = ArmDrakeDpSolver::new(scene, &cfg.dp, c.horizon, rt);
-            generate_slots(&dp_dir, &entry, &dp_spec, &source, &solver, rt.progress)?
-        }
-    };
-    let dp_seconds = t0.elapsed().as_secs_f64();
-
-    let t1 = Instant::now();
+            }),
+            ArmDpSolver::Drake => Box::new(ArmDrakeDpSolver::new(scene, &cfg.dp, c.horizon, rt)),
+        };
+        return Ok(DatasetJob {
+            entry,
+            spec: dp_spec,
+            source,
+            solver,
+        });
+    }
     let dq_spec = spec(
         "dq",
         cfg.dq.count,
@@ -613,19 +609,31 @@ pub fn generate_arm_datasets(
         c,
         DQ_QUERY_STREAM,
     );
-    let solver = ArmRawSolver {
-        scene,
-        plan: cfg.dq.plan.clone(),
-        horizon: c.horizon,
-    };
-    let dq = generate_slots(
-        &out.join("dq"),
-        &entry,
-        &dq_spec,
-        &source,
-        &solver,
-        rt.progress,
-    )?;
+    Ok(DatasetJob {
+        entry,
+        spec: dq_spec,
+        source,
+        solver: Box::new(ArmRawSolver {
+            scene,
+            plan: cfg.dq.plan.clone(),
+            horizon: c.horizon,
+        }),
+    })
+}
+
+/// Generates (or resumes) `out/dp` and `out/dq` on `scene`.
+pub fn generate_arm_datasets(
+    out: &Path,
+    scene: &ArmScene,
+    cfg: &ArmDatasetsConfig,
+    rt: &Runtime,
+) -> Result<GenerationReport, DatasetError> {
+    cfg.validate()?;
+    let t0 = Instant::now();
+    let dp = arm_job(scene, cfg, rt, Which::Dp)?.run(&out.join("dp"), rt.progress)?;
+    let dp_seconds = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let dq = arm_job(scene, cfg, rt, Which::Dq)?.run(&out.join("dq"), rt.progress)?;
     Ok(GenerationReport {
         dp,
         dq,

@@ -19,7 +19,7 @@ use ambient_scenes::{Maze, Query, QuerySampler, SamplerConfig};
 use crate::error::DatasetError;
 use crate::manifest::{GeneratorInfo, Manifest, SceneKind};
 pub use crate::slots::{
-    generate_slots, QuerySource, SceneEntry, SlotJob, SlotQuery, SlotSolver, SlotSpec,
+    generate_slots, DatasetJob, QuerySource, SceneEntry, SlotJob, SlotQuery, SlotSolver, SlotSpec,
 };
 
 /// Stream tag of the maze's queries (shared by D_p and D_q).
@@ -486,62 +486,90 @@ fn pool(rt: &Runtime, init: &WorkerInit, job_timeout: Duration) -> WorkerPool {
     )
 }
 
-/// Generates `out/dp` (GCS) and `out/dq` (RRT) on `maze`.
-pub fn generate_maze_datasets(
-    out: &Path,
-    maze: &Maze,
+/// Which dataset of a pair.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Which {
+    Dp,
+    Dq,
+}
+
+impl Which {
+    /// The folder name under the output directory (`dp` or `dq`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Which::Dp => "dp",
+            Which::Dq => "dq",
+        }
+    }
+
+    /// `dp` or `dq`.
+    pub fn parse(s: &str) -> Option<Self> {
+        [Which::Dp, Which::Dq].into_iter().find(|w| w.name() == s)
+    }
+}
+
+/// The maze's D_p (GCS) or D_q (RRT) dataset as a job: what [`generate_maze_datasets`]
+/// runs, and what a distributed worker builds to generate one shard of it.
+pub fn maze_job<'a>(
+    maze: &'a Maze,
     cfg: &MazeDatasetsConfig,
     rt: &Runtime,
-) -> Result<GenerationReport, DatasetError> {
+    which: Which,
+) -> Result<DatasetJob<'a>, DatasetError> {
     cfg.validate()?;
     let c = &cfg.common;
     let common_params = serde_json::to_value(c).expect("serialisable");
     let scene = Box::new(maze.spec().clone());
-
-    let t0 = Instant::now();
-    let dp_spec = DatasetSpec {
-        name: "dp",
-        count: cfg.dp.count,
-        generator: GeneratorInfo {
+    let slot_spec = |generator: GeneratorInfo, count: usize| SlotSpec {
+        name: which.name().into(),
+        count,
+        generator,
+        seed: c.seed,
+        query_stream: QUERY_STREAM,
+        horizon: c.horizon,
+        shard_size: c.shard_size,
+        max_attempts: c.max_attempts,
+    };
+    let source = Box::new(MazeQueries(QuerySampler::new(maze, c.sampler.clone())));
+    let entry = maze_entry(maze);
+    if which == Which::Dp {
+        let generator = GeneratorInfo {
             name: "gcs".into(),
             backend: "drake".into(),
             params: serde_json::json!({ "dp": cfg.dp, "common": common_params }),
-        },
-        common: c,
-    };
-    let gcs = GcsSolver {
-        maze,
-        pool: pool(
-            rt,
-            &WorkerInit::Gcs {
-                scene: scene.clone(),
-                config: cfg.dp.gcs.clone(),
-            },
-            Duration::from_secs(120),
-        ),
-        config: cfg.dp.clone(),
-        horizon: c.horizon,
-    };
-    let dp = generate_dataset(&out.join("dp"), maze, &dp_spec, &gcs, rt.progress)?;
-    let dp_seconds = t0.elapsed().as_secs_f64();
-
-    let t1 = Instant::now();
-    let dq_spec = DatasetSpec {
-        name: "dq",
-        count: cfg.dq.count,
-        generator: GeneratorInfo {
-            name: cfg.dq.planner.algorithm().into(),
-            backend: cfg.dq.planner.backend().into(),
-            params: serde_json::json!({ "dq": cfg.dq, "motion_check": "exact", "common": common_params }),
-        },
-        common: c,
+        };
+        let gcs = GcsSolver {
+            maze,
+            pool: pool(
+                rt,
+                &WorkerInit::Gcs {
+                    scene: scene.clone(),
+                    config: cfg.dp.gcs.clone(),
+                },
+                Duration::from_secs(120),
+            ),
+            config: cfg.dp.clone(),
+            horizon: c.horizon,
+        };
+        return Ok(DatasetJob {
+            entry,
+            spec: slot_spec(generator, cfg.dp.count),
+            source,
+            solver: Box::new(gcs),
+        });
+    }
+    let generator = GeneratorInfo {
+        name: cfg.dq.planner.algorithm().into(),
+        backend: cfg.dq.planner.backend().into(),
+        params: serde_json::json!({ "dq": cfg.dq, "motion_check": "exact", "common": common_params }),
     };
     let termination = Termination {
         max_iterations: 1_000_000,
         time_limit_s: cfg.dq.time_limit_s,
     };
     let job_timeout = Duration::from_secs_f64(cfg.dq.time_limit_s * 2.0 + 30.0);
-    let dq = match cfg.dq.planner {
+    let solver: Box<dyn SlotSolver + 'a> = match cfg.dq.planner {
         DqPlanner::NativeRrt | DqPlanner::NativeRrtConnect => {
             let planner: Box<dyn Planner<2> + Sync> = match cfg.dq.planner {
                 DqPlanner::NativeRrt => Box::new(Rrt::new(RrtConfig {
@@ -553,14 +581,13 @@ pub fn generate_maze_datasets(
                     ..Default::default()
                 })),
             };
-            let solver = NativeSolver {
+            Box::new(NativeSolver {
                 maze,
                 planner,
                 termination,
                 v_max: c.v_max,
                 horizon: c.horizon,
-            };
-            generate_dataset(&out.join("dq"), maze, &dq_spec, &solver, rt.progress)?
+            })
         }
         DqPlanner::OmplRrt | DqPlanner::OmplRrtConnect => {
             let kind = if cfg.dq.planner == DqPlanner::OmplRrt {
@@ -569,7 +596,7 @@ pub fn generate_maze_datasets(
                 OmplPlannerKind::RrtConnect
             };
             let init = WorkerInit::Ompl {
-                scene: scene.clone(),
+                scene,
                 config: OmplConfig {
                     planner: kind,
                     range: cfg.dq.range,
@@ -579,15 +606,35 @@ pub fn generate_maze_datasets(
                     time_limit_s: cfg.dq.time_limit_s,
                 },
             };
-            let solver = OmplSolver {
+            Box::new(OmplSolver {
                 maze,
                 pool: pool(rt, &init, job_timeout),
                 v_max: c.v_max,
                 horizon: c.horizon,
-            };
-            generate_dataset(&out.join("dq"), maze, &dq_spec, &solver, rt.progress)?
+            })
         }
     };
+    Ok(DatasetJob {
+        entry,
+        spec: slot_spec(generator, cfg.dq.count),
+        source,
+        solver,
+    })
+}
+
+/// Generates `out/dp` (GCS) and `out/dq` (RRT) on `maze`.
+pub fn generate_maze_datasets(
+    out: &Path,
+    maze: &Maze,
+    cfg: &MazeDatasetsConfig,
+    rt: &Runtime,
+) -> Result<GenerationReport, DatasetError> {
+    cfg.validate()?;
+    let t0 = Instant::now();
+    let dp = maze_job(maze, cfg, rt, Which::Dp)?.run(&out.join("dp"), rt.progress)?;
+    let dp_seconds = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let dq = maze_job(maze, cfg, rt, Which::Dq)?.run(&out.join("dq"), rt.progress)?;
     Ok(GenerationReport {
         dp,
         dq,

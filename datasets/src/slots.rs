@@ -241,15 +241,14 @@ fn open_or_start(
     Ok(old)
 }
 
-/// Generates (or resumes) one dataset folder: the queries of `source`, solved by
-/// `solver`, on `scene`.
-pub fn generate_slots(
+/// Opens (checking that the request matches and every listed shard is intact) or
+/// starts the dataset folder `dir`: writes its `scene.json` and manifest, and returns
+/// the manifest. The first step of [`generate_slots`], and of a distributed run's
+/// driver before it hands shards out ([`DatasetJob::open`]).
+pub fn open_dataset(
     dir: &Path,
     scene: &SceneEntry,
     spec: &SlotSpec,
-    source: &dyn QuerySource,
-    solver: &dyn SlotSolver,
-    progress: bool,
 ) -> Result<Manifest, DatasetError> {
     if spec.shard_size == 0 || spec.max_attempts == 0 || spec.horizon < 2 {
         return Err(DatasetError::Invalid {
@@ -261,16 +260,147 @@ pub fn generate_slots(
         });
     }
     std::fs::create_dir_all(dir).map_err(DatasetError::io(dir))?;
-    let manifest_path = dir.join(MANIFEST_FILE);
-    let mut manifest = open_or_start(dir, scene, spec)?;
+    let manifest = open_or_start(dir, scene, spec)?;
     let scene_path = dir.join(SCENE_FILE);
     let mut scene_text = scene.json.clone();
     if !scene_text.ends_with('\n') {
         scene_text.push('\n');
     }
     write_atomic(&scene_path, scene_text.as_bytes()).map_err(DatasetError::io(&scene_path))?;
-    manifest.save(&manifest_path)?;
+    manifest.save(&dir.join(MANIFEST_FILE))?;
+    Ok(manifest)
+}
 
+/// The query slots of shard `k`.
+pub fn shard_slots(spec: &SlotSpec, k: usize) -> std::ops::Range<u64> {
+    (k * spec.shard_size) as u64..(((k + 1) * spec.shard_size).min(spec.count)) as u64
+}
+
+/// Solves shard `k` (every slot, with its retries) and writes its file atomically;
+/// returns the manifest entry. Depends only on `spec` and `k`: the same bytes
+/// whichever process or machine runs it. `bar` counts finished attempts.
+pub fn generate_shard(
+    dir: &Path,
+    scene: &SceneEntry,
+    spec: &SlotSpec,
+    source: &dyn QuerySource,
+    solver: &dyn SlotSolver,
+    k: usize,
+    bar: &ProgressBar,
+) -> Result<ShardEntry, DatasetError> {
+    let slots = shard_slots(spec, k);
+    let with_classes = !scene.target_classes.is_empty();
+    let mut plans: Vec<Option<(Plan, Option<[i64; 2]>)>> =
+        vec![None; (slots.end - slots.start) as usize];
+    let mut failures = Vec::new();
+    let mut pending: Vec<u64> = slots.clone().collect();
+    for attempt in 0..spec.max_attempts as u64 {
+        if pending.is_empty() {
+            break;
+        }
+        let query_seed = derive_seed(spec.seed, &[spec.query_stream, attempt]);
+        let mut jobs = Vec::with_capacity(pending.len());
+        let mut retry = Vec::new();
+        let mut fail = |slot: u64, query: Option<&SlotQuery>, reason: String| {
+            tracing::debug!("slot {slot} attempt {attempt}: {reason}");
+            failures.push(Failure {
+                slot,
+                attempt,
+                start: query.map(|q| q.start.clone()).unwrap_or_default(),
+                goal: query.map(|q| q.goal.clone()).unwrap_or_default(),
+                reason,
+            });
+            if attempt + 1 < spec.max_attempts as u64 {
+                bar.inc_length(1);
+            }
+            retry.push(slot);
+        };
+        for (&slot, query) in pending.iter().zip(source.queries(query_seed, &pending)) {
+            match query {
+                Some(query) => jobs.push(SlotJob {
+                    slot,
+                    attempt,
+                    query,
+                    seed: derive_seed(spec.seed, &[PLANNER_STREAM, slot, attempt]),
+                }),
+                None => {
+                    bar.inc(1);
+                    fail(slot, None, "the query sampler found no start/goal".into());
+                }
+            }
+        }
+        let results = solver.solve(&jobs, &|| bar.inc(1))?;
+        for (job, r) in jobs.iter().zip(results) {
+            match r {
+                Ok(plan) => {
+                    plans[(job.slot - slots.start) as usize] = Some((plan, job.query.classes))
+                }
+                Err(reason) => fail(job.slot, Some(&job.query), reason),
+            }
+        }
+        retry.sort_unstable();
+        pending = retry;
+    }
+    let mut data = ShardData::new(spec.horizon, scene.dof);
+    for (offset, entry) in plans.iter().enumerate() {
+        if let Some((p, classes)) = entry {
+            let classes = if with_classes {
+                Some(classes.unwrap_or([-1, -1]))
+            } else {
+                None
+            };
+            data.push_with_classes(
+                slots.start + offset as u64,
+                p.waypoints(),
+                p.duration(),
+                classes,
+            );
+        }
+    }
+    let file = shard_file_name(k);
+    let bytes = data.to_bytes();
+    let path = dir.join(&file);
+    write_atomic(&path, &bytes).map_err(DatasetError::io(&path))?;
+    failures.sort_by_key(|f| (f.attempt, f.slot));
+    Ok(ShardEntry {
+        file,
+        count: data.len(),
+        sha256: sha256_hex(&bytes),
+        failures,
+    })
+}
+
+/// Marks `manifest` complete (all `total_shards` listed) with its final counts, and
+/// saves it into `dir`.
+pub fn finish_dataset(
+    dir: &Path,
+    manifest: &mut Manifest,
+    spec: &SlotSpec,
+) -> Result<(), DatasetError> {
+    let failed_attempts = manifest.shards.iter().map(|s| s.failures.len()).sum();
+    let succeeded = manifest.sample_count();
+    manifest.counts = Counts {
+        requested: spec.count,
+        succeeded,
+        failed_attempts,
+        failed_slots: spec.count - succeeded,
+    };
+    manifest.complete = true;
+    manifest.save(&dir.join(MANIFEST_FILE))
+}
+
+/// Generates (or resumes) one dataset folder: the queries of `source`, solved by
+/// `solver`, on `scene`.
+pub fn generate_slots(
+    dir: &Path,
+    scene: &SceneEntry,
+    spec: &SlotSpec,
+    source: &dyn QuerySource,
+    solver: &dyn SlotSolver,
+    progress: bool,
+) -> Result<Manifest, DatasetError> {
+    let mut manifest = open_dataset(dir, scene, spec)?;
+    let manifest_path = dir.join(MANIFEST_FILE);
     let bar = if progress {
         ProgressBar::new(spec.count as u64)
     } else {
@@ -286,88 +416,10 @@ pub fn generate_slots(
     // The bar counts finished attempts: one per slot, plus one per retry.
     bar.set_position(((manifest.shards.len() * spec.shard_size).min(spec.count)) as u64);
     let started = Instant::now();
-    let with_classes = !scene.target_classes.is_empty();
     for k in manifest.shards.len()..manifest.total_shards {
-        let slots =
-            (k * spec.shard_size) as u64..(((k + 1) * spec.shard_size).min(spec.count)) as u64;
-        let mut plans: Vec<Option<(Plan, Option<[i64; 2]>)>> =
-            vec![None; (slots.end - slots.start) as usize];
-        let mut failures = Vec::new();
-        let mut pending: Vec<u64> = slots.clone().collect();
-        for attempt in 0..spec.max_attempts as u64 {
-            if pending.is_empty() {
-                break;
-            }
-            let query_seed = derive_seed(spec.seed, &[spec.query_stream, attempt]);
-            let mut jobs = Vec::with_capacity(pending.len());
-            let mut retry = Vec::new();
-            let mut fail = |slot: u64, query: Option<&SlotQuery>, reason: String| {
-                tracing::debug!("slot {slot} attempt {attempt}: {reason}");
-                failures.push(Failure {
-                    slot,
-                    attempt,
-                    start: query.map(|q| q.start.clone()).unwrap_or_default(),
-                    goal: query.map(|q| q.goal.clone()).unwrap_or_default(),
-                    reason,
-                });
-                if attempt + 1 < spec.max_attempts as u64 {
-                    bar.inc_length(1);
-                }
-                retry.push(slot);
-            };
-            for (&slot, query) in pending.iter().zip(source.queries(query_seed, &pending)) {
-                match query {
-                    Some(query) => jobs.push(SlotJob {
-                        slot,
-                        attempt,
-                        query,
-                        seed: derive_seed(spec.seed, &[PLANNER_STREAM, slot, attempt]),
-                    }),
-                    None => {
-                        bar.inc(1);
-                        fail(slot, None, "the query sampler found no start/goal".into());
-                    }
-                }
-            }
-            let results = solver.solve(&jobs, &|| bar.inc(1))?;
-            for (job, r) in jobs.iter().zip(results) {
-                match r {
-                    Ok(plan) => {
-                        plans[(job.slot - slots.start) as usize] = Some((plan, job.query.classes))
-                    }
-                    Err(reason) => fail(job.slot, Some(&job.query), reason),
-                }
-            }
-            retry.sort_unstable();
-            pending = retry;
-        }
-        let mut data = ShardData::new(spec.horizon, scene.dof);
-        for (offset, entry) in plans.iter().enumerate() {
-            if let Some((p, classes)) = entry {
-                let classes = if with_classes {
-                    Some(classes.unwrap_or([-1, -1]))
-                } else {
-                    None
-                };
-                data.push_with_classes(
-                    slots.start + offset as u64,
-                    p.waypoints(),
-                    p.duration(),
-                    classes,
-                );
-            }
-        }
-        let file = shard_file_name(k);
-        let bytes = data.to_bytes();
-        let path = dir.join(&file);
-        write_atomic(&path, &bytes).map_err(DatasetError::io(&path))?;
-        failures.sort_by_key(|f| (f.attempt, f.slot));
-        manifest.shards.push(ShardEntry {
-            file,
-            count: data.len(),
-            sha256: sha256_hex(&bytes),
-            failures,
-        });
+        let entry = generate_shard(dir, scene, spec, source, solver, k, &bar)?;
+        let count = entry.count;
+        manifest.shards.push(entry);
         manifest.save(&manifest_path)?;
         bar.set_message(format!("shard {}/{}", k + 1, manifest.total_shards));
         tracing::info!(
@@ -375,26 +427,106 @@ pub fn generate_slots(
             spec.name,
             k + 1,
             manifest.total_shards,
-            data.len()
+            count
         );
     }
     bar.finish_and_clear();
-    let failed_attempts = manifest.shards.iter().map(|s| s.failures.len()).sum();
-    let succeeded = manifest.sample_count();
-    manifest.counts = Counts {
-        requested: spec.count,
-        succeeded,
-        failed_attempts,
-        failed_slots: spec.count - succeeded,
-    };
-    manifest.complete = true;
-    manifest.save(&manifest_path)?;
+    finish_dataset(dir, &mut manifest, spec)?;
     tracing::info!(
         "{}: {} samples, {} failed attempts, {:.1} s",
         spec.name,
-        succeeded,
-        failed_attempts,
+        manifest.counts.succeeded,
+        manifest.counts.failed_attempts,
         started.elapsed().as_secs_f64()
     );
     Ok(manifest)
+}
+
+/// One dataset folder's generation as a value: its scene, slot settings, query source
+/// and solver. [`DatasetJob::run`] generates it here; a distributed driver calls
+/// [`DatasetJob::open`], hands shards to workers that each build the same job and call
+/// [`DatasetJob::shard`], and records the returned entries in order
+/// ([`DatasetJob::record`]): the shards are byte-identical to a run here.
+pub struct DatasetJob<'a> {
+    pub entry: SceneEntry,
+    pub spec: SlotSpec,
+    pub source: Box<dyn QuerySource + 'a>,
+    pub solver: Box<dyn SlotSolver + 'a>,
+}
+
+impl DatasetJob<'_> {
+    /// Generates (or resumes) the folder in this process ([`generate_slots`]).
+    pub fn run(&self, dir: &Path, progress: bool) -> Result<Manifest, DatasetError> {
+        generate_slots(
+            dir,
+            &self.entry,
+            &self.spec,
+            self.source.as_ref(),
+            self.solver.as_ref(),
+            progress,
+        )
+    }
+
+    /// Opens or starts the folder ([`open_dataset`]).
+    pub fn open(&self, dir: &Path) -> Result<Manifest, DatasetError> {
+        open_dataset(dir, &self.entry, &self.spec)
+    }
+
+    /// Generates shard `k` into `dir` ([`generate_shard`]), without touching the
+    /// manifest.
+    pub fn shard(&self, dir: &Path, k: usize) -> Result<ShardEntry, DatasetError> {
+        if k >= self.spec.count.div_ceil(self.spec.shard_size) {
+            return Err(DatasetError::Invalid {
+                context: format!("dataset `{}` shard {k}", self.spec.name),
+                message: format!(
+                    "the dataset has {} shards",
+                    self.spec.count.div_ceil(self.spec.shard_size)
+                ),
+            });
+        }
+        generate_shard(
+            dir,
+            &self.entry,
+            &self.spec,
+            self.source.as_ref(),
+            self.solver.as_ref(),
+            k,
+            &ProgressBar::hidden(),
+        )
+    }
+
+    /// Appends `entries` (shards `listed..listed + entries.len()`, in order) to the
+    /// folder's manifest, checking each file's checksum, and marks it complete once
+    /// every shard is listed.
+    pub fn record(&self, dir: &Path, entries: Vec<ShardEntry>) -> Result<Manifest, DatasetError> {
+        let mut manifest = open_or_start(dir, &self.entry, &self.spec)?;
+        for e in entries {
+            let k = manifest.shards.len();
+            if e.file != shard_file_name(k) {
+                return Err(DatasetError::Invalid {
+                    context: format!("{}", dir.display()),
+                    message: format!(
+                        "shard {} recorded out of order: expected {}",
+                        e.file,
+                        shard_file_name(k)
+                    ),
+                });
+            }
+            let p = dir.join(&e.file);
+            let bytes = std::fs::read(&p).map_err(DatasetError::io(&p))?;
+            if sha256_hex(&bytes) != e.sha256 {
+                return Err(DatasetError::Shard {
+                    path: p,
+                    message: "its checksum differs from the one its worker reported".into(),
+                });
+            }
+            manifest.shards.push(e);
+        }
+        if manifest.shards.len() == manifest.total_shards {
+            finish_dataset(dir, &mut manifest, &self.spec)?;
+        } else {
+            manifest.save(&dir.join(MANIFEST_FILE))?;
+        }
+        Ok(manifest)
+    }
 }

@@ -80,6 +80,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
         device: super::train::device(&a.device)?,
         runtime: Some(super::generate::runtime(None)?),
         command,
+        reports: true,
     };
     let results = sweep(&cfg, &[], &ctx)?;
     // The same trained runs, best of N: a sweep that differs only in [eval] retrains

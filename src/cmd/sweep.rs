@@ -62,6 +62,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
         device: super::train::device(&a.device)?,
         runtime: Some(super::generate::runtime(a.workers)?),
         command,
+        reports: true,
     };
     let results = sweep(&cfg, &a.only, &ctx)?;
     println!(

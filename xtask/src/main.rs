@@ -2,10 +2,12 @@
 //!
 //! ```text
 //! cargo xtask demo            the main job: a small maze dataset, summarised and plotted
-//! cargo xtask test [ARGS]     the test suite (cargo test --workspace ARGS)
+//! cargo xtask test [ARGS]     the test suite: cargo test --workspace ARGS, then pytest
+//!                             python/tests (skipped when ARGS hold a test filter)
 //! cargo xtask bench [ARGS]    the benchmarks recorded in docs/BENCHMARKS.md
 //! cargo xtask run [ARGS]      cargo run --release -- ARGS (the ambient CLI)
 //! cargo xtask cargo ARGS      any cargo command, with the venv's environment
+//! cargo xtask python          build the Python package (maturin) into the venv
 //! cargo xtask venv            create or refresh the venv and print its path
 //! cargo xtask env             print the environment as shell exports
 //! ```
@@ -272,6 +274,22 @@ fn ensure_chromium() -> Result<(), String> {
 }
 
 /// The environment cargo and the binaries need, as (name, value) pairs.
+/// The interpreter's `<implementation>-<major>.<minor>-<pointer bits>bit`, as maturin
+/// writes `PYO3_ENVIRONMENT_SIGNATURE` (e.g. `cpython-3.11-64bit`).
+fn environment_signature(python: &Path) -> String {
+    Command::new(python)
+        .args([
+            "-c",
+            "import struct, sys; v = sys.version_info; \
+             print(f'{sys.implementation.name}-{v.major}.{v.minor}-{struct.calcsize(\"P\") * 8}bit')",
+        ])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default()
+}
+
 fn environment(venv: &Path) -> Vec<(String, String)> {
     let bin = venv.join("bin");
     let path = std::env::var("PATH").unwrap_or_default();
@@ -284,8 +302,97 @@ fn environment(venv: &Path) -> Vec<(String, String)> {
         ),
         // torch-sys (the diffusion planner's engine) finds libtorch in the venv's torch.
         ("LIBTORCH_USE_PYTORCH".into(), "1".into()),
+        // maturin sets this for its builds; pyo3's build script reruns whenever it
+        // changes, so every cargo call sets the same value, and the Python package's
+        // build shares the tests' artifacts instead of recompiling pyo3's dependents.
+        (
+            "PYO3_ENVIRONMENT_SIGNATURE".into(),
+            environment_signature(&bin.join("python")),
+        ),
         ("PATH".into(), format!("{}:{path}", bin.display())),
     ]
+}
+
+/// Builds the Python package (`python/pyproject.toml`: the pyo3 extension under
+/// `python/ambient/`) with the venv's maturin and installs it into the venv. `release`
+/// picks cargo's release profile (`cargo xtask python`); the tests use the dev
+/// profile, whose settings equal the test profile's, so the build reuses the test
+/// build's artifacts.
+fn install_python_package(venv: &Path, release: bool) -> Result<(), String> {
+    let root = repo_root();
+    let wheels = root.join("target").join("wheels");
+    // Only this build's wheel is installed: older ones are removed first.
+    if let Ok(entries) = std::fs::read_dir(&wheels) {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().ends_with(".whl") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    let mut build = Command::new(venv.join("bin").join("maturin"));
+    build
+        .current_dir(root.join("python"))
+        // The module links the venv's libpython and libtorch through rpaths; a
+        // manylinux repair would copy libtorch into the wheel.
+        .args([
+            "build",
+            "--quiet",
+            "--auditwheel",
+            "skip",
+            "--strip",
+            "--out",
+        ])
+        .arg(&wheels);
+    if release {
+        build.arg("--release");
+    }
+    for (k, v) in environment(venv) {
+        build.env(k, v);
+    }
+    eprintln!("xtask: building the Python package with maturin");
+    run(&mut build)?;
+    let wheel = std::fs::read_dir(&wheels)
+        .map_err(|e| format!("{}: {e}", wheels.display()))?
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|x| x == "whl"))
+        .ok_or_else(|| format!("maturin wrote no wheel into {}", wheels.display()))?;
+    run(Command::new(venv.join("bin").join("python"))
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "--force-reinstall",
+            "--no-deps",
+        ])
+        .arg(&wheel))
+}
+
+/// Runs the Python API's tests (`python/tests`, pytest) against the `ambient` binary
+/// the cargo tests built.
+fn pytest(venv: &Path) -> Result<(), String> {
+    let root = repo_root();
+    let mut cmd = Command::new(venv.join("bin").join("python"));
+    cmd.current_dir(&root)
+        .args([
+            "-m",
+            "pytest",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            "python/tests",
+        ])
+        .env(
+            "AMBIENT_BIN",
+            root.join("target").join("debug").join("ambient"),
+        );
+    for (k, v) in environment(venv) {
+        cmd.env(k, v);
+    }
+    eprintln!("xtask: running the Python tests (pytest python/tests)");
+    run(&mut cmd)
 }
 
 fn cargo(venv: &Path, args: &[String]) -> Result<(), String> {
@@ -322,10 +429,17 @@ fn main() -> ExitCode {
             "test" => {
                 let venv = ensure_venv()?;
                 ensure_chromium()?;
+                install_python_package(&venv, false)?;
+                // A test filter (any argument that is not a flag) selects cargo
+                // tests only; otherwise pytest runs too, whatever cargo's result.
+                let filtered = rest.iter().any(|a| !a.starts_with('-'));
                 let mut a = strings(&["test", "--workspace"]);
                 a.extend(rest);
-                cargo(&venv, &a)
+                let cargo_result = cargo(&venv, &a);
+                let py_result = if filtered { Ok(()) } else { pytest(&venv) };
+                cargo_result.and(py_result)
             }
+            "python" => install_python_package(&ensure_venv()?, true),
             "bench" => {
                 let venv = ensure_venv()?;
                 let mut a = strings(&["run", "--release", "--bin", "ambient", "--", "bench"]);
@@ -351,7 +465,7 @@ fn main() -> ExitCode {
             "cargo" => cargo(&ensure_venv()?, &rest),
             _ => {
                 eprintln!(
-                    "usage: cargo xtask <demo|test|bench|run|cargo|venv|env> [ARGS]\n\
+                    "usage: cargo xtask <demo|test|bench|run|cargo|python|venv|env> [ARGS]\n\
                      see xtask/src/main.rs for what each does"
                 );
                 if task == "help" {

@@ -37,7 +37,7 @@
 //!     workers: 1,
 //!     progress: false,
 //! };
-//! let ctx = SweepContext { device: tch::Device::Cpu, runtime: Some(runtime), command: "doc".into() };
+//! let ctx = SweepContext { device: tch::Device::Cpu, runtime: Some(runtime), command: "doc".into(), reports: true };
 //! let results = sweep(&cfg, &[], &ctx)?;
 //! assert_eq!(results.runs.len(), 3);
 //! for r in &results.runs {
@@ -63,9 +63,9 @@ pub use evaluate::{
 };
 pub use run::{device, snapshot_dir, snapshots, train_run, DataConfig, DqEntry, RunConfig};
 pub use sweep::{
-    best_runs, dataset_psd, generate_data, pick_best, runs, sweep, DatasetResult, Grid, Method,
-    RunResult, RunSpec, SnapshotScore, SnapshotSelection, SweepConfig, SweepContext, SweepData,
-    SweepEnvironment, SweepEval, SweepResults,
+    arm_data_config, best_runs, dataset_psd, generate_data, maze_data_config, pick_best, runs,
+    sweep, DatasetResult, Grid, Method, RunResult, RunSpec, SnapshotScore, SnapshotSelection,
+    SweepConfig, SweepContext, SweepData, SweepEnvironment, SweepEval, SweepResults,
 };
 
 /// A progress bar of `len` steps in `template` (hidden when stderr is not a terminal).

@@ -401,6 +401,9 @@ pub struct SweepContext {
     pub runtime: Option<Runtime>,
     /// The command line that reproduces the sweep, quoted in `results.md`.
     pub command: String,
+    /// Write `results.{json,md}` and the Pareto plot. A distributed sweep's tasks each
+    /// run a few runs without them; its driver writes them once over every run.
+    pub reports: bool,
 }
 
 /// Runs the whole sweep (resuming whatever a previous call finished) and writes the
@@ -413,7 +416,7 @@ pub struct SweepContext {
 /// let mut cfg: SweepConfig = read_config("configs/maze_sweep.toml".as_ref()).unwrap();
 /// cfg.data.dir = Some("runs/maze-sweep/data".into()); // datasets generated before
 /// cfg.train.steps = 200;
-/// let ctx = SweepContext { device: tch::Device::Cpu, runtime: None, command: "example".into() };
+/// let ctx = SweepContext { device: tch::Device::Cpu, runtime: None, command: "example".into(), reports: true };
 /// let results = sweep(&cfg, &[], &ctx).unwrap();
 /// println!("{} runs; best: {:?}", results.runs.len(), results.best);
 /// ```
@@ -479,7 +482,9 @@ pub fn sweep(cfg: &SweepConfig, only: &[String], ctx: &SweepContext) -> Result<S
         best,
         wall_time_s: started.elapsed().as_secs_f64(),
     };
-    write_reports(cfg, env.as_ref(), &out, &ctx.command)?;
+    if ctx.reports {
+        write_reports(cfg, env.as_ref(), &out, &ctx.command)?;
+    }
     Ok(out)
 }
 
@@ -705,24 +710,49 @@ pub fn pick_best(metrics: &[&Metrics]) -> Option<usize> {
         .min_by(|&a, &b| smooth(metrics[a]).total_cmp(&smooth(metrics[b])))
 }
 
+/// The maze generation config a sweep's `[data]` asks for.
+pub fn maze_data_config(data: &SweepData) -> Result<MazeDatasetsConfig> {
+    let mut cfg = MazeDatasetsConfig::default();
+    cfg.dp.count = data.dp;
+    cfg.dq.count = data.dq;
+    cfg.common.seed = data.seed;
+    if let Some(h) = data.horizon {
+        cfg.common.horizon = h;
+    }
+    if let Some(p) = &data.dq_planner {
+        cfg.dq.planner = DqPlanner::parse(p).ok_or_else(|| {
+            HarnessError::Invalid(format!(
+                "data.dq_planner = {p:?}: expected ompl-rrt, native-rrt, ompl-rrt-connect or native-rrt-connect"
+            ))
+        })?;
+    }
+    Ok(cfg)
+}
+
+/// The arm generation config a sweep's `[data]` asks for.
+pub fn arm_data_config(data: &SweepData) -> Result<ArmDatasetsConfig> {
+    let mut cfg = ArmDatasetsConfig::default();
+    cfg.dp.count = data.dp;
+    cfg.dq.count = data.dq;
+    cfg.common.seed = data.seed;
+    if let Some(h) = data.horizon {
+        cfg.common.horizon = h;
+    }
+    if let Some(p) = &data.dq_planner {
+        cfg.dq.plan.planner = ArmPlannerKind::parse(p).ok_or_else(|| {
+            HarnessError::Invalid(format!(
+                "data.dq_planner = {p:?}: expected native-rrt-connect or ompl-rrt-connect"
+            ))
+        })?;
+    }
+    Ok(cfg)
+}
+
 /// Generates (or resumes) the sweep's D_p and D_q into `out/dp` and `out/dq`.
 pub fn generate_data(data: &SweepData, out: &Path, rt: &Runtime) -> Result<()> {
     let report = match data.environment {
         SweepEnvironment::Maze => {
-            let mut cfg = MazeDatasetsConfig::default();
-            cfg.dp.count = data.dp;
-            cfg.dq.count = data.dq;
-            cfg.common.seed = data.seed;
-            if let Some(h) = data.horizon {
-                cfg.common.horizon = h;
-            }
-            if let Some(p) = &data.dq_planner {
-                cfg.dq.planner = DqPlanner::parse(p).ok_or_else(|| {
-                    HarnessError::Invalid(format!(
-                        "data.dq_planner = {p:?}: expected ompl-rrt, native-rrt, ompl-rrt-connect or native-rrt-connect"
-                    ))
-                })?;
-            }
+            let cfg = maze_data_config(data)?;
             let maze = match &data.scene {
                 Some(p) => Maze::load(p).map_err(ambient_datasets::DatasetError::from)?,
                 None => Maze::default_maze(),
@@ -730,20 +760,7 @@ pub fn generate_data(data: &SweepData, out: &Path, rt: &Runtime) -> Result<()> {
             generate_maze_datasets(out, &maze, &cfg, rt)?
         }
         SweepEnvironment::Shelf => {
-            let mut cfg = ArmDatasetsConfig::default();
-            cfg.dp.count = data.dp;
-            cfg.dq.count = data.dq;
-            cfg.common.seed = data.seed;
-            if let Some(h) = data.horizon {
-                cfg.common.horizon = h;
-            }
-            if let Some(p) = &data.dq_planner {
-                cfg.dq.plan.planner = ArmPlannerKind::parse(p).ok_or_else(|| {
-                    HarnessError::Invalid(format!(
-                        "data.dq_planner = {p:?}: expected native-rrt-connect or ompl-rrt-connect"
-                    ))
-                })?;
-            }
+            let cfg = arm_data_config(data)?;
             let scene = match &data.scene {
                 Some(p) => ArmScene::load(p).map_err(ambient_datasets::DatasetError::from)?,
                 None => ArmScene::default_shelf(),

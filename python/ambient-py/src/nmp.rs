@@ -1,0 +1,242 @@
+//! `ambient.DiffusionPlanner`: a checkpoint trained here (`ambient train`, `ambient
+//! sweep`), sampling plans on CPU or CUDA, with best-of-N selection by the scene's
+//! success checks.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use numpy::PyArrayDyn;
+use pyo3::prelude::*;
+use rayon::prelude::*;
+
+use ambient_eval::harness::checked_meta;
+use ambient_eval::{select_best, Smoothness, TimedSmoothness};
+use ambient_nmp::policy::{pad_rollouts, Policy};
+use ambient_nmp::trainer::Trainer;
+
+use crate::convert::{ambient_err, array, value_err, vector};
+use crate::metrics::criteria;
+use crate::scenes::SceneArg;
+
+/// A trained diffusion planner. `scene` is the scene its starts and goals are
+/// checked in and its best-of-N candidates judged by (default: the built-in maze or
+/// shelf, by the checkpoint's dof); the checkpoint's recorded scene hash must match.
+///
+/// >>> planner = ambient.DiffusionPlanner("runs/demo/runs/ambient-sigma-0.074/checkpoint")  # doctest: +SKIP
+/// >>> planner.plan(start, goal, n=4, best_of=16).shape                         # doctest: +SKIP
+/// (4, 64, 2)
+#[pyclass(module = "ambient._ambient", frozen)]
+pub struct DiffusionPlanner {
+    // tch tensors are Send but not Sync: one sampling call at a time.
+    trainer: Mutex<Trainer>,
+    scene: SceneArg,
+    scene_obj: PyObject,
+    path: PathBuf,
+}
+
+fn device(name: &str) -> PyResult<tch::Device> {
+    match name {
+        "cpu" => Ok(tch::Device::Cpu),
+        "cuda" => Ok(tch::Device::cuda_if_available()),
+        s => match s.strip_prefix("cuda:").and_then(|k| k.parse().ok()) {
+            Some(k) => Ok(tch::Device::Cuda(k)),
+            None => Err(value_err(format!(
+                "device = {name:?}: expected \"cpu\", \"cuda\" or \"cuda:N\""
+            ))),
+        },
+    }
+}
+
+#[pymethods]
+impl DiffusionPlanner {
+    #[new]
+    #[pyo3(signature = (checkpoint, device="cpu", scene=None))]
+    fn new(
+        py: Python<'_>,
+        checkpoint: PathBuf,
+        device: &str,
+        scene: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let dev = self::device(device)?;
+        let scene_obj: PyObject = match scene {
+            Some(s) => s.unbind(),
+            None => {
+                let dof = if Trainer::locate(&checkpoint)
+                    .join("checkpoint.json")
+                    .exists()
+                {
+                    Trainer::read_meta(&checkpoint).map_err(ambient_err)?.dof
+                } else {
+                    2 // checked_meta then names the missing checkpoint
+                };
+                let module = py.import("ambient._ambient")?;
+                match dof {
+                    7 => module.getattr("ArmScene")?.call_method0("default_shelf")?,
+                    _ => module.getattr("Maze")?.call_method0("default")?,
+                }
+                .unbind()
+            }
+        };
+        let scene = SceneArg::extract(scene_obj.bind(py))?;
+        checked_meta(&checkpoint, scene.env()).map_err(ambient_err)?;
+        let trainer = py
+            .allow_threads(|| Trainer::load_for_sampling(&checkpoint, dev))
+            .map_err(ambient_err)?;
+        Ok(Self {
+            trainer: Mutex::new(trainer),
+            scene,
+            scene_obj,
+            path: checkpoint,
+        })
+    }
+
+    /// Waypoints per plan.
+    #[getter]
+    fn horizon(&self) -> usize {
+        self.lock().horizon
+    }
+
+    /// Coordinates per waypoint (2 for the maze, 7 for the arm).
+    #[getter]
+    fn dof(&self) -> usize {
+        self.lock().dof
+    }
+
+    /// The training step of the loaded weights.
+    #[getter]
+    fn step(&self) -> usize {
+        self.lock().step
+    }
+
+    /// The scene queries are checked in.
+    #[getter]
+    fn scene(&self, py: Python<'_>) -> PyObject {
+        self.scene_obj.clone_ref(py)
+    }
+
+    /// Samples `n × best_of` plans for one query (`start`, `goal`: `(dof,)`, m or
+    /// rad) with seed `seed` and keeps, of each group of `best_of`, the one with the
+    /// fewest colliding checks (then the least penetration, then the smoothest).
+    /// Returns `(n, H, dof)` float32; a closed-loop (chunk) policy's rollouts are
+    /// padded with their last position to the longest. With `best_of=1` and the same
+    /// seed, the plans equal `ambient plan`'s.
+    #[pyo3(signature = (start, goal, n=1, best_of=1, seed=0, goal_tolerance=None, penetration=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn plan<'py>(
+        &self,
+        py: Python<'py>,
+        start: &Bound<'py, PyAny>,
+        goal: &Bound<'py, PyAny>,
+        n: usize,
+        best_of: usize,
+        seed: u64,
+        goal_tolerance: Option<f64>,
+        penetration: Option<f64>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+        let env = self.scene.env();
+        let dof = env.dof();
+        let unit = if dof == 2 { "m" } else { "rad" };
+        let s = vector(start, "start", dof, unit)?;
+        let g = vector(goal, "goal", dof, unit)?;
+        for (name, q) in [("start", &s), ("goal", &g)] {
+            env.check_query(q, name)
+                .map_err(|e| value_err(e.to_string()))?;
+        }
+        if n == 0 || best_of == 0 {
+            return Err(value_err(format!(
+                "n = {n}, best_of = {best_of}: both must be at least 1"
+            )));
+        }
+        let crit = criteria(env, penetration, goal_tolerance)?;
+        let (sf, gf): (Vec<f32>, Vec<f32>) = (
+            s.iter().map(|&v| v as f32).collect(),
+            g.iter().map(|&v| v as f32).collect(),
+        );
+        let query = ambient_eval::environment::EnvQuery {
+            start: s.clone(),
+            goal: g.clone(),
+        };
+        let total = n * best_of;
+        let guard = self.lock();
+        let trainer = Exclusive(&guard);
+        let result = py.allow_threads(move || -> Result<(Vec<f32>, usize), String> {
+            let trainer = trainer.get();
+            let (plans, dt): (Vec<Vec<f32>>, Option<f64>) = match trainer.config.policy {
+                Policy::Chunk(spec) => (
+                    trainer
+                        .rollout(&sf, &gf, total, seed, crit.goal_tolerance)
+                        .map_err(|e| e.to_string())?,
+                    Some(spec.dt),
+                ),
+                Policy::FullPlan => {
+                    let t = trainer.sample(&sf, &gf, total, seed).flatten(0, -1);
+                    let flat = Vec::<f32>::try_from(t).map_err(|e| e.to_string())?;
+                    let h = trainer.horizon * dof;
+                    (flat.chunks_exact(h).map(<[f32]>::to_vec).collect(), None)
+                }
+            };
+            let kept: Vec<Vec<f32>> = if best_of == 1 {
+                plans
+            } else {
+                let checks: Vec<_> = plans
+                    .par_iter()
+                    .map(|p| env.check_plan(p, &query, &crit))
+                    .collect();
+                let smooth = Smoothness::new(trainer.horizon);
+                let mut timed = TimedSmoothness::default();
+                (0..n)
+                    .map(|k| {
+                        let group = k * best_of..(k + 1) * best_of;
+                        let values: Vec<f64> = plans[group.clone()]
+                            .iter()
+                            .map(|p| match dt {
+                                Some(dt) => timed.of_trajectory(p, dof, dt),
+                                None => smooth.of_plan(p, dof),
+                            })
+                            .collect();
+                        let best = select_best(&checks[group.clone()], &values);
+                        plans[group.start + best].clone()
+                    })
+                    .collect()
+            };
+            let (padded, _, longest) = pad_rollouts(&kept, dof);
+            Ok((padded, longest))
+        });
+        drop(guard);
+        let (flat, longest) = result.map_err(ambient_err)?;
+        array(py, flat, &[n, longest, dof])
+    }
+
+    fn __repr__(&self) -> String {
+        let t = self.lock();
+        format!(
+            "DiffusionPlanner({:?}, step={}, horizon={}, dof={})",
+            self.path.display().to_string(),
+            t.step,
+            t.horizon,
+            t.dof
+        )
+    }
+}
+
+/// The locked trainer, carried into `allow_threads`.
+struct Exclusive<'a>(&'a Trainer);
+
+// SAFETY: the reference comes from a held `MutexGuard`, so no other thread touches the
+// trainer while it lives; `allow_threads` runs the closure on the calling thread, and
+// the trainer is not shared with rayon's workers (only the scene's checks are).
+unsafe impl Send for Exclusive<'_> {}
+
+impl<'a> Exclusive<'a> {
+    // A method, not `.0`: a closure naming the field would capture the bare reference.
+    fn get(self) -> &'a Trainer {
+        self.0
+    }
+}
+
+impl DiffusionPlanner {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Trainer> {
+        // A panic inside libtorch poisons the lock, but the weights are only read.
+        self.trainer.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}

@@ -1,0 +1,39 @@
+"""A checkpoint trained by the CLI, sampled from Python: the plans equal `ambient
+plan`'s for the same seed, and best-of-N keeps the candidate the metrics choose."""
+
+import numpy as np
+import pytest
+from safetensors.numpy import load_file
+
+import ambient
+
+
+def test_plans_equal_the_cli_and_best_of_n_selects(cli, checkpoint, tmp_path):
+    planner = ambient.DiffusionPlanner(checkpoint)
+    assert planner.dof == 2 and planner.step == 6
+    start, goal = [0.5, 0.5], [4.5, 4.5]
+    ours = planner.plan(start, goal, n=3, seed=5)
+    out = tmp_path / "plans.safetensors"
+    cli("plan", "--checkpoint", checkpoint, "--start", "0.5,0.5", "--goal", "4.5,4.5",
+        "--n", 3, "--seed", 5, "--out", out)
+    np.testing.assert_array_equal(ours, load_file(out)["plans"][0])
+    assert ours.shape == (3, planner.horizon, 2) and ours.dtype == np.float32
+
+    candidates = planner.plan(start, goal, n=4, seed=9)
+    best = planner.plan(start, goal, n=1, best_of=4, seed=9)
+    r = ambient.evaluate(planner.scene, candidates[None].astype(np.float64), [start], [goal])
+    np.testing.assert_array_equal(best[0], candidates[r["selected"][0]])
+
+
+def test_planner_errors(checkpoint, tmp_path):
+    planner = ambient.DiffusionPlanner(checkpoint)
+    with pytest.raises(ValueError, match="goal = .* inside a wall"):
+        planner.plan([0.5, 0.5], [2.5, 0.05])
+    with pytest.raises(ValueError, match="n = 0"):
+        planner.plan([0.5, 0.5], [4.5, 4.5], n=0)
+    with pytest.raises(ambient.AmbientError, match="checkpoint.json is missing"):
+        ambient.DiffusionPlanner(tmp_path)
+    with pytest.raises(ambient.AmbientError, match="dof"):
+        ambient.DiffusionPlanner(checkpoint, scene=ambient.ArmScene.default_shelf())
+    with pytest.raises(ValueError, match='device = "tpu"'):
+        ambient.DiffusionPlanner(checkpoint, device="tpu")
