@@ -543,7 +543,7 @@ impl Trainer {
             ));
         };
         let (dof, d) = (self.dof, self.dof as i64);
-        let total = starts.len() / dof * n;
+        let total = self.check_queries(starts, goals, n)? * n;
         let goal = |i: usize| &goals[i / n * dof..(i / n + 1) * dof];
         let reached = |p: &[f32], g: &[f32]| {
             let d2: f64 = p.iter().zip(g).map(|(a, b)| ((a - b) as f64).powi(2)).sum();
@@ -623,12 +623,60 @@ impl Trainer {
         Ok(paths)
     }
 
+    /// Checks the queries given to [`Trainer::sample`] and [`Trainer::rollout`]:
+    /// `starts` and `goals` the same length, a whole number (≥ 1) of queries of the
+    /// planner's dof, every value finite, and `n ≥ 1` plans each. Returns the number
+    /// of queries.
+    pub fn check_queries(
+        &self,
+        starts: &[f32],
+        goals: &[f32],
+        n: usize,
+    ) -> Result<usize, TrainError> {
+        let bad = |m: String| Err(TrainError::Data(m));
+        if n == 0 {
+            return bad("n = 0: sample at least one plan per query".into());
+        }
+        if starts.len() != goals.len() {
+            return bad(format!(
+                "{} start values but {} goal values",
+                starts.len(),
+                goals.len()
+            ));
+        }
+        if starts.is_empty() || !starts.len().is_multiple_of(self.dof) {
+            return bad(format!(
+                "{} start values: not a whole number (>= 1) of queries of the planner's dof {}",
+                starts.len(),
+                self.dof
+            ));
+        }
+        for (name, v) in [("start", starts), ("goal", goals)] {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return bad(format!(
+                    "query {} {name}[{}] = {}: not finite",
+                    i / self.dof,
+                    i % self.dof,
+                    v[i]
+                ));
+            }
+        }
+        Ok(starts.len() / self.dof)
+    }
+
     /// Samples `n` plans per query with the EMA weights: `starts`/`goals` are `[Q, dof]`
     /// in data units; returns `[Q, n, H, dof]` in data units. For full-plan policies
-    /// (a chunk policy's plans come from [`Trainer::rollout`]).
-    pub fn sample(&self, starts: &[f32], goals: &[f32], n: usize, seed: u64) -> Tensor {
+    /// (a chunk policy's plans come from [`Trainer::rollout`]). Bad queries are an
+    /// error ([`Trainer::check_queries`]).
+    pub fn sample(
+        &self,
+        starts: &[f32],
+        goals: &[f32],
+        n: usize,
+        seed: u64,
+    ) -> Result<Tensor, TrainError> {
         let d = self.dof as i64;
-        let q = (starts.len() / self.dof) as i64;
+        let q = self.check_queries(starts, goals, n)? as i64;
         let norm = |v: &[f32]| {
             self.normalizer
                 .normalize(&Tensor::from_slice(v).reshape([q, d]))
@@ -658,10 +706,11 @@ impl Trainer {
             .diffusion
             .sample_pinned(&denoiser, x_t, self.config.sampler, known);
         let plans = x0.permute([0, 2, 1]);
-        self.normalizer
+        Ok(self
+            .normalizer
             .denormalize(&plans)
             .reshape([q, n as i64, self.horizon as i64, d])
-            .contiguous()
+            .contiguous())
     }
 }
 

@@ -86,7 +86,7 @@ fn training_lowers_the_loss_and_samples_land_on_the_data() {
     let q = &ends[..8];
     let starts: Vec<f32> = q.iter().flat_map(|e| [e[0], e[1]]).collect();
     let goals: Vec<f32> = q.iter().flat_map(|e| [e[2], e[3]]).collect();
-    let plans = t.sample(&starts, &goals, 4, 7);
+    let plans = t.sample(&starts, &goals, 4, 7).unwrap();
     assert_eq!(plans.size(), vec![8, 4, H as i64, 2]);
     let mut err = 0.0;
     for (i, e) in q.iter().enumerate() {
@@ -129,10 +129,36 @@ fn checkpoints_reload_to_identical_outputs_and_resume_repeats_the_losses() {
 
     let starts = [0.1f32, 0.2, 0.7, 0.3];
     let goals = [0.9f32, 0.8, 0.1, 0.6];
-    let a = first.sample(&starts, &goals, 3, 11);
+    let a = first.sample(&starts, &goals, 3, 11).unwrap();
     let loaded = Trainer::load_for_sampling(dir.path(), Device::Cpu).unwrap();
-    let b = loaded.sample(&starts, &goals, 3, 11);
+    let b = loaded.sample(&starts, &goals, 3, 11).unwrap();
     assert_eq!(a.size(), b.size());
+    // Bad queries are errors, not panics inside libtorch.
+    for (s, g, n, want) in [
+        (
+            &starts[..3],
+            &goals[..3],
+            1,
+            "3 start values: not a whole number",
+        ),
+        (
+            &starts[..],
+            &goals[..2],
+            1,
+            "4 start values but 2 goal values",
+        ),
+        (&starts[..], &goals[..], 0, "n = 0"),
+        (
+            &[0.1f32, f32::NAN][..],
+            &goals[..2],
+            1,
+            "query 0 start[1] = NaN: not finite",
+        ),
+        (&[][..], &[][..], 1, "0 start values"),
+    ] {
+        let e = loaded.sample(s, g, n, 1).unwrap_err().to_string();
+        assert!(e.contains(want), "{e}");
+    }
     assert_eq!(
         (&a - &b).abs().max().double_value(&[]),
         0.0,

@@ -82,14 +82,44 @@ pub fn read_text(path: &Path) -> Result<String, SceneError> {
     })
 }
 
-/// Writes `text` to `path` through a temporary file and a rename, so that a reader
-/// never sees half a file.
+/// Writes `text` to `path` atomically ([`write_atomic`]).
 pub(crate) fn write_text_atomic(path: &Path, text: &str) -> Result<(), SceneError> {
-    let err = |error| SceneError::Write {
+    write_atomic(path, text.as_bytes()).map_err(|error| SceneError::Write {
         path: path.to_path_buf(),
         error,
-    };
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, text).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(err)
+    })
+}
+
+/// Writes `bytes` to a temporary file beside `path` (named for this process, so
+/// that concurrent writers — Ray tasks, parallel runs — never share one), syncs it
+/// and renames it over `path`: a reader sees the old file or the complete new one.
+/// A failed write (disk full, a folder in the way) leaves no temporary behind.
+///
+/// ```
+/// let dir = tempfile::tempdir()?;
+/// let p = dir.path().join("a.txt");
+/// ambient_scenes::io::write_atomic(&p, b"hello")?;
+/// assert_eq!(std::fs::read(&p)?, b"hello");
+/// std::fs::create_dir_all(dir.path().join("b/inside"))?;
+/// assert!(ambient_scenes::io::write_atomic(&dir.path().join("b"), b"x").is_err());
+/// assert_eq!(std::fs::read_dir(dir.path())?.count(), 2); // a.txt and b/: no temporary
+/// # Ok::<(), std::io::Error>(())
+/// ```
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+    let written = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }

@@ -67,7 +67,7 @@ pub fn run(a: BestOfBenchArgs) -> Result<()> {
         let t0 = Instant::now();
         let plans = Vec::<f32>::try_from(
             planner
-                .sample(&f(&q.start), &f(&q.goal), a.n, a.seed + k as u64)
+                .sample(&f(&q.start), &f(&q.goal), a.n, a.seed + k as u64)?
                 .flatten(0, -1),
         )?;
         let t1 = Instant::now();

@@ -78,7 +78,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
             a.n,
             t.horizon
         );
-        vec![("plans", t.sample(&a.start, &a.goal, a.n, a.seed))]
+        vec![("plans", t.sample(&a.start, &a.goal, a.n, a.seed)?)]
     };
     // Through a temporary sibling and a rename: a failed write leaves no partial file.
     ambient_nmp::tensor_file::write_atomic(&tensors, &a.out)

@@ -250,7 +250,7 @@ pub fn evaluate_checkpoint(
             Some(_) => planner.rollout(&starts, &goals, n, seed, config.criteria.goal_tolerance)?,
             None => {
                 let flat =
-                    Vec::<f32>::try_from(planner.sample(&starts, &goals, n, seed).flatten(0, -1))?;
+                    Vec::<f32>::try_from(planner.sample(&starts, &goals, n, seed)?.flatten(0, -1))?;
                 flat.chunks_exact(planner.horizon * dof)
                     .map(<[f32]>::to_vec)
                     .collect()

@@ -169,7 +169,10 @@ impl DiffusionPlanner {
                     Some(spec.dt),
                 ),
                 Policy::FullPlan => {
-                    let t = trainer.sample(&sf, &gf, total, seed).flatten(0, -1);
+                    let t = trainer
+                        .sample(&sf, &gf, total, seed)
+                        .map_err(|e| e.to_string())?
+                        .flatten(0, -1);
                     let flat = Vec::<f32>::try_from(t).map_err(|e| e.to_string())?;
                     let h = trainer.horizon * dof;
                     (flat.chunks_exact(h).map(<[f32]>::to_vec).collect(), None)

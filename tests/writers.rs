@@ -1,0 +1,111 @@
+//! Every single-file writer of the CLI, made to fail at its write (a folder in the way
+//! of the output): one error line naming the output, the folder untouched, and no
+//! temporary file left beside it.
+
+use std::path::Path;
+
+mod common;
+use common::{run_err, run_ok, s};
+
+fn no_temporaries(dir: &Path) {
+    let left: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect();
+    assert!(
+        left.is_empty(),
+        "temporaries left in {}: {left:?}",
+        dir.display()
+    );
+}
+
+#[test]
+fn writers_blocked_by_a_folder_fail_cleanly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let good = tmp.path().join("good");
+    std::fs::create_dir_all(&good).unwrap();
+    let shelf = good.join("shelf.json");
+    run_ok(&["scene", "shelf", "--out", s(&shelf)]);
+    let configs = good.join("configs.json");
+    std::fs::write(&configs, "[[0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]]").unwrap();
+    let data = good.join("data");
+    run_ok(&[
+        "generate",
+        "shelf",
+        "--out",
+        s(&data),
+        "--dp",
+        "1",
+        "--dq",
+        "2",
+    ]);
+    let queries = good.join("queries.json");
+    run_ok(&[
+        "queries",
+        "--scene",
+        s(&shelf),
+        "--n",
+        "1",
+        "--seed",
+        "2",
+        "--out",
+        s(&queries),
+    ]);
+
+    let out_dir = tmp.path().join("out");
+    std::fs::create_dir_all(&out_dir).unwrap();
+    let cases: Vec<(&str, Vec<String>)> = vec![
+        ("maze.json", vec!["scene".into(), "maze".into()]),
+        ("shelf.json", vec!["scene".into(), "shelf".into()]),
+        (
+            "queries.json",
+            ["queries", "--scene", s(&shelf), "--n", "1"]
+                .map(String::from)
+                .to_vec(),
+        ),
+        (
+            "collide.json",
+            ["collide", "--scene", s(&shelf), "--configs", s(&configs)]
+                .map(String::from)
+                .to_vec(),
+        ),
+        (
+            "plan.json",
+            [
+                "plan-classical",
+                "--scene",
+                s(&shelf),
+                "--queries",
+                s(&queries),
+            ]
+            .map(String::from)
+            .to_vec(),
+        ),
+        (
+            "joints.svg",
+            ["dataset", "plot", s(&data.join("dp")), s(&data.join("dq"))]
+                .map(String::from)
+                .to_vec(),
+        ),
+        (
+            "psd.svg",
+            ["psd", s(&data.join("dp")), s(&data.join("dq"))]
+                .map(String::from)
+                .to_vec(),
+        ),
+    ];
+    for (name, mut args) in cases {
+        let target = out_dir.join(name);
+        std::fs::create_dir_all(target.join("inside")).unwrap();
+        args.extend(["--out".to_string(), s(&target).to_string()]);
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        run_err(&refs, &[name]);
+        assert!(
+            target.join("inside").is_dir(),
+            "{name}: the folder in the way was touched"
+        );
+        no_temporaries(&out_dir);
+    }
+}
