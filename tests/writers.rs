@@ -90,6 +90,26 @@ fn writers_blocked_by_a_folder_fail_cleanly() {
                 .to_vec(),
         ),
         (
+            "results.json",
+            ["trajopt", "--scene", s(&shelf), "--queries", s(&queries)]
+                .map(String::from)
+                .to_vec(),
+        ),
+        (
+            "eval.json",
+            [
+                "eval",
+                "--planner",
+                "native-rrt-connect",
+                "--scene",
+                s(&shelf),
+                "--queries",
+                "2",
+            ]
+            .map(String::from)
+            .to_vec(),
+        ),
+        (
             "psd.svg",
             ["psd", s(&data.join("dp")), s(&data.join("dq"))]
                 .map(String::from)
@@ -99,7 +119,12 @@ fn writers_blocked_by_a_folder_fail_cleanly() {
     for (name, mut args) in cases {
         let target = out_dir.join(name);
         std::fs::create_dir_all(target.join("inside")).unwrap();
-        args.extend(["--out".to_string(), s(&target).to_string()]);
+        // trajopt and eval write a folder: the file inside it is blocked.
+        let out = match name {
+            "results.json" | "eval.json" => out_dir.clone(),
+            _ => target.clone(),
+        };
+        args.extend(["--out".to_string(), s(&out).to_string()]);
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();
         run_err(&refs, &[name]);
         assert!(

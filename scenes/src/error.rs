@@ -26,8 +26,8 @@ pub enum SceneError {
         value: String,
         reason: String,
     },
-    /// The scene could not be written.
-    #[error("{}: cannot write scene file: {error}", path.display())]
+    /// A scene (or another JSON file of this crate's writers) could not be written.
+    #[error("{}: cannot write: {error}", path.display())]
     Write {
         path: PathBuf,
         error: std::io::Error,

@@ -94,15 +94,7 @@ fn ensure_venv() -> Result<PathBuf, String> {
     let python = std::env::var("AMBIENT_PYTHON").unwrap_or_else(|_| "python3".into());
     run(Command::new(&python).args(["-m", "venv"]).arg(&venv))?;
     let py = venv.join("bin").join("python");
-    run(Command::new(&py).args([
-        "-m",
-        "pip",
-        "install",
-        "--quiet",
-        "--disable-pip-version-check",
-        "--upgrade",
-        "pip",
-    ]))?;
+    pip_install(&py, &["--upgrade", "pip"])?;
     pip_install_requirements(&py, &req)?;
     // The marker is written last: an interrupted install is redone next time.
     std::fs::write(venv.join(READY), format!("{hash}\n"))
@@ -110,8 +102,8 @@ fn ensure_venv() -> Result<PathBuf, String> {
     Ok(venv)
 }
 
-/// `py -m pip install -r req`, quietly.
-fn pip_install_requirements(py: &Path, req: &Path) -> Result<(), String> {
+/// `py -m pip install ARGS`, quietly.
+fn pip_install<S: AsRef<std::ffi::OsStr>>(py: &Path, args: &[S]) -> Result<(), String> {
     run(Command::new(py)
         .args([
             "-m",
@@ -119,9 +111,13 @@ fn pip_install_requirements(py: &Path, req: &Path) -> Result<(), String> {
             "install",
             "--quiet",
             "--disable-pip-version-check",
-            "-r",
         ])
-        .arg(req))
+        .args(args))
+}
+
+/// `py -m pip install -r req`, quietly.
+fn pip_install_requirements(py: &Path, req: &Path) -> Result<(), String> {
+    pip_install(py, &[std::ffi::OsStr::new("-r"), req.as_os_str()])
 }
 
 /// The `name==version` pins of a requirements file, names normalised as in a wheel's
@@ -357,17 +353,14 @@ fn install_python_package(venv: &Path, release: bool) -> Result<(), String> {
         .map(|e| e.path())
         .find(|p| p.extension().is_some_and(|x| x == "whl"))
         .ok_or_else(|| format!("maturin wrote no wheel into {}", wheels.display()))?;
-    run(Command::new(venv.join("bin").join("python"))
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--disable-pip-version-check",
-            "--force-reinstall",
-            "--no-deps",
-        ])
-        .arg(&wheel))
+    pip_install(
+        &venv.join("bin").join("python"),
+        &[
+            std::ffi::OsStr::new("--force-reinstall"),
+            std::ffi::OsStr::new("--no-deps"),
+            wheel.as_os_str(),
+        ],
+    )
 }
 
 /// Runs the Python API's tests (`python/tests`, pytest) against the `ambient` binary

@@ -249,7 +249,6 @@ pub fn evaluate_classical(
     write_plans(
         out, &queries, dof, 1, &per_query, &selected, &checks, &values, extra,
     )?;
-    write_report(&report, out)?;
     let shown: Vec<ShownPlan> = (0..queries.len().min(16))
         .filter(|&i| planned[i] == 1)
         .map(|i| ShownPlan {
@@ -264,5 +263,7 @@ pub fn evaluate_classical(
         &format!("{} — first queries (grey: failed)", planner.name()),
         &out.join("plans.svg"),
     )?;
+    // eval.json last: its presence marks a complete evaluation folder.
+    write_report(&report, out)?;
     Ok(report)
 }

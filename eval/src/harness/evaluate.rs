@@ -309,7 +309,6 @@ pub fn evaluate_checkpoint(
         &cs,
         Vec::new(),
     )?;
-    write_report(&report, out)?;
     let shown: Vec<ShownPlan> = queries
         .iter()
         .zip(&selected)
@@ -329,6 +328,9 @@ pub fn evaluate_checkpoint(
         shown.len()
     );
     env.plot_plans(&shown, &title, &out.join("plans.svg"))?;
+    // eval.json last: its presence marks a complete evaluation folder (and what
+    // `cached_or_evaluate` trusts).
+    write_report(&report, out)?;
     Ok(report)
 }
 
