@@ -189,3 +189,24 @@ def test_generated_shelves_and_saved_scenes_equal_the_cli(cli, tmp_path):
     assert (ours.velocity_limits > 0).all() and (ours.sphere_radii > 0).all()
     with pytest.raises(ValueError, match="shelf config field `levels`"):
         ambient.ArmScene.generate_shelf(levels="three")
+
+
+def test_mbm_scenes_agree_with_vamps_labels(cli, tmp_path):
+    """MotionBenchMaker scenes imported by the CLI, loaded here: the batched check
+    agrees with VAMP's own collision labels (an oracle no one here wrote)."""
+    from conftest import REPO
+
+    assets = REPO / "scenes" / "assets" / "mbm"
+    cli("scene", "mbm", "--problems", assets / "panda_mbm.json", "--cylinders", "vamp", "--out", tmp_path)
+    truth = read_json(assets / "panda_mbm_vamp_truth.json")["problems"]
+    checked = 0
+    for scenario in ("bookshelf_small", "cage", "table_pick"):
+        for problem in truth[scenario][:3]:
+            scene = ambient.ArmScene.load(tmp_path / scenario / f"{problem['index']}.json")
+            q = np.array(problem["configs"])
+            free = np.array(problem["free"])
+            d = scene.signed_distance(q)
+            clear = np.abs(d) >= 1e-4
+            np.testing.assert_array_equal(scene.is_free(q)[clear], free[clear])
+            checked += int(clear.sum())
+    assert checked > 500
