@@ -20,6 +20,9 @@ def test_dataset_samples_equal_the_shards(maze_data):
     np.testing.assert_array_equal(ds.plans, plans)
     np.testing.assert_array_equal(ds.durations, np.concatenate([s["duration"] for s in shards]))
     qi = np.concatenate([s["query_index"] for s in shards])
+    np.testing.assert_array_equal(ds.query_index, qi)
+    np.testing.assert_array_equal(ds.starts, np.concatenate([s["start"] for s in shards]))
+    np.testing.assert_array_equal(ds.goals, np.concatenate([s["goal"] for s in shards]))
     for i, sample in enumerate(ds):
         np.testing.assert_array_equal(sample["plan"], plans[i])
         np.testing.assert_array_equal(sample["start"], plans[i, 0])

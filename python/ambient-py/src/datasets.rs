@@ -81,6 +81,31 @@ impl Dataset {
         )
     }
 
+    /// Every sample's start, `(N, dof)` float32 (m or rad).
+    #[getter]
+    fn starts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+        let data = self.ds.iter().flat_map(|s| s.start.to_vec()).collect();
+        array(py, data, &[self.ds.len(), self.ds.dof()])
+    }
+
+    /// Every sample's goal, `(N, dof)` float32 (m or rad).
+    #[getter]
+    fn goals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+        let data = self.ds.iter().flat_map(|s| s.goal.to_vec()).collect();
+        array(py, data, &[self.ds.len(), self.ds.dof()])
+    }
+
+    /// The query slot each sample answers, `(N,)` int64: in the maze's D_p and D_q,
+    /// equal slots are equal queries.
+    #[getter]
+    fn query_index<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<i64>>> {
+        array(
+            py,
+            self.ds.iter().map(|s| s.query_index).collect(),
+            &[self.ds.len()],
+        )
+    }
+
     /// Every plan's duration (s), `(N,)` float32.
     #[getter]
     fn durations<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
