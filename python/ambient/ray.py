@@ -253,11 +253,14 @@ def sweep(
         "queries": queries,
     }
     s = ambient.Sweep(**sweep_args)
+    # Absolute paths for the tasks: a worker's working directory need not be ours.
+    sweep_args["out"] = str(Path(s.out).resolve())
+    s = ambient.Sweep(**sweep_args)
     gen = s.data_generation()
     if gen is not None:
         generate(gen["environment"], s.data_dir, gen["config"], gen["scene"],
                  cpus_per_task=cpus_per_generation_task, progress=progress)
-    sweep_args["data"] = str(s.data_dir)
+    sweep_args["data"] = str(Path(s.data_dir).resolve())
     names = s.run_names()
     task = ray.remote(num_cpus=cpus_per_run, num_gpus=gpus_per_run)(sweep_run)
     pending = {task.remote(sweep_args, [n], device): n for n in names}

@@ -177,25 +177,17 @@ impl Maze {
     }
 
     /// Queries `0..n` of the stream `seed` as `(starts (n, 2), goals (n, 2))`: the
-    /// sampler the datasets and evaluations use (`min_separation` in m).
-    #[pyo3(signature = (n, seed=0, min_separation=None))]
+    /// sampler the datasets and evaluations use (ends at least 1 m apart).
+    #[pyo3(signature = (n, seed=0))]
     fn sample_queries<'py>(
         &self,
         py: Python<'py>,
         n: usize,
         seed: u64,
-        min_separation: Option<f64>,
     ) -> PyResult<(Array<'py>, Array<'py>)> {
-        let mut cfg = SamplerConfig::default();
-        if let Some(m) = min_separation {
-            if !(m.is_finite() && m >= 0.0) {
-                return Err(value_err(format!(
-                    "min_separation = {m}: must be a finite distance >= 0 (m)"
-                )));
-            }
-            cfg.min_separation = m;
-        }
-        let sampler = QuerySampler::new(&self.maze, cfg);
+        // The sampler's defaults only: it rejects until the ends are far enough apart,
+        // so a separation the maze cannot hold would never return.
+        let sampler = QuerySampler::new(&self.maze, SamplerConfig::default());
         let qs: Vec<_> = (0..n as u64).map(|i| sampler.query(seed, i)).collect();
         let s = qs.iter().flat_map(|q| q.start).collect();
         let g = qs.iter().flat_map(|q| q.goal).collect();
