@@ -197,20 +197,21 @@ fn j<T: Serialize>(v: &T) -> String {
     serde_json::to_string(v).expect("serialisable")
 }
 
-/// Opens the manifest of an existing folder (checking that the request matches it and
-/// that every listed shard is intact) or starts a fresh one.
-fn open_or_start(
+/// The manifest of an existing folder, checked to match the request (`None` when
+/// the folder has none yet); the listed shards are not read.
+fn matching_manifest(
     dir: &Path,
     scene: &SceneEntry,
     spec: &SlotSpec,
-) -> Result<Manifest, DatasetError> {
+) -> Result<Option<Manifest>, DatasetError> {
     let manifest_path = dir.join(MANIFEST_FILE);
-    let fresh = fresh_manifest(scene, spec);
     if !manifest_path.exists() {
-        return Ok(fresh);
+        return Ok(None);
     }
     let old = Manifest::load(&manifest_path)?;
-    if let Some((field, existing, requested)) = parameter_mismatch(&old, &fresh) {
+    if let Some((field, existing, requested)) =
+        parameter_mismatch(&old, &fresh_manifest(scene, spec))
+    {
         return Err(DatasetError::ParameterMismatch {
             path: dir.to_path_buf(),
             field,
@@ -218,6 +219,19 @@ fn open_or_start(
             requested,
         });
     }
+    Ok(Some(old))
+}
+
+/// Opens the manifest of an existing folder (checking that the request matches it and
+/// that every listed shard is intact) or starts a fresh one.
+fn open_or_start(
+    dir: &Path,
+    scene: &SceneEntry,
+    spec: &SlotSpec,
+) -> Result<Manifest, DatasetError> {
+    let Some(old) = matching_manifest(dir, scene, spec)? else {
+        return Ok(fresh_manifest(scene, spec));
+    };
     for s in &old.shards {
         let p = dir.join(&s.file);
         let bytes = std::fs::read(&p).map_err(DatasetError::io(&p))?;
@@ -496,10 +510,12 @@ impl DatasetJob<'_> {
     }
 
     /// Appends `entries` (shards `listed..listed + entries.len()`, in order) to the
-    /// folder's manifest, checking each file's checksum, and marks it complete once
-    /// every shard is listed.
+    /// folder's manifest, checking each new file's checksum (the listed ones were
+    /// checked when they were recorded or opened: a driver records thousands of
+    /// shards one by one), and marks it complete once every shard is listed.
     pub fn record(&self, dir: &Path, entries: Vec<ShardEntry>) -> Result<Manifest, DatasetError> {
-        let mut manifest = open_or_start(dir, &self.entry, &self.spec)?;
+        let mut manifest = matching_manifest(dir, &self.entry, &self.spec)?
+            .unwrap_or_else(|| fresh_manifest(&self.entry, &self.spec));
         for e in entries {
             let k = manifest.shards.len();
             if e.file != shard_file_name(k) {
