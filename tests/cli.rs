@@ -9,7 +9,7 @@ use ambient_datasets::manifest::Manifest;
 use ambient_datasets::shard::{sha256_hex, ShardData};
 
 mod common;
-use common::{ambient, python_json, run_err, run_ok, s, shard_files};
+use common::{ambient, no_temporaries, python_json, run_err, run_ok, s, shard_files};
 
 #[test]
 fn paired_generation_is_deterministic_across_worker_counts_and_readable_from_python() {
@@ -422,13 +422,7 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
         &["taken.safetensors", "cannot write"],
     );
     assert!(taken.join("inside").is_dir());
-    let leftovers: Vec<_> = std::fs::read_dir(tmp.path())
-        .unwrap()
-        .flatten()
-        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
-        .map(|e| e.file_name())
-        .collect();
-    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+    no_temporaries(tmp.path());
     // Every reader fuzzed briefly (the long run is `ambient bench fuzz`, docs/BENCHMARKS.md):
     // no panics, every rejection one line naming its file.
     let fuzz = tmp.path().join("fuzz.json");

@@ -6,7 +6,7 @@ mod common;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use common::{run_err, run_ok, s};
+use common::{no_temporaries, run_err, run_ok, s};
 use safetensors::tensor::TensorView;
 use safetensors::Dtype;
 
@@ -235,14 +235,5 @@ fn bad_view_inputs_give_one_clear_error_and_no_file() {
         &["taken.html"],
     );
     assert!(taken.join("inside").is_dir());
-    assert!(std::fs::read_dir(dir.path())
-        .unwrap()
-        .flatten()
-        .all(|e| !e.file_name().to_string_lossy().contains(".tmp-")));
-    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
-        .unwrap()
-        .flatten()
-        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
-        .collect();
-    assert!(leftovers.is_empty());
+    no_temporaries(dir.path());
 }

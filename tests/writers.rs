@@ -2,24 +2,8 @@
 //! of the output): one error line naming the output, the folder untouched, and no
 //! temporary file left beside it.
 
-use std::path::Path;
-
 mod common;
-use common::{run_err, run_ok, s};
-
-fn no_temporaries(dir: &Path) {
-    let left: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n.contains(".tmp"))
-        .collect();
-    assert!(
-        left.is_empty(),
-        "temporaries left in {}: {left:?}",
-        dir.display()
-    );
-}
+use common::{no_temporaries, run_err, run_ok, s};
 
 #[test]
 fn writers_blocked_by_a_folder_fail_cleanly() {

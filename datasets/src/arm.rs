@@ -628,7 +628,7 @@ pub fn generate_arm_datasets(
     cfg: &ArmDatasetsConfig,
     rt: &Runtime,
 ) -> Result<GenerationReport, DatasetError> {
-    cfg.validate()?;
+    // Each job validates `cfg` (naming the first bad field) before anything is written.
     let t0 = Instant::now();
     let dp = arm_job(scene, cfg, rt, Which::Dp)?.run(&out.join("dp"), rt.progress)?;
     let dp_seconds = t0.elapsed().as_secs_f64();

@@ -157,7 +157,7 @@ fn fresh_manifest(scene: &SceneEntry, spec: &SlotSpec) -> Manifest {
             ..Counts::default()
         },
         shards: Vec::new(),
-        total_shards: spec.count.div_ceil(spec.shard_size),
+        total_shards: spec.count.div_ceil(spec.shard_size), // = DatasetJob::total_shards
         complete: false,
         created: now_rfc3339(),
         tool_version: format!("ambient {}", env!("CARGO_PKG_VERSION")),
@@ -486,16 +486,18 @@ impl DatasetJob<'_> {
         open_dataset(dir, &self.entry, &self.spec)
     }
 
+    /// Shards of the dataset (the manifest's `total_shards`).
+    pub fn total_shards(&self) -> usize {
+        self.spec.count.div_ceil(self.spec.shard_size)
+    }
+
     /// Generates shard `k` into `dir` ([`generate_shard`]), without touching the
     /// manifest.
     pub fn shard(&self, dir: &Path, k: usize) -> Result<ShardEntry, DatasetError> {
-        if k >= self.spec.count.div_ceil(self.spec.shard_size) {
+        if k >= self.total_shards() {
             return Err(DatasetError::Invalid {
                 context: format!("dataset `{}` shard {k}", self.spec.name),
-                message: format!(
-                    "the dataset has {} shards",
-                    self.spec.count.div_ceil(self.spec.shard_size)
-                ),
+                message: format!("the dataset has {} shards", self.total_shards()),
             });
         }
         generate_shard(

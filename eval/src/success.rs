@@ -22,6 +22,39 @@ pub struct SuccessCriteria {
 }
 
 impl SuccessCriteria {
+    /// These criteria with a user's overrides: `penetration` replaces the threshold (m),
+    /// `tolerance` both endpoint tolerances (m or rad). `names` name the two in the
+    /// error (`["--penetration", "--goal-tolerance"]` for the CLI).
+    ///
+    /// ```
+    /// use ambient_eval::SuccessCriteria;
+    /// let c = SuccessCriteria::arm().with_overrides(Some(0.01), None, ["p", "t"]).unwrap();
+    /// assert_eq!((c.penetration_threshold, c.goal_tolerance), (0.01, 0.2));
+    /// let e = SuccessCriteria::arm().with_overrides(None, Some(-1.0), ["p", "t"]).unwrap_err();
+    /// assert_eq!(e, "t -1: must be a finite distance ≥ 0");
+    /// ```
+    pub fn with_overrides(
+        mut self,
+        penetration: Option<f64>,
+        tolerance: Option<f64>,
+        names: [&str; 2],
+    ) -> Result<Self, String> {
+        if let Some(t) = tolerance {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(format!("{} {t}: must be a finite distance ≥ 0", names[1]));
+            }
+            self.start_tolerance = t;
+            self.goal_tolerance = t;
+        }
+        if let Some(p) = penetration {
+            if !(p.is_finite() && p >= 0.0) {
+                return Err(format!("{} {p}: must be a finite depth ≥ 0 (m)", names[0]));
+            }
+            self.penetration_threshold = p;
+        }
+        Ok(self)
+    }
+
     /// The paper's arm criteria: 2 cm of penetration allowed, both ends within 0.2 rad.
     pub fn arm() -> Self {
         Self {

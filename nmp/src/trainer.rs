@@ -394,25 +394,11 @@ impl Trainer {
     pub fn read_meta(dir: &Path) -> Result<CheckpointMeta, TrainError> {
         let path = Self::locate(dir).join("checkpoint.json");
         let text = std::fs::read_to_string(&path).map_err(|e| ck(&path, e))?;
-        // serde_path_to_error names the field at fault (`config.model.down_dims[1]`).
-        let mut de = serde_json::Deserializer::from_str(&text);
-        serde_path_to_error::deserialize(&mut de).map_err(|e| TrainError::Checkpoint {
+        // The readers' one JSON path: names the field at fault
+        // (`config.model.down_dims[1]`), on one line.
+        ambient_scenes::io::parse_json(&text).map_err(|m| TrainError::Checkpoint {
             path,
-            // Control characters escaped: a value echoed from the file stays on one line.
-            message: format!(
-                "not a valid checkpoint: field `{}`: {}",
-                e.path(),
-                e.inner()
-            )
-            .chars()
-            .flat_map(|c| {
-                if c.is_control() {
-                    c.escape_default().collect::<Vec<_>>()
-                } else {
-                    vec![c]
-                }
-            })
-            .collect(),
+            message: format!("not a valid checkpoint: {m}"),
         })
     }
 

@@ -156,7 +156,7 @@ def generate(
         manifest = job.open(out, dataset)
         folder = Path(out) / dataset
         total, listed = manifest["total_shards"], len(manifest["shards"])
-        names = [f"shard-{k:05}.safetensors" for k in range(total)]
+        names = [ambient.GenerationJob.shard_file(k) for k in range(total)]
         done = _finished_entries(folder)
         results = {k: done[names[k]] for k in range(listed, total) if names[k] in done}
         pending = {task.remote(args, out, dataset, k): k for k in range(listed, total) if k not in results}

@@ -42,7 +42,7 @@ def test_generation_on_ray_writes_the_clis_bytes(cli, tmp_path):
     cli("generate", "shelf", "--out", tmp_path / "cli", *common)
     r = ray_cli("generate", "shelf", "--out", tmp_path / "ray", "--ray", "local", "--num-cpus", 2, *common)
     assert r.returncode == 0, r.stderr
-    assert "dq: shard 4/4" in r.stderr or "dq: shard" in r.stderr
+    assert "ray/dq: 8/8 samples" in r.stderr, r.stderr
     assert_same_datasets(tmp_path / "cli", tmp_path / "ray")
     # Bad input: one clear line.
     r = ray_cli("generate", "shelf", "--out", tmp_path / "bad", "--shard-size", 0)

@@ -117,21 +117,13 @@ pub fn environment(scene: Option<&Path>, ckpt: &Path) -> Result<Box<dyn Environm
 
 /// The environment's criteria with the flags applied.
 fn criteria(env: &dyn Environment, a: &EvalArgs) -> Result<SuccessCriteria> {
-    let mut c = env.default_criteria();
-    if let Some(t) = a.goal_tolerance {
-        if !(t.is_finite() && t >= 0.0) {
-            bail!("--goal-tolerance {t}: must be a finite distance ≥ 0");
-        }
-        c.start_tolerance = t;
-        c.goal_tolerance = t;
-    }
-    if let Some(p) = a.penetration {
-        if !(p.is_finite() && p >= 0.0) {
-            bail!("--penetration {p}: must be a finite depth ≥ 0 (m)");
-        }
-        c.penetration_threshold = p;
-    }
-    Ok(c)
+    env.default_criteria()
+        .with_overrides(
+            a.penetration,
+            a.goal_tolerance,
+            ["--penetration", "--goal-tolerance"],
+        )
+        .map_err(anyhow::Error::msg)
 }
 
 pub fn run(a: EvalArgs) -> Result<()> {

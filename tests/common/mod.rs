@@ -45,6 +45,22 @@ pub fn run_err(args: &[&str], needles: &[&str]) -> String {
 }
 
 /// A path as `&str` for command arguments.
+/// Asserts that no temporary file (`*.tmp*`, as the atomic writers name them) is left
+/// in `dir`.
+pub fn no_temporaries(dir: &Path) {
+    let left: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect();
+    assert!(
+        left.is_empty(),
+        "temporaries left in {}: {left:?}",
+        dir.display()
+    );
+}
+
 pub fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }

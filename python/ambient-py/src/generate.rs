@@ -154,8 +154,13 @@ impl GenerationJob {
 
     /// Shards of `dataset` (`"dp"` or `"dq"`).
     fn total_shards(&self, dataset: &str) -> PyResult<usize> {
-        let j = self.job(which(dataset)?)?;
-        Ok(j.spec.count.div_ceil(j.spec.shard_size))
+        Ok(self.job(which(dataset)?)?.total_shards())
+    }
+
+    /// The file name of shard `k` inside a dataset folder.
+    #[staticmethod]
+    fn shard_file(k: usize) -> String {
+        ambient_datasets::shard::shard_file_name(k)
     }
 
     /// Opens (checking that the parameters match and listed shards are intact) or

@@ -19,26 +19,13 @@ pub fn criteria(
     penetration: Option<f64>,
     goal_tolerance: Option<f64>,
 ) -> PyResult<SuccessCriteria> {
-    let mut c = env.default_criteria();
-    if let Some(t) = goal_tolerance {
-        if !(t.is_finite() && t >= 0.0) {
-            return Err(value_err(format!(
-                "goal_tolerance = {t}: must be a finite distance >= 0 ({})",
-                env.unit()
-            )));
-        }
-        c.start_tolerance = t;
-        c.goal_tolerance = t;
-    }
-    if let Some(p) = penetration {
-        if !(p.is_finite() && p >= 0.0) {
-            return Err(value_err(format!(
-                "penetration = {p}: must be a finite depth >= 0 (m)"
-            )));
-        }
-        c.penetration_threshold = p;
-    }
-    Ok(c)
+    env.default_criteria()
+        .with_overrides(
+            penetration,
+            goal_tolerance,
+            ["penetration =", "goal_tolerance ="],
+        )
+        .map_err(value_err)
 }
 
 fn check_dict<'py>(py: Python<'py>, c: &PlanCheck) -> PyResult<Bound<'py, PyDict>> {
