@@ -40,6 +40,10 @@ pub struct FuzzBenchArgs {
     /// Write the figures as JSON here (reproducers go beside it).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Targets fuzzed at once, one thread each. Each target's figures are the same for
+    /// any value (each has its own seeded stream); wall time falls with more cores.
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
 }
 
 /// How one target fared.
@@ -147,7 +151,7 @@ fn mutate(input: &[u8], others: &[Vec<u8>], rng: &mut ChaCha8Rng) -> Vec<u8> {
 }
 
 /// A reader under test: writes nothing, reads the file at the path it is given.
-type Reader = Box<dyn Fn(&Path) -> Result<()>>;
+type Reader = Box<dyn Fn(&Path) -> Result<()> + Send + Sync>;
 
 /// One target: its seed files' bytes, the file name the mutated input is written to
 /// (inside its own folder, for readers that take a folder) and the reader.
@@ -224,6 +228,7 @@ fn targets(a: &FuzzBenchArgs) -> Result<Vec<Target>> {
         2,
         sample_queries(&shelf, 2, 0, &cfg),
     );
+    let urdf_model = urdf_rs::read_from_string(PANDA_URDF)?;
     let mut t = vec![
         Target {
             name: "maze-scene",
@@ -262,10 +267,12 @@ fn targets(a: &FuzzBenchArgs) -> Result<Vec<Target>> {
             seeds: vec![PANDA_SRDF.as_bytes().to_vec()],
             file: "panda.srdf",
             companions: vec![],
-            reader: Box::new(|p| {
+            // The URDF is parsed once: each input then costs the SRDF's parse and the
+            // robot's checks, not the URDF's XML.
+            reader: Box::new(move |p| {
                 let text = ambient_scenes::io::read_text(p)?;
-                Robot::from_urdf_srdf(
-                    PANDA_URDF,
+                Robot::from_urdf_model(
+                    &urdf_model,
                     Path::new("panda.urdf"),
                     &text,
                     p,
@@ -503,11 +510,23 @@ pub fn run(a: FuzzBenchArgs) -> Result<()> {
     // Panics are counted, not printed: silence the default hook while fuzzing.
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
-    let mut reports = Vec::new();
-    let mut failure = None;
-    for t in &targets {
-        match fuzz_target(t, &a, work.path(), keep.as_deref()) {
-            Ok(r) => {
+    if a.jobs == 0 {
+        std::panic::set_hook(hook);
+        bail!("--jobs: 0 (need at least 1)");
+    }
+    // libtorch's own threads would compete with the other targets' threads.
+    tch::set_num_threads(1);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(a.jobs)
+        .build()
+        .context("cannot start the fuzzing threads")?;
+    // Each target is printed as it finishes; the JSON keeps the targets' order.
+    let results: Vec<Result<TargetReport>> = pool.install(|| {
+        use rayon::prelude::*;
+        targets
+            .par_iter()
+            .map(|t| {
+                let r = fuzz_target(t, &a, work.path(), keep.as_deref())?;
                 println!(
                     "{:<20} {:>8} inputs  {:>7.0}/s  accepted {:>6}  clear {:>7}  unclear {:>4}  panics {:>4}",
                     r.target, r.inputs, r.inputs_per_second, r.accepted, r.rejected_clearly, r.rejected_unclearly, r.panics
@@ -515,21 +534,15 @@ pub fn run(a: FuzzBenchArgs) -> Result<()> {
                 for e in &r.unclear_examples {
                     println!("    unclear: {e}");
                 }
-                reports.push(r);
-            }
-            Err(e) => {
-                failure = Some(e);
-                break;
-            }
-        }
-    }
+                Ok(r)
+            })
+            .collect()
+    });
     std::panic::set_hook(hook);
-    if let Some(e) = failure {
-        return Err(e);
-    }
+    let reports = results.into_iter().collect::<Result<Vec<_>>>()?;
     if let Some(out) = &a.out {
         let body = serde_json::json!({
-            "inputs_per_target": a.inputs, "seed": a.seed, "targets": reports,
+            "inputs_per_target": a.inputs, "seed": a.seed, "jobs": a.jobs, "targets": reports,
         });
         ambient_datasets::atomic::write_atomic(
             out,

@@ -113,15 +113,24 @@ pub struct Robot {
 
 impl Robot {
     /// The embedded Panda with its end effector at `panda_grasptarget`.
+    ///
+    /// The embedded files are parsed once per process (parsing the URDF's XML costs about
+    /// a millisecond, and every arm scene and MotionBenchMaker problem file starts from
+    /// this robot); later calls clone the parsed robot.
     pub fn panda() -> Self {
-        Self::from_urdf_srdf(
-            PANDA_URDF,
-            Path::new("<embedded panda_spherized.urdf>"),
-            PANDA_SRDF,
-            Path::new("<embedded panda.srdf>"),
-            PANDA_END_EFFECTOR,
-        )
-        .expect("the embedded Panda model is valid")
+        static PANDA: std::sync::OnceLock<Robot> = std::sync::OnceLock::new();
+        PANDA
+            .get_or_init(|| {
+                Self::from_urdf_srdf(
+                    PANDA_URDF,
+                    Path::new("<embedded panda_spherized.urdf>"),
+                    PANDA_SRDF,
+                    Path::new("<embedded panda.srdf>"),
+                    PANDA_END_EFFECTOR,
+                )
+                .expect("the embedded Panda model is valid")
+            })
+            .clone()
     }
 
     /// Reads a robot from URDF and SRDF text; the paths name the sources in errors.
@@ -136,16 +145,41 @@ impl Robot {
         srdf_path: &Path,
         end_effector: &str,
     ) -> Result<Self, SceneError> {
+        let model = urdf_rs::read_from_string(urdf).map_err(|e| SceneError::Parse {
+            path: urdf_path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        Self::from_urdf_model(&model, urdf_path, srdf, srdf_path, end_effector)
+    }
+
+    /// Builds a robot from an already parsed URDF model and SRDF text; the paths name the
+    /// sources in errors.
+    ///
+    /// The same checks as [`Robot::from_urdf_srdf`], without parsing the URDF's XML: for
+    /// callers that pair one URDF with many SRDFs.
+    ///
+    /// ```
+    /// use ambient_scenes::arm::robot::{Robot, PANDA_END_EFFECTOR, PANDA_SRDF, PANDA_URDF};
+    /// use std::path::Path;
+    /// let model = urdf_rs::read_from_string(PANDA_URDF).unwrap();
+    /// let panda = Robot::from_urdf_model(
+    ///     &model, Path::new("panda.urdf"), PANDA_SRDF, Path::new("panda.srdf"), PANDA_END_EFFECTOR,
+    /// ).unwrap();
+    /// assert_eq!(panda.dof(), 7);
+    /// ```
+    pub fn from_urdf_model(
+        model: &urdf_rs::Robot,
+        urdf_path: &Path,
+        srdf: &str,
+        srdf_path: &Path,
+        end_effector: &str,
+    ) -> Result<Self, SceneError> {
         let bad = |field: String, value: String, reason: &str| SceneError::Invalid {
             path: urdf_path.to_path_buf(),
             field,
             value,
             reason: reason.to_string(),
         };
-        let model = urdf_rs::read_from_string(urdf).map_err(|e| SceneError::Parse {
-            path: urdf_path.to_path_buf(),
-            message: e.to_string(),
-        })?;
         if model.links.is_empty() {
             return Err(bad("robot.link".into(), "[]".into(), "no links"));
         }
@@ -412,7 +446,7 @@ impl Robot {
             }
         }
         Ok(Self {
-            name: model.name,
+            name: model.name.clone(),
             links,
             joint_names,
             lower,
