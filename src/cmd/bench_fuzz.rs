@@ -516,29 +516,44 @@ pub fn run(a: FuzzBenchArgs) -> Result<()> {
     }
     // libtorch's own threads would compete with the other targets' threads.
     tch::set_num_threads(1);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.jobs)
-        .build()
-        .context("cannot start the fuzzing threads")?;
-    // Each target is printed as it finishes; the JSON keeps the targets' order.
-    let results: Vec<Result<TargetReport>> = pool.install(|| {
-        use rayon::prelude::*;
-        targets
-            .par_iter()
-            .map(|t| {
-                let r = fuzz_target(t, &a, work.path(), keep.as_deref())?;
-                println!(
-                    "{:<20} {:>8} inputs  {:>7.0}/s  accepted {:>6}  clear {:>7}  unclear {:>4}  panics {:>4}",
-                    r.target, r.inputs, r.inputs_per_second, r.accepted, r.rejected_clearly, r.rejected_unclearly, r.panics
-                );
-                for e in &r.unclear_examples {
-                    println!("    unclear: {e}");
+    // Threads take targets from one queue, the libtorch ones (the slowest per input)
+    // first, so that no thread is left with a long target at the end. The JSON keeps
+    // the targets' order.
+    let mut order: Vec<usize> = (0..targets.len()).collect();
+    order.sort_by_key(|&i| !targets[i].name.starts_with("checkpoint"));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<Result<TargetReport>>>> = targets
+        .iter()
+        .map(|_| std::sync::Mutex::new(None))
+        .collect();
+    std::thread::scope(|scope| {
+        for _ in 0..a.jobs.min(targets.len()) {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&i) = order.get(k) else { break };
+                let result = fuzz_target(&targets[i], &a, work.path(), keep.as_deref());
+                if let Ok(r) = &result {
+                    println!(
+                        "{:<20} {:>8} inputs  {:>7.0}/s  accepted {:>6}  clear {:>7}  unclear {:>4}  panics {:>4}",
+                        r.target, r.inputs, r.inputs_per_second, r.accepted, r.rejected_clearly, r.rejected_unclearly, r.panics
+                    );
+                    for e in &r.unclear_examples {
+                        println!("    unclear: {e}");
+                    }
                 }
-                Ok(r)
-            })
-            .collect()
+                *slots[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(result);
+            });
+        }
     });
     std::panic::set_hook(hook);
+    let results = slots
+        .into_iter()
+        .map(|m| {
+            m.into_inner()
+                .unwrap_or_else(|p| p.into_inner())
+                .expect("every target ran")
+        })
+        .collect::<Vec<_>>();
     let reports = results.into_iter().collect::<Result<Vec<_>>>()?;
     if let Some(out) = &a.out {
         let body = serde_json::json!({
