@@ -431,6 +431,8 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
         "fuzz",
         "--inputs",
         "150",
+        "--jobs",
+        "2",
         "--dataset",
         s(&data.join("dq")),
         "--checkpoint",

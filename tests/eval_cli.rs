@@ -69,6 +69,19 @@ fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
     run_ok(&["sweep", "--config", s(&cfg)]);
     let after: Vec<_> = names.iter().map(|n| stamp(n)).collect();
     assert_eq!(before, after, "a finished run was retrained");
+    // Each report blocked by a folder: one error naming it, the folder untouched, no
+    // temporary left; the finished runs are read back, not redone.
+    for name in ["results.json", "pareto.svg", "pareto.png", "results.md"] {
+        let path = out.join(name);
+        std::fs::remove_file(&path).unwrap();
+        std::fs::create_dir_all(path.join("inside")).unwrap();
+        run_err(&["sweep", "--config", s(&cfg)], &[name]);
+        assert!(path.join("inside").is_dir(), "{name}: folder touched");
+        common::no_temporaries(&out);
+        std::fs::remove_dir_all(&path).unwrap();
+    }
+    run_ok(&["sweep", "--config", s(&cfg)]);
+    assert_eq!(before, names.iter().map(|n| stamp(n)).collect::<Vec<_>>());
     // A changed config for the same folders is refused, not mixed in.
     std::fs::write(&cfg, tiny_sweep(&out, 13)).unwrap();
     run_err(&["sweep", "--config", s(&cfg)], &["another config"]);

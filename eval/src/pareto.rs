@@ -82,17 +82,22 @@ pub fn plot_pareto(
         let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
         draw(&root, series, references, title).map_err(err(svg))?;
     }
-    let tmp = temp_name(svg);
-    std::fs::write(&tmp, text.as_bytes())
-        .and_then(|_| std::fs::rename(&tmp, svg))
+    ambient_datasets::atomic::write_atomic(svg, text.as_bytes())
         .map_err(|e| err(svg)(e.to_string()))?;
 
+    // The PNG encoder writes the file itself: it goes to a temporary that is renamed
+    // into place, or removed if drawing or the rename fails.
     let tmp = temp_name(png);
-    {
+    let drawn = {
         let root = BitMapBackend::new(&tmp, SIZE).into_drawing_area();
-        draw(&root, series, references, title).map_err(err(png))?;
+        draw(&root, series, references, title).map_err(err(png))
+    };
+    let placed =
+        drawn.and_then(|()| std::fs::rename(&tmp, png).map_err(|e| err(png)(e.to_string())));
+    if placed.is_err() {
+        let _ = std::fs::remove_file(&tmp);
     }
-    std::fs::rename(&tmp, png).map_err(|e| err(png)(e.to_string()))
+    placed
 }
 
 /// A hidden name beside `path` keeping its extension (the PNG encoder picks the format

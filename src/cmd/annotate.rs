@@ -113,15 +113,17 @@ fn write_outputs(
         );
     }
     write("curve.csv", csv.as_bytes())?;
+    let mut svg = String::new();
+    plot_curve(&mut svg, ann).context("drawing curve.svg")?;
+    write("curve.svg", svg.as_bytes())?;
+    // The per-sample annotations, which training reads, come last: a folder holding them
+    // is a finished annotation.
     let n = ann.sample_sigma_tmin.len() as i64;
     let tmin = tch::Tensor::from_slice(&ann.sample_sigma_tmin).to_kind(tch::Kind::Float);
     let tmax = tch::Tensor::zeros([n], (tch::Kind::Float, tch::Device::Cpu));
     let sigma = out.join("sigma.safetensors");
     ambient_nmp::tensor_file::write_atomic(&[("sigma_tmin", tmin), ("sigma_tmax", tmax)], &sigma)
-        .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", sigma.display()))?;
-    let mut svg = String::new();
-    plot_curve(&mut svg, ann).context("drawing curve.svg")?;
-    write("curve.svg", svg.as_bytes())
+        .map_err(|e| anyhow::anyhow!("{}: cannot write: {e}", sigma.display()))
 }
 
 fn plot_curve(svg: &mut String, ann: &Annotation) -> Result<()> {
