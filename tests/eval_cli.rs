@@ -10,9 +10,9 @@ fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
-fn tiny_sweep(out: &Path, steps: usize) -> String {
+fn tiny_sweep(out: &Path, steps: usize, together: bool) -> String {
     format!(
-        "out = \"{}\"\ncheckpoint_every = 5\n\
+        "out = \"{}\"\ncheckpoint_every = 5\ntrain_together = {together}\n\
          [data]\ndp = 6\ndq = 30\ndq_planner = \"native-rrt\"\n\
          [eval]\nqueries = 12\nbest_of = 3\n\
          [grid]\ncotrain_alpha = [0.1]\nambient_sigma_tmin = [0.1]\nablation_sigma_tmin = []\n\
@@ -27,11 +27,27 @@ fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("sweep");
     let cfg = tmp.path().join("sweep.toml");
-    std::fs::write(&cfg, tiny_sweep(&out, 12)).unwrap();
+    std::fs::write(&cfg, tiny_sweep(&out, 12, false)).unwrap();
     run_ok(&["sweep", "--config", s(&cfg)]);
     // The figures of this configuration were recorded before the experiment layer moved
     // into the library (issue 16): the move must not change one of them.
     check_fixture("maze_sweep_open_loop", &sweep_figures(&out, None));
+    // The same sweep with its three runs trained together as one network (the default)
+    // gives the same figures to floating-point tolerance.
+    let out2 = tmp.path().join("together");
+    let cfg2 = tmp.path().join("together.toml");
+    std::fs::write(&cfg2, tiny_sweep(&out2, 12, true)).unwrap();
+    run_ok(&["sweep", "--config", s(&cfg2)]);
+    common::assert_figures_close(
+        &sweep_figures(&out, None),
+        &sweep_figures(&out2, None),
+        1e-4,
+        "figures",
+    );
+    let timing = json(&out2.join("runs/filter/train-time.json"));
+    assert_eq!(timing["trained_together"], 3, "{timing}");
+    let md2 = std::fs::read_to_string(out2.join("results.md")).unwrap();
+    assert!(md2.contains("together"), "{md2}");
     let res = json(&out.join("results.json"));
     let runs = res["runs"].as_array().unwrap();
     let names: Vec<&str> = runs.iter().map(|r| r["name"].as_str().unwrap()).collect();
@@ -83,7 +99,7 @@ fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
     run_ok(&["sweep", "--config", s(&cfg)]);
     assert_eq!(before, names.iter().map(|n| stamp(n)).collect::<Vec<_>>());
     // A changed config for the same folders is refused, not mixed in.
-    std::fs::write(&cfg, tiny_sweep(&out, 13)).unwrap();
+    std::fs::write(&cfg, tiny_sweep(&out, 13, false)).unwrap();
     run_err(&["sweep", "--config", s(&cfg)], &["another config"]);
 
     // The eval files recheck with SciPy: selected plans, success count, smoothness.
@@ -432,5 +448,103 @@ fn psd_and_demo_run_end_to_end_on_tiny_settings() {
     assert!(
         slope < -1.0,
         "smooth GCS plans have a red spectrum: {slope}"
+    );
+}
+
+/// A sweep's runs trained together, killed mid-way, resume to the loss curves and
+/// snapshots of an uninterrupted sweep.
+#[test]
+fn a_killed_sweep_trained_together_resumes_to_the_same_losses_and_snapshots() {
+    use std::time::{Duration, Instant};
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = |out: &Path| {
+        let p = out.with_extension("toml");
+        std::fs::write(
+            &p,
+            format!(
+                "out = \"{}\"\ncheckpoint_every = 25\nsnapshot_every = 70\n\
+                 [data]\ndp = 6\ndq = 30\ndq_planner = \"native-rrt\"\n\
+                 [eval]\nqueries = 4\nbest_of = 1\n\
+                 [grid]\ncotrain_alpha = [0.1]\nambient_sigma_tmin = [0.1]\nablation_sigma_tmin = []\n\
+                 [train]\nsteps = 300\nbatch_size = 16\n\
+                 [train.model]\ndown_dims = [16, 32]\nstep_embed_dim = 16\n",
+                s(out)
+            ),
+        )
+        .unwrap();
+        p
+    };
+    let (killed, reference) = (tmp.path().join("killed"), tmp.path().join("reference"));
+    let killed_cfg = cfg(&killed);
+    let mut child = common::ambient(&["sweep", "--config", s(&killed_cfg)])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let meta = killed.join("runs/ambient-sigma-0.1/checkpoint/checkpoint.json");
+    let t0 = Instant::now();
+    loop {
+        let step = std::fs::read_to_string(&meta)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["step"].as_u64());
+        if step.is_some_and(|s| s >= 100) {
+            break;
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the sweep exited before it could be killed: {status}");
+        }
+        assert!(t0.elapsed() < Duration::from_secs(300), "no checkpoint");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    run_ok(&["sweep", "--config", s(&killed_cfg)]);
+    run_ok(&["sweep", "--config", s(&cfg(&reference))]);
+    for run in ["filter", "cotrain-alpha-0.1", "ambient-sigma-0.1"] {
+        let rows = |root: &Path| -> Vec<(usize, f64)> {
+            std::fs::read_to_string(root.join("runs").join(run).join("loss.csv"))
+                .unwrap()
+                .lines()
+                .skip(1)
+                .map(|l| {
+                    let mut f = l.split(',');
+                    (
+                        f.next().unwrap().parse().unwrap(),
+                        f.next().unwrap().parse().unwrap(),
+                    )
+                })
+                .collect()
+        };
+        let (a, b) = (rows(&killed), rows(&reference));
+        assert_eq!(a.len(), 300, "{run}: one row per step");
+        for ((sa, la), (sb, lb)) in a.iter().zip(&b) {
+            assert_eq!(sa, sb);
+            assert!(
+                (la - lb).abs() <= 1e-5 * lb.abs(),
+                "{run} step {sa}: {la} vs {lb}"
+            );
+        }
+        let listed = |root: &Path| -> Vec<String> {
+            let mut v: Vec<String> =
+                std::fs::read_dir(root.join("runs").join(run).join("snapshots"))
+                    .unwrap()
+                    .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                    .collect();
+            v.sort();
+            v
+        };
+        let names: Vec<String> = [70, 140, 210, 280, 300]
+            .iter()
+            .map(|k| format!("step-{k:06}"))
+            .collect();
+        assert_eq!(listed(&killed), names, "{run}");
+        assert_eq!(listed(&reference), names, "{run}");
+    }
+    common::assert_figures_close(
+        &sweep_figures(&reference, None),
+        &sweep_figures(&killed, None),
+        1e-4,
+        "figures",
     );
 }

@@ -12,6 +12,8 @@
 pub mod classifier;
 pub mod diffusion;
 pub mod loss;
+pub mod member_unet;
+pub mod members;
 pub mod policy;
 pub mod recipe;
 pub mod schedule;

@@ -156,6 +156,12 @@ impl AdamW {
         }
     }
 
+    /// The first and second moments (one per parameter, in the parameters' order) and
+    /// the step count, to move state between optimisers.
+    pub(crate) fn state_mut(&mut self) -> (&mut [Tensor], &mut [Tensor], &mut i64) {
+        (&mut self.m, &mut self.v, &mut self.t)
+    }
+
     /// Moments as named tensors (for checkpoints), plus the step count.
     pub fn named(&self) -> Vec<(String, Tensor)> {
         let mut out = vec![("t".to_string(), Tensor::from_slice(&[self.t]))];

@@ -298,23 +298,7 @@ impl Trainer {
 
     /// One optimiser step; returns the batch loss.
     pub fn train_step(&mut self) -> f64 {
-        let sampler = self.sampler.as_ref().expect("training needs data");
-        let draws = draws_for_step(sampler, self.config.seed, self.step, self.config.batch_size);
-        tch::manual_seed((self.config.seed as i64) ^ (self.step as i64).wrapping_mul(1_000_003));
-        let (diffusion, loss, device) = (&self.diffusion, self.config.loss, self.device);
-        let batch = match self.data.as_ref().expect("training needs data") {
-            Bank::Plans(bank) => make_batch(&draws, bank, diffusion, loss, device),
-            Bank::Chunks(bank) => {
-                use rand::SeedableRng;
-                // Its own stream, so the recipe's draws are those of a full-plan run.
-                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
-                    self.config.seed ^ 0x5749_4e44_4f57 ^ (self.step as u64).rotate_left(17),
-                );
-                let samples: Vec<_> = draws.iter().map(|d| (d.dataset, d.index)).collect();
-                let (x0, cond) = bank.windows(&samples, &mut rng);
-                noised_batch(x0, cond, &draws, diffusion, loss, device)
-            }
-        };
+        let batch = self.next_batch();
         for p in &self.params {
             let mut g = p.grad();
             if g.defined() {
@@ -332,6 +316,45 @@ impl Trainer {
             self.config.optim.ema_decay(self.step),
         );
         loss.double_value(&[])
+    }
+
+    /// The batch of the current step, `(x_t, t, cond, target)`: the recipe's draws from
+    /// a generator seeded by (seed, step), and the noise from libtorch's generator
+    /// reseeded the same way (so it is the same batch however the run is driven).
+    pub(crate) fn next_batch(&self) -> (Tensor, Tensor, Tensor, Tensor) {
+        let sampler = self.sampler.as_ref().expect("training needs data");
+        let draws = draws_for_step(sampler, self.config.seed, self.step, self.config.batch_size);
+        tch::manual_seed((self.config.seed as i64) ^ (self.step as i64).wrapping_mul(1_000_003));
+        let (diffusion, loss, device) = (&self.diffusion, self.config.loss, self.device);
+        match self.data.as_ref().expect("training needs data") {
+            Bank::Plans(bank) => make_batch(&draws, bank, diffusion, loss, device),
+            Bank::Chunks(bank) => {
+                use rand::SeedableRng;
+                // Its own stream, so the recipe's draws are those of a full-plan run.
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+                    self.config.seed ^ 0x5749_4e44_4f57 ^ (self.step as u64).rotate_left(17),
+                );
+                let samples: Vec<_> = draws.iter().map(|d| (d.dataset, d.index)).collect();
+                let (x0, cond) = bank.windows(&samples, &mut rng);
+                noised_batch(x0, cond, &draws, diffusion, loss, device)
+            }
+        }
+    }
+
+    /// The stores of the weights and of their EMA, and the optimiser (for
+    /// [`crate::members::MemberTrainer`], which moves them in and out).
+    pub(crate) fn parts_mut(&mut self) -> (&nn::VarStore, &nn::VarStore, &mut AdamW) {
+        (&self.vs, &self.ema_vs, &mut self.opt)
+    }
+
+    /// Trainable parameters of the network.
+    pub fn parameter_count(&self) -> i64 {
+        self.params.iter().map(|p| p.numel() as i64).sum()
+    }
+
+    /// The device the run trains on.
+    pub fn device(&self) -> Device {
+        self.device
     }
 
     /// Writes the checkpoint into `dir` (weights, EMA weights, optimiser state, JSON

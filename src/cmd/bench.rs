@@ -95,6 +95,14 @@ pub struct NmpBenchArgs {
     /// Timed repetitions (median reported).
     #[arg(long, default_value_t = 10)]
     repeats: usize,
+    /// Instead of the PyTorch comparison: K runs of the config trained together as one
+    /// member-batched network against one trained alone (the config's batch size and
+    /// policy; `--horizon` is the data's waypoints per plan).
+    #[arg(long)]
+    members: Option<usize>,
+    /// With `--members`: write the figures as JSON here.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -407,6 +415,23 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
     use tch::{nn, Device, Kind, Tensor};
 
     let run: ambient_eval::harness::RunConfig = super::read_config(&a.config)?;
+    if let Some(members) = a.members {
+        let command = std::env::args().collect::<Vec<_>>().join(" ");
+        let r =
+            super::bench_members::run(&run.train, a.horizon as usize, members, a.repeats, command)?;
+        println!(
+            "{} members, batch {} each, {} parameters each, {} threads: together {:.4} s/step, one alone {:.4} s/step: {:.2}x the throughput of separate runs",
+            r.members, r.batch_size, r.parameters_per_member, r.threads, r.together_s_per_step, r.separate_s_per_step, r.speedup
+        );
+        if let Some(out) = &a.out {
+            super::ensure_parent(out)?;
+            ambient_scenes::arm::files::write_json_atomic(out, &r)?;
+        }
+        return Ok(());
+    }
+    if a.out.is_some() {
+        anyhow::bail!("--out: only with --members (the PyTorch comparison prints a table)");
+    }
     let cfg = run.train.model;
     tch::set_num_threads(2);
     tch::manual_seed(0);

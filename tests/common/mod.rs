@@ -200,3 +200,31 @@ pub fn check_fixture(name: &str, value: &serde_json::Value) {
         serde_json::to_string(value).unwrap()
     );
 }
+
+/// Asserts that two figure trees (as [`sweep_figures`] returns) agree: the same keys,
+/// strings and integers (counts, successes, steps), and floats within `rel` (relative,
+/// or absolute below 1e-9).
+pub fn assert_figures_close(want: &serde_json::Value, got: &serde_json::Value, rel: f64, at: &str) {
+    use serde_json::Value as V;
+    match (want, got) {
+        (V::Object(a), V::Object(b)) => {
+            let (ka, kb): (Vec<_>, Vec<_>) = (a.keys().collect(), b.keys().collect());
+            assert_eq!(ka, kb, "{at}: keys");
+            for (k, v) in a {
+                assert_figures_close(v, &b[k], rel, &format!("{at}.{k}"));
+            }
+        }
+        (V::Array(a), V::Array(b)) => {
+            assert_eq!(a.len(), b.len(), "{at}: lengths");
+            for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                assert_figures_close(x, y, rel, &format!("{at}[{i}]"));
+            }
+        }
+        (V::Number(x), V::Number(y)) if x.is_f64() || y.is_f64() => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            let tol = (rel * x.abs().max(y.abs())).max(1e-9);
+            assert!((x - y).abs() <= tol, "{at}: {x} vs {y}");
+        }
+        _ => assert_eq!(want, got, "{at}"),
+    }
+}

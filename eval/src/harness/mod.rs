@@ -61,7 +61,9 @@ pub use evaluate::{
     checked_meta, eval_queries, evaluate_checkpoint, evaluate_dataset, one_line, write_report,
     EvalConfig, EvalReport, SceneRef,
 };
-pub use run::{device, snapshot_dir, snapshots, train_run, DataConfig, DqEntry, RunConfig};
+pub use run::{
+    device, snapshot_dir, snapshots, train_run, train_runs_together, DataConfig, DqEntry, RunConfig,
+};
 pub use sweep::{
     arm_data_config, best_runs, dataset_psd, generate_data, maze_data_config, pick_best, runs,
     sweep, DatasetResult, Grid, Method, RunResult, RunSpec, SnapshotScore, SnapshotSelection,

@@ -200,8 +200,11 @@ pub(crate) fn write_reports(
             smooth(&r.metrics.smoothness),
             smooth(&r.metrics.smoothness_all),
             100.0 * r.metrics.collision_free_rate,
-            r.train_wall_time_s
-                .map_or("—".into(), |s| format!("{s:.0}")),
+            match (r.train_wall_time_s, r.trained_together) {
+                (None, _) => "—".into(),
+                (Some(s), None) => format!("{s:.0}"),
+                (Some(s), Some(k)) => format!("{s:.0} (1/{k} of {:.0}, together)", s * k as f64),
+            },
             r.snapshot_step
                 .map_or("last".into(), |s| format!("{s} (selected)"))
         ));

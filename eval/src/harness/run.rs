@@ -6,6 +6,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use ambient_datasets::Dataset;
+use ambient_nmp::members::MemberTrainer;
 use ambient_nmp::recipe::{Quality, Source, StepAnnotation};
 use ambient_nmp::schedule::NoiseSchedule;
 use ambient_nmp::trainer::{TrainConfig, TrainSource, Trainer};
@@ -161,33 +162,7 @@ pub fn train_run(
     steps: Option<usize>,
     dev: tch::Device,
 ) -> Result<PathBuf> {
-    let schedule = NoiseSchedule::squaredcos_cap_v2(run.train.diffusion_steps);
-    let (sources, provenance) = load_sources(run, &schedule)?;
-    let ckpt = run.out.join("checkpoint");
-    let mut trainer = if resume && Trainer::locate(&ckpt).join("checkpoint.json").exists() {
-        let mut t = Trainer::resume(&ckpt, sources, dev)?;
-        // The checkpoint's config wins, except for an explicit --steps.
-        if let Some(s) = steps {
-            t.config.steps = s;
-        }
-        tracing::info!("resuming at step {} of {}", t.step, t.config.steps);
-        t
-    } else {
-        Trainer::new(run.train.clone(), sources, dev)?
-    };
-    std::fs::create_dir_all(&run.out)
-        .with_context(|| format!("{}: cannot create", run.out.display()))?;
-    let csv = run.out.join("loss.csv");
-    keep_rows_before(&csv, trainer.step)?;
-    let mut log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&csv)
-        .with_context(|| format!("{}: cannot open", csv.display()))?;
-    if trainer.step == 0 {
-        writeln!(log, "step,loss,lr")
-            .with_context(|| format!("{}: cannot write", csv.display()))?;
-    }
+    let (mut trainer, mut book) = RunBook::open(run, resume, steps, dev)?;
     let total = trainer.config.steps;
     let bar = super::progress_bar(
         total,
@@ -197,24 +172,196 @@ pub fn train_run(
     while trainer.step < total {
         let lr = trainer.config.optim.lr_at(trainer.step, total);
         let loss = trainer.train_step();
-        writeln!(log, "{},{loss},{lr}", trainer.step)
-            .with_context(|| format!("{}: cannot write", csv.display()))?;
+        book.record(trainer.step, loss, lr)?;
         bar.set_position(trainer.step as u64);
         bar.set_message(format!("loss {loss:.4}"));
-        let due = |every: usize| every > 0 && (trainer.step % every == 0 || trainer.step == total);
-        let snapshot_due = due(run.snapshot_every);
-        // A snapshot copies the checkpoint folder, so that must be current first.
-        if due(run.checkpoint_every.max(1)) || snapshot_due {
-            log.flush()
-                .with_context(|| format!("{}: cannot write", csv.display()))?;
-            trainer.save(&ckpt, provenance.clone())?;
-        }
-        if snapshot_due {
-            snapshot(&ckpt, &snapshot_dir(&run.out, trainer.step))?;
+        if book.save_due(trainer.step, total) {
+            book.save(&trainer, total)?;
         }
     }
     bar.finish_and_clear();
-    Ok(ckpt)
+    Ok(book.ckpt)
+}
+
+/// Trains `runs` together as the members of one network ([`MemberTrainer`]), each to
+/// its own checkpoint, loss log and snapshots exactly as [`train_run`] writes them, and
+/// returns their checkpoint folders in order.
+///
+/// The runs must share the network, optimiser, step budget, batch size and policy (a
+/// sweep's runs do); each resumes from its checkpoint when `resume`. Runs found at
+/// different steps (a kill between two runs' checkpoints of the same step) are brought
+/// level first: those behind train together up to the next run's step, then all go on
+/// together. Each member follows its solo run to floating-point tolerance
+/// (`nmp/tests/members.rs`).
+pub fn train_runs_together(
+    runs: &[&RunConfig],
+    resume: bool,
+    dev: tch::Device,
+) -> Result<Vec<PathBuf>> {
+    let mut trainers: Vec<Option<Trainer>> = Vec::with_capacity(runs.len());
+    let mut books = Vec::with_capacity(runs.len());
+    for run in runs {
+        let (t, b) = RunBook::open(run, resume, None, dev)?;
+        trainers.push(Some(t));
+        books.push(b);
+    }
+    let steps_of = |ts: &[Option<Trainer>]| -> Vec<usize> {
+        ts.iter()
+            .map(|t| t.as_ref().map_or(0, |t| t.step))
+            .collect()
+    };
+    let Some(first) = trainers.first().and_then(Option::as_ref) else {
+        return Ok(Vec::new());
+    };
+    let (total, optim) = (first.config.steps, first.config.optim.clone());
+    let bar = super::progress_bar(
+        total,
+        "train {bar:40} {pos}/{len} [{elapsed_precise} < {eta}] {msg}",
+    );
+    loop {
+        let steps = steps_of(&trainers);
+        let low = *steps.iter().min().expect("at least one run");
+        if low >= total {
+            break;
+        }
+        // The runs furthest behind train together up to the next run's step.
+        let until = steps
+            .iter()
+            .copied()
+            .filter(|&s| s > low)
+            .min()
+            .unwrap_or(total);
+        let group: Vec<usize> = (0..steps.len()).filter(|&i| steps[i] == low).collect();
+        if group.len() < runs.len() {
+            tracing::warn!(
+                "runs {group:?} are at step {low}, behind the others: training them to step {until} first"
+            );
+        }
+        let mut members = MemberTrainer::new(
+            group
+                .iter()
+                .map(|&i| trainers[i].take().expect("each run once"))
+                .collect(),
+        )?;
+        bar.set_position(members.step() as u64);
+        while members.step() < until {
+            let lr = optim.lr_at(members.step(), total);
+            let losses = members.train_step()?;
+            let step = members.step();
+            for (k, &i) in group.iter().enumerate() {
+                books[i].record(step, losses[k], lr)?;
+            }
+            bar.set_position(step as u64);
+            bar.set_message(format!(
+                "{} runs together, first loss {:.4}",
+                losses.len(),
+                losses[0]
+            ));
+            for (k, &i) in group.iter().enumerate() {
+                if books[i].save_due(step, total) {
+                    books[i].save(members.run(k)?, total)?;
+                }
+            }
+        }
+        for (t, &i) in members.into_runs()?.into_iter().zip(&group) {
+            trainers[i] = Some(t);
+        }
+    }
+    bar.finish_and_clear();
+    Ok(books.into_iter().map(|b| b.ckpt).collect())
+}
+
+/// A run's files while it trains: its loss log, checkpoint and snapshots.
+struct RunBook {
+    out: PathBuf,
+    ckpt: PathBuf,
+    csv: PathBuf,
+    log: std::fs::File,
+    provenance: serde_json::Value,
+    checkpoint_every: usize,
+    snapshot_every: usize,
+}
+
+impl RunBook {
+    /// The run's trainer (fresh, or resumed from OUT/checkpoint when `resume` and one
+    /// exists; `steps` overrides its budget) and its open loss log, trimmed to the
+    /// trainer's step.
+    fn open(
+        run: &RunConfig,
+        resume: bool,
+        steps: Option<usize>,
+        dev: tch::Device,
+    ) -> Result<(Trainer, Self)> {
+        let schedule = NoiseSchedule::squaredcos_cap_v2(run.train.diffusion_steps);
+        let (sources, provenance) = load_sources(run, &schedule)?;
+        let ckpt = run.out.join("checkpoint");
+        let trainer = if resume && Trainer::locate(&ckpt).join("checkpoint.json").exists() {
+            let mut t = Trainer::resume(&ckpt, sources, dev)?;
+            // The checkpoint's config wins, except for an explicit --steps.
+            if let Some(s) = steps {
+                t.config.steps = s;
+            }
+            tracing::info!("resuming at step {} of {}", t.step, t.config.steps);
+            t
+        } else {
+            let mut config = run.train.clone();
+            if let Some(s) = steps {
+                config.steps = s;
+            }
+            Trainer::new(config, sources, dev)?
+        };
+        std::fs::create_dir_all(&run.out)
+            .with_context(|| format!("{}: cannot create", run.out.display()))?;
+        let csv = run.out.join("loss.csv");
+        keep_rows_before(&csv, trainer.step)?;
+        let mut log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&csv)
+            .with_context(|| format!("{}: cannot open", csv.display()))?;
+        if trainer.step == 0 {
+            writeln!(log, "step,loss,lr")
+                .with_context(|| format!("{}: cannot write", csv.display()))?;
+        }
+        let book = Self {
+            out: run.out.clone(),
+            ckpt,
+            csv,
+            log,
+            provenance,
+            checkpoint_every: run.checkpoint_every,
+            snapshot_every: run.snapshot_every,
+        };
+        Ok((trainer, book))
+    }
+
+    /// Appends the loss row of the step that just ended at `step`.
+    fn record(&mut self, step: usize, loss: f64, lr: f64) -> Result<()> {
+        writeln!(self.log, "{step},{loss},{lr}")
+            .with_context(|| format!("{}: cannot write", self.csv.display()))
+    }
+
+    fn due(every: usize, step: usize, total: usize) -> bool {
+        every > 0 && (step.is_multiple_of(every) || step == total)
+    }
+
+    /// Whether a checkpoint (or a snapshot, which copies it) is due at `step`.
+    fn save_due(&self, step: usize, total: usize) -> bool {
+        Self::due(self.checkpoint_every.max(1), step, total)
+            || Self::due(self.snapshot_every, step, total)
+    }
+
+    /// Writes the checkpoint of `trainer`, then its snapshot when one is due.
+    fn save(&mut self, trainer: &Trainer, total: usize) -> Result<()> {
+        self.log
+            .flush()
+            .with_context(|| format!("{}: cannot write", self.csv.display()))?;
+        trainer.save(&self.ckpt, self.provenance.clone())?;
+        if Self::due(self.snapshot_every, trainer.step, total) {
+            snapshot(&self.ckpt, &snapshot_dir(&self.out, trainer.step))?;
+        }
+        Ok(())
+    }
 }
 
 /// Where `train_run` keeps the snapshot of step `step` of the run in `out`.

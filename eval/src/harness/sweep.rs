@@ -23,7 +23,9 @@ use ambient_scenes::Maze;
 use super::error::{bail, Context, HarnessError, Result};
 use super::evaluate::{evaluate_checkpoint, evaluate_dataset, one_line, EvalConfig, EvalReport};
 use super::report::write_reports;
-use super::run::{snapshot_dir, snapshots, train_run, DataConfig, DqEntry, RunConfig};
+use super::run::{
+    snapshot_dir, snapshots, train_run, train_runs_together, DataConfig, DqEntry, RunConfig,
+};
 use crate::environment::{environment_of, Environment};
 use crate::{Metrics, SuccessCriteria};
 
@@ -199,6 +201,16 @@ pub struct SweepConfig {
     pub eval: SweepEval,
     #[serde(default)]
     pub grid: Grid,
+    /// Train the runs that still need training together, as the members of one
+    /// network (`MemberTrainer`: each run's losses, checkpoints and samples follow its
+    /// solo training to floating-point tolerance, at a fraction of the time on a CPU;
+    /// docs/BENCHMARKS.md). `false`: one run after another.
+    #[serde(default = "yes")]
+    pub train_together: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn default_every() -> usize {
@@ -261,8 +273,12 @@ pub struct RunResult {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub snapshots: Vec<SnapshotScore>,
     pub eval: PathBuf,
-    /// Training wall time (s) of the session that finished the run.
+    /// Training wall time (s) of the session that finished the run; its share when
+    /// that session trained several runs together.
     pub train_wall_time_s: Option<f64>,
+    /// How many runs that session trained together as one network (absent: alone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trained_together: Option<usize>,
     pub eval_wall_time_s: f64,
 }
 
@@ -467,6 +483,12 @@ pub fn sweep(cfg: &SweepConfig, only: &[String], ctx: &SweepContext) -> Result<S
         }
         specs.retain(|s| only.contains(&s.name));
     }
+    for spec in &specs {
+        check_run_record(spec)?;
+    }
+    if cfg.train_together {
+        train_pending_together(&specs, device)?;
+    }
     let mut results = Vec::new();
     for (k, spec) in specs.iter().enumerate() {
         tracing::info!("run {}/{}: {}", k + 1, specs.len(), spec.name);
@@ -550,14 +572,9 @@ fn dataset_generator(dir: &Path) -> Result<String> {
 /// What a run folder records about the run it holds, so a changed config is noticed.
 const RUN_FILE: &str = "run.json";
 
-/// Trains (or resumes) and evaluates one run; a run whose `eval/eval.json` exists for
-/// the same config is read back instead of redone.
-fn run_one(
-    cfg: &SweepConfig,
-    spec: &RunSpec,
-    env: &dyn Environment,
-    device: tch::Device,
-) -> Result<RunResult> {
+/// Refuses a run folder that holds a run of another config; records the config in a
+/// new one.
+fn check_run_record(spec: &RunSpec) -> Result<()> {
     let dir = &spec.run.out;
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     let record = serde_json::to_value(&spec.run)?;
@@ -576,23 +593,72 @@ fn run_one(
         write_atomic(&run_file, serde_json::to_string_pretty(&record)?.as_bytes())
             .with_context(|| format!("{}: cannot write", run_file.display()))?;
     }
+    Ok(())
+}
+
+/// Whether the run's checkpoint has reached its step budget.
+fn trained(spec: &RunSpec) -> Result<bool> {
+    let ckpt = spec.run.out.join("checkpoint");
+    Ok(Trainer::locate(&ckpt).join("checkpoint.json").exists()
+        && Trainer::read_meta(&ckpt)?.step >= spec.run.train.steps)
+}
+
+/// Records a run's training time: `wall_time_s` is its share of a session that trained
+/// `together` runs as one network (all of it when alone).
+fn write_train_time(spec: &RunSpec, session_s: f64, together: usize) -> Result<()> {
+    let timing = spec.run.out.join(TRAIN_TIME_FILE);
+    let body = serde_json::json!({
+        "wall_time_s": session_s / together as f64,
+        "session_wall_time_s": session_s,
+        "trained_together": together,
+    });
+    write_atomic(&timing, body.to_string().as_bytes())
+        .with_context(|| format!("{}: cannot write", timing.display()))
+}
+
+/// Where a run records its training time.
+const TRAIN_TIME_FILE: &str = "train-time.json";
+
+/// Trains every run of `specs` that has not reached its budget together as one
+/// network, when there are at least two.
+fn train_pending_together(specs: &[RunSpec], device: tch::Device) -> Result<()> {
+    let mut pending = Vec::new();
+    for spec in specs {
+        if !trained(spec)? {
+            pending.push(spec);
+        }
+    }
+    if pending.len() < 2 {
+        return Ok(());
+    }
+    tracing::info!("training {} runs together", pending.len());
+    let t0 = Instant::now();
+    let runs: Vec<&RunConfig> = pending.iter().map(|s| &s.run).collect();
+    train_runs_together(&runs, true, device)?;
+    let secs = t0.elapsed().as_secs_f64();
+    for spec in pending {
+        write_train_time(spec, secs, runs.len())?;
+    }
+    Ok(())
+}
+
+/// Trains (or resumes) and evaluates one run; a run whose `eval/eval.json` exists for
+/// the same config is read back instead of redone.
+fn run_one(
+    cfg: &SweepConfig,
+    spec: &RunSpec,
+    env: &dyn Environment,
+    device: tch::Device,
+) -> Result<RunResult> {
+    let dir = &spec.run.out;
     let eval_dir = dir.join(cfg.eval.named("eval"));
     let ckpt = dir.join("checkpoint");
-    let timing = dir.join("train-time.json");
+    let timing = dir.join(TRAIN_TIME_FILE);
     let config = cfg.eval.config(env, cfg.eval.queries, cfg.eval.seed);
-    let done = Trainer::locate(&ckpt).join("checkpoint.json").exists()
-        && Trainer::read_meta(&ckpt)?.step >= spec.run.train.steps;
-    if !done {
+    if !trained(spec)? {
         let t0 = Instant::now();
         train_run(&spec.run, true, None, device)?;
-        let secs = t0.elapsed().as_secs_f64();
-        write_atomic(
-            &timing,
-            serde_json::json!({ "wall_time_s": secs })
-                .to_string()
-                .as_bytes(),
-        )
-        .with_context(|| format!("{}: cannot write", timing.display()))?;
+        write_train_time(spec, t0.elapsed().as_secs_f64(), 1)?;
     }
     let (chosen, snapshot_step, snapshots) = match cfg.eval.select_snapshot {
         None => (ckpt.clone(), None, Vec::new()),
@@ -604,10 +670,15 @@ fn run_one(
     };
     let report = cached_or_evaluate(&chosen, env, &config, device, &eval_dir)?;
     println!("{}", one_line(&report));
-    let train_wall_time_s = std::fs::read_to_string(&timing)
+    let timing = std::fs::read_to_string(&timing)
         .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v["wall_time_s"].as_f64());
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    let train_wall_time_s = timing.as_ref().and_then(|v| v["wall_time_s"].as_f64());
+    let trained_together = timing
+        .as_ref()
+        .and_then(|v| v["trained_together"].as_u64())
+        .map(|k| k as usize)
+        .filter(|&k| k > 1);
     Ok(RunResult {
         name: spec.name.clone(),
         method: spec.method,
@@ -618,6 +689,7 @@ fn run_one(
         snapshots,
         eval: eval_dir.join("eval.json"),
         train_wall_time_s,
+        trained_together,
         eval_wall_time_s: report.wall_time_s,
     })
 }

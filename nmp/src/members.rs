@@ -1,0 +1,248 @@
+//! Training runs of one network shape stepped together as one member-batched network.
+//!
+//! A sweep trains a dozen planners of the same U-Net, optimiser and budget that differ
+//! in recipe, seed and data mix. [`MemberTrainer`] keeps each run's own [`Trainer`]
+//! (its data, recipe sampler, normaliser, seed and checkpoint) and replaces the K
+//! networks' forward and backward passes by one pass of a [`MemberUnet`]. Each run's
+//! batch is built by its own trainer exactly as when it trains alone (recipe draws and
+//! libtorch noise both reseeded from the run's (seed, step)); the loss is the sum of the
+//! runs' losses, so each member's gradient is its own run's; AdamW and the EMA act
+//! element by element, so each member's optimiser state and EMA are its run's too. A
+//! member therefore follows its solo run to floating-point tolerance (the grouped
+//! kernels sum in another order), which `nmp/tests/members.rs` checks.
+
+use tch::{nn, Kind, Tensor};
+
+use crate::member_unet::{trainable_names, MemberUnet};
+use crate::train::{ema_update, AdamW};
+use crate::trainer::{TrainError, Trainer};
+
+/// K training runs stepped as one network.
+///
+/// ```
+/// use ambient_nmp::members::MemberTrainer;
+/// use ambient_nmp::recipe::{Quality, Recipe, Source};
+/// use ambient_nmp::trainer::{TrainConfig, TrainSource, Trainer};
+/// use ambient_nmp::unet::UnetConfig;
+/// let source = || TrainSource {
+///     source: Source { name: "lines".into(), len: 8, quality: Quality::P, weight: 1.0, annotation: None },
+///     plans: (0..8 * 16 * 2).map(|i| (i % 32) as f32 / 32.0).collect(),
+///     durations: vec![1.0; 8],
+///     horizon: 16,
+///     dof: 2,
+/// };
+/// let config = |seed| TrainConfig {
+///     model: UnetConfig { down_dims: vec![16, 32], step_embed_dim: 16, ..UnetConfig::default() },
+///     batch_size: 4,
+///     steps: 3,
+///     seed,
+///     ..TrainConfig::default()
+/// };
+/// let runs = (0..2)
+///     .map(|seed| Trainer::new(config(seed), vec![source()], tch::Device::Cpu))
+///     .collect::<Result<Vec<_>, _>>()
+///     .unwrap();
+/// let mut together = MemberTrainer::new(runs).unwrap();
+/// let losses = together.train_step().unwrap();
+/// assert_eq!(losses.len(), 2);
+/// // Each run, written back, is a trainer at step 1 that checkpoints as usual.
+/// let runs = together.into_runs().unwrap();
+/// assert!(runs.iter().all(|r| r.step == 1));
+/// ```
+pub struct MemberTrainer {
+    runs: Vec<Trainer>,
+    vs: nn::VarStore,
+    ema_vs: nn::VarStore,
+    net: MemberUnet,
+    /// The member network's parameters in the solo networks' trainable order, which is
+    /// the order of each run's optimiser state.
+    params: Vec<Tensor>,
+    opt: AdamW,
+    /// Whether each run's own weights, EMA and optimiser state hold the members'.
+    synced: bool,
+}
+
+/// What must be equal for two runs to train as members of one network.
+fn incompatibility(a: &Trainer, b: &Trainer) -> Option<String> {
+    let (ca, cb) = (&a.config, &b.config);
+    let checks: [(&str, bool); 8] = [
+        ("model", ca.model == cb.model),
+        ("optim", ca.optim == cb.optim),
+        ("steps", ca.steps == cb.steps),
+        ("batch_size", ca.batch_size == cb.batch_size),
+        ("policy", ca.policy == cb.policy),
+        ("horizon", a.horizon == b.horizon),
+        ("dof", a.dof == b.dof),
+        ("step", a.step == b.step),
+    ];
+    checks
+        .iter()
+        .find(|(_, same)| !same)
+        .map(|(field, _)| field.to_string())
+        .or_else(|| (a.device() != b.device()).then(|| "device".into()))
+}
+
+fn member_err(e: crate::member_unet::MemberError) -> TrainError {
+    TrainError::Data(e.to_string())
+}
+
+impl MemberTrainer {
+    /// Stacks `runs` (fresh or resumed, all at the same step) into one network. They
+    /// must share the network, optimiser, step budget, batch size, policy, plan shape
+    /// and device; recipe, loss, prediction, seed and data may differ.
+    pub fn new(mut runs: Vec<Trainer>) -> Result<Self, TrainError> {
+        let first = runs
+            .first()
+            .ok_or_else(|| TrainError::Data("no runs to train together".into()))?;
+        for (i, r) in runs.iter().enumerate().skip(1) {
+            if let Some(field) = incompatibility(first, r) {
+                return Err(TrainError::Data(format!(
+                    "run {i} cannot train together with run 0: their `{field}` differs"
+                )));
+            }
+        }
+        let k = runs.len() as i64;
+        let device = first.device();
+        let (cfg, cond_dim) = (
+            first.config.model.clone(),
+            first.config.policy.cond_dim(first.dof) as i64,
+        );
+        let vs = nn::VarStore::new(device);
+        let net = MemberUnet::new(&vs.root(), &cfg, cond_dim, k);
+        let mut ema_vs = nn::VarStore::new(device);
+        MemberUnet::new(&ema_vs.root(), &cfg, cond_dim, k);
+        ema_vs.freeze();
+        let names = {
+            let (solo, _, _) = runs[0].parts_mut();
+            trainable_names(solo)
+        };
+        let ours = vs.variables();
+        let params = names
+            .iter()
+            .map(|n| {
+                ours.get(n).map(Tensor::shallow_clone).ok_or_else(|| {
+                    TrainError::Data(format!("parameter `{n}` missing from the member network"))
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut opt = AdamW::new(&params);
+        {
+            let _g = tch::no_grad_guard();
+            let (m, v, t) = opt.state_mut();
+            for (i, run) in runs.iter_mut().enumerate() {
+                let (solo, solo_ema, solo_opt) = run.parts_mut();
+                net.load_member(&vs, i, solo).map_err(member_err)?;
+                net.load_member(&ema_vs, i, solo_ema).map_err(member_err)?;
+                let (sm, sv, st) = solo_opt.state_mut();
+                for j in 0..params.len() {
+                    m[j].view([k, -1]).get(i as i64).copy_(&sm[j].view([-1]));
+                    v[j].view([k, -1]).get(i as i64).copy_(&sv[j].view([-1]));
+                }
+                // Equal across runs: every run is at the same step.
+                *t = *st;
+            }
+        }
+        Ok(Self {
+            runs,
+            vs,
+            ema_vs,
+            net,
+            params,
+            opt,
+            synced: true,
+        })
+    }
+
+    /// The number of runs.
+    pub fn len(&self) -> usize {
+        self.runs.len()
+    }
+
+    /// Whether there are no runs (never: [`MemberTrainer::new`] refuses none).
+    pub fn is_empty(&self) -> bool {
+        self.runs.is_empty()
+    }
+
+    /// Optimiser steps taken (the same for every run).
+    pub fn step(&self) -> usize {
+        self.runs[0].step
+    }
+
+    /// One optimiser step of every run; returns each run's batch loss, in order.
+    pub fn train_step(&mut self) -> Result<Vec<f64>, TrainError> {
+        let batches: Vec<_> = self.runs.iter().map(Trainer::next_batch).collect();
+        let stack = |part: fn(&(Tensor, Tensor, Tensor, Tensor)) -> &Tensor| {
+            Tensor::stack(&batches.iter().map(part).collect::<Vec<_>>(), 0)
+        };
+        let (x_t, t, cond, target) = (
+            stack(|b| &b.0),
+            stack(|b| &b.1),
+            stack(|b| &b.2),
+            stack(|b| &b.3),
+        );
+        for p in &self.params {
+            let mut g = p.grad();
+            if g.defined() {
+                let _ = g.zero_();
+            }
+        }
+        // Each run's mean squared error over its own batch, as its solo loss.
+        let per_run = (self.net.forward(&x_t, &t, &cond) - target)
+            .square()
+            .mean_dim([1i64, 2, 3].as_slice(), false, Kind::Float);
+        per_run.sum(Kind::Float).backward();
+        let config = &self.runs[0].config;
+        let lr = config.optim.lr_at(self.step(), config.steps);
+        self.opt.step(&self.params, lr, &config.optim);
+        for run in &mut self.runs {
+            run.step += 1;
+        }
+        let decay = self.runs[0].config.optim.ema_decay(self.step());
+        ema_update(&self.ema_vs, &self.vs, decay);
+        self.synced = false;
+        Ok(Vec::<f64>::try_from(per_run.to_kind(Kind::Double))?)
+    }
+
+    /// Writes the members' weights, EMA and optimiser state back into each run's own
+    /// trainer (before saving or sampling a run).
+    pub fn sync(&mut self) -> Result<(), TrainError> {
+        if self.synced {
+            return Ok(());
+        }
+        let _g = tch::no_grad_guard();
+        let k = self.runs.len() as i64;
+        let (m, v, t) = self.opt.state_mut();
+        for (i, run) in self.runs.iter_mut().enumerate() {
+            let (solo, solo_ema, solo_opt) = run.parts_mut();
+            self.net
+                .store_member(&self.vs, i, solo)
+                .map_err(member_err)?;
+            self.net
+                .store_member(&self.ema_vs, i, solo_ema)
+                .map_err(member_err)?;
+            let (sm, sv, st) = solo_opt.state_mut();
+            for j in 0..sm.len() {
+                let (mut a, mut b) = (sm[j].shallow_clone(), sv[j].shallow_clone());
+                a.copy_(&m[j].view([k, -1]).get(i as i64).view_as(&sm[j]));
+                b.copy_(&v[j].view([k, -1]).get(i as i64).view_as(&sv[j]));
+            }
+            *st = *t;
+        }
+        self.synced = true;
+        Ok(())
+    }
+
+    /// Run `i`'s trainer, brought up to date (to save its checkpoint or sample it).
+    pub fn run(&mut self, i: usize) -> Result<&Trainer, TrainError> {
+        self.sync()?;
+        self.runs
+            .get(i)
+            .ok_or_else(|| TrainError::Data(format!("run {i}: there are {}", self.runs.len())))
+    }
+
+    /// The runs' trainers, brought up to date.
+    pub fn into_runs(mut self) -> Result<Vec<Trainer>, TrainError> {
+        self.sync()?;
+        Ok(std::mem::take(&mut self.runs))
+    }
+}

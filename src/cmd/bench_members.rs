@@ -1,0 +1,137 @@
+//! `ambient bench nmp --members K`: K runs trained together as one member-batched
+//! network against one run trained alone, on the same machine in one process.
+//!
+//! Both sides are the product's trainers ([`MemberTrainer`] and [`Trainer`]) on
+//! synthetic data of the config's shape (50 D_p and 5,000 D_q straight-line plans,
+//! co-trained at α = 0.5 so that every batch mixes both), with the config's network,
+//! batch size, policy and optimiser; every step builds its batches, runs forward and
+//! backward, and updates AdamW and the EMA. K runs trained separately take K times the
+//! solo step, so K members train `K × separate / together` times faster together.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use rand::{Rng, SeedableRng};
+
+use ambient_nmp::members::MemberTrainer;
+use ambient_nmp::recipe::{Quality, Recipe, Source};
+use ambient_nmp::trainer::{TrainConfig, TrainSource, Trainer};
+
+/// Synthetic plans of `horizon` waypoints in a 5 m square (the maze's units).
+fn lines(
+    name: &str,
+    quality: Quality,
+    n: usize,
+    horizon: usize,
+    dof: usize,
+    seed: u64,
+) -> TrainSource {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut plans = Vec::with_capacity(n * horizon * dof);
+    for _ in 0..n {
+        let a: Vec<f32> = (0..dof).map(|_| rng.gen_range(0.0..5.0)).collect();
+        let b: Vec<f32> = (0..dof).map(|_| rng.gen_range(0.0..5.0)).collect();
+        for k in 0..horizon {
+            let s = k as f32 / (horizon - 1).max(1) as f32;
+            plans.extend((0..dof).map(|d| a[d] + s * (b[d] - a[d])));
+        }
+    }
+    TrainSource {
+        source: Source {
+            name: name.into(),
+            len: n,
+            quality,
+            weight: 1.0,
+            annotation: None,
+        },
+        plans,
+        durations: vec![8.0; n],
+        horizon,
+        dof,
+    }
+}
+
+fn trainer(train: &TrainConfig, horizon: usize, seed: u64) -> Result<Trainer> {
+    let dof = train.model.dof as usize;
+    let config = TrainConfig {
+        recipe: Recipe::Cotrain { alpha: 0.5 },
+        seed,
+        ..train.clone()
+    };
+    let sources = vec![
+        lines("dp", Quality::P, 50, horizon, dof, 1),
+        lines("dq", Quality::Q, 5000, horizon, dof, 2),
+    ];
+    Ok(Trainer::new(config, sources, tch::Device::Cpu)?)
+}
+
+/// Seconds per step: the median of `repeats` timed steps after two warm-up steps.
+fn per_step(repeats: usize, mut step: impl FnMut() -> Result<()>) -> Result<f64> {
+    step()?;
+    step()?;
+    let mut times = Vec::with_capacity(repeats);
+    for _ in 0..repeats {
+        let t0 = Instant::now();
+        step()?;
+        times.push(t0.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
+}
+
+/// The figures of one `--members` run.
+#[derive(serde::Serialize)]
+pub struct MembersReport {
+    pub command: String,
+    pub members: usize,
+    pub together_s_per_step: f64,
+    pub separate_s_per_step: f64,
+    /// `members × separate / together`.
+    pub speedup: f64,
+    pub batch_size: usize,
+    pub horizon: usize,
+    pub parameters_per_member: i64,
+    pub threads: i32,
+    pub repeats: usize,
+}
+
+/// Times `members` runs of `train` together and one alone.
+pub fn run(
+    train: &TrainConfig,
+    horizon: usize,
+    members: usize,
+    repeats: usize,
+    command: String,
+) -> Result<MembersReport> {
+    anyhow::ensure!(members >= 1, "--members: 0 (need at least 1)");
+    anyhow::ensure!(repeats >= 1, "--repeats: 0 (need at least 1)");
+    let threads = 2;
+    tch::set_num_threads(threads);
+    let mut solo = trainer(train, horizon, 0)?;
+    let parameters_per_member = solo.parameter_count();
+    let separate = per_step(repeats, || {
+        solo.train_step();
+        Ok(())
+    })?;
+    drop(solo);
+    let runs = (0..members as u64)
+        .map(|k| trainer(train, horizon, k))
+        .collect::<Result<Vec<_>>>()?;
+    let mut together = MemberTrainer::new(runs)?;
+    let together_s = per_step(repeats, || {
+        together.train_step()?;
+        Ok(())
+    })?;
+    Ok(MembersReport {
+        command,
+        members,
+        together_s_per_step: together_s,
+        separate_s_per_step: separate,
+        speedup: members as f64 * separate / together_s,
+        batch_size: train.batch_size,
+        horizon,
+        parameters_per_member,
+        threads,
+        repeats,
+    })
+}
