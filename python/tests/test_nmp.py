@@ -37,3 +37,10 @@ def test_planner_errors(checkpoint, tmp_path):
         ambient.DiffusionPlanner(checkpoint, scene=ambient.ArmScene.default_shelf())
     with pytest.raises(ValueError, match='device = "tpu"'):
         ambient.DiffusionPlanner(checkpoint, device="tpu")
+    # A GPU that is not there is an error, not a silent fall back to the CPU.
+    import torch
+
+    if not torch.cuda.is_available():
+        for name in ("cuda", "cuda:1"):
+            with pytest.raises(ValueError, match=f'device = "{name}": no CUDA device'):
+                ambient.DiffusionPlanner(checkpoint, device=name)

@@ -3,12 +3,12 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use rayon::prelude::*;
 use std::path::PathBuf;
 use std::time::Instant;
 
+use ambient_eval::best_of_n::best_of_groups;
 use ambient_eval::harness::checked_meta;
-use ambient_eval::{select_best, Smoothness};
+use ambient_eval::Smoothness;
 use ambient_nmp::policy::Policy;
 use ambient_nmp::trainer::Trainer;
 
@@ -71,22 +71,20 @@ pub fn run(a: BestOfBenchArgs) -> Result<()> {
                 .flatten(0, -1),
         )?;
         let t1 = Instant::now();
-        let checks: Vec<_> = plans
-            .par_chunks_exact(h * dof)
-            .map(|p| env.check_plan(p, q, &criteria))
-            .collect();
-        let values: Vec<f64> = plans
-            .chunks_exact(h * dof)
-            .map(|p| smooth.of_plan(p, dof))
-            .collect();
-        let best = select_best(&checks, &values);
+        let candidates: Vec<&[f32]> = plans.chunks_exact(h * dof).collect();
+        let scored = best_of_groups(
+            &candidates,
+            a.n,
+            |_, p| env.check_plan(p, q, &criteria),
+            |p| smooth.of_plan(p, dof),
+        );
         let t2 = Instant::now();
         if k > 0 {
             rows.push((
                 (t1 - t0).as_secs_f64(),
                 (t2 - t1).as_secs_f64(),
                 (t2 - t0).as_secs_f64(),
-                checks[best].success,
+                scored.picked()[0].0.success,
             ));
         }
     }

@@ -6,17 +6,15 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 
 use ambient_datasets::arm::ArmDatasetsConfig;
-use ambient_eval::environment::{load_environment, ArmEnvironment, Environment, MazeEnvironment};
+use ambient_eval::environment::{load_environment, ArmEnvironment, Environment};
 use ambient_eval::harness::{
     evaluate_checkpoint, evaluate_classical, evaluate_dataset, one_line, write_report,
-    ClassicalPlanner, EvalConfig,
+    ClassicalPlanner, DefaultScene, EvalConfig,
 };
 use ambient_eval::SuccessCriteria;
 use ambient_nmp::diffusion::Sampler;
 use ambient_nmp::policy::ChunkSpec;
-use ambient_nmp::trainer::Trainer;
 use ambient_scenes::arm::ArmScene;
-use ambient_scenes::Maze;
 
 #[derive(Args)]
 pub struct EvalArgs {
@@ -104,15 +102,7 @@ pub fn environment(scene: Option<&Path>, ckpt: &Path) -> Result<Box<dyn Environm
     if let Some(path) = scene {
         return Ok(load_environment(path)?);
     }
-    let dof = if Trainer::locate(ckpt).join("checkpoint.json").exists() {
-        Trainer::read_meta(ckpt)?.dof
-    } else {
-        2 // the harness then names the missing checkpoint
-    };
-    Ok(match dof {
-        7 => Box::new(ArmEnvironment::new(ArmScene::default_shelf())),
-        _ => Box::new(MazeEnvironment::new(Maze::default_maze())),
-    })
+    Ok(DefaultScene::for_checkpoint(ckpt)?.environment())
 }
 
 /// The environment's criteria with the flags applied.

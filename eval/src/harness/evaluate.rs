@@ -15,10 +15,9 @@ use ambient_nmp::trainer::{CheckpointMeta, Trainer};
 use ambient_scenes::seed::derive_seed;
 
 use super::error::{bail, Context, HarnessError, Result};
+use crate::best_of_n::best_of_groups;
 use crate::environment::{environment_of, EnvQuery, Environment, QuerySampling, ShownPlan};
-use crate::{
-    select_best, summarize, Metrics, PlanCheck, Smoothness, SuccessCriteria, TimedSmoothness,
-};
+use crate::{summarize, Metrics, PlanCheck, Smoothness, SuccessCriteria, TimedSmoothness};
 
 /// Seed streams of evaluation, distinct from the dataset generators' query streams, so
 /// held-out queries never reuse a training query's random stream.
@@ -184,6 +183,46 @@ pub fn checked_meta(ckpt: &Path, env: &dyn Environment) -> Result<CheckpointMeta
     Ok(meta)
 }
 
+/// The built-in scene a checkpoint's planner runs in when no scene is named: the shelf
+/// for a 7-DoF planner, else the paper's maze.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DefaultScene {
+    Maze,
+    Shelf,
+}
+
+impl DefaultScene {
+    /// For the checkpoint in `ckpt`; a folder without one gives the maze (evaluating
+    /// it then names the missing file).
+    ///
+    /// ```
+    /// use ambient_eval::harness::evaluate::DefaultScene;
+    /// let none = std::path::Path::new("no/such/checkpoint");
+    /// assert_eq!(DefaultScene::for_checkpoint(none).unwrap(), DefaultScene::Maze);
+    /// ```
+    pub fn for_checkpoint(ckpt: &Path) -> Result<Self> {
+        if !Trainer::locate(ckpt).join("checkpoint.json").exists() {
+            return Ok(Self::Maze);
+        }
+        Ok(match Trainer::read_meta(ckpt)?.dof {
+            7 => Self::Shelf,
+            _ => Self::Maze,
+        })
+    }
+
+    /// The scene as an evaluation environment.
+    pub fn environment(self) -> Box<dyn Environment> {
+        match self {
+            Self::Maze => Box::new(crate::environment::MazeEnvironment::new(
+                ambient_scenes::Maze::default_maze(),
+            )),
+            Self::Shelf => Box::new(crate::environment::ArmEnvironment::new(
+                ambient_scenes::arm::ArmScene::default_shelf(),
+            )),
+        }
+    }
+}
+
 /// Samples `config.best_of` plans for each of `config.queries` held-out queries of
 /// `env`, checks them, keeps the best of each query's candidates, and writes
 /// `eval.json`, `plans.safetensors` and `plans.svg` into `out`.
@@ -256,27 +295,20 @@ pub fn evaluate_checkpoint(
                     .collect()
             }
         };
-        // Checking dominates for the arm (certified segments): candidates in parallel,
-        // collected in order, so the result does not depend on the thread count.
-        let checks: Vec<PlanCheck> = plans
-            .par_iter()
-            .enumerate()
-            .map(|(i, plan)| env.check_plan(plan, &chunk[i / n], &config.criteria))
-            .collect();
-        for qi in 0..chunk.len() {
-            let checks = &checks[qi * n..(qi + 1) * n];
-            let values: Vec<f64> = plans[qi * n..(qi + 1) * n]
-                .iter()
-                .map(|plan| match rollout {
-                    Some(spec) => timed.of_trajectory(plan, dof, spec.dt),
-                    None => smooth.of_plan(plan, dof),
-                })
-                .collect();
-            let best = select_best(checks, &values);
-            selected.push(best as i64);
-            chosen.push((checks[best], values[best]));
-            candidates.extend(checks.iter().copied().zip(values));
-        }
+        // Checking dominates for the arm (certified segments): best_of_groups checks
+        // the candidates in parallel.
+        let scored = best_of_groups(
+            &plans,
+            n,
+            |i, plan| env.check_plan(plan, &chunk[i / n], &config.criteria),
+            |plan| match rollout {
+                Some(spec) => timed.of_trajectory(plan, dof, spec.dt),
+                None => smooth.of_plan(plan, dof),
+            },
+        );
+        selected.extend(scored.selected.iter().map(|&k| k as i64));
+        chosen.extend(scored.picked());
+        candidates.extend(scored.checks.iter().copied().zip(scored.smoothness));
         all_plans.extend(plans);
         bar.inc(chunk.len() as u64);
     }

@@ -59,7 +59,7 @@ pub use config::read_config;
 pub use error::{HarnessError, Result};
 pub use evaluate::{
     checked_meta, eval_queries, evaluate_checkpoint, evaluate_dataset, one_line, write_report,
-    EvalConfig, EvalReport, SceneRef,
+    DefaultScene, EvalConfig, EvalReport, SceneRef,
 };
 pub use run::{
     device, snapshot_dir, snapshots, train_run, train_runs_together, DataConfig, DqEntry, RunConfig,

@@ -65,18 +65,42 @@ fn default_every() -> usize {
     500
 }
 
-/// The device named `cpu` or `cuda` (the first CUDA device), if this machine has it.
+/// The device named `cpu`, `cuda` (the first CUDA device) or `cuda:N`, if this machine
+/// has it: a missing GPU is an error, never a silent fall back to the CPU.
 ///
 /// ```
-/// assert_eq!(ambient_eval::harness::device("cpu").unwrap(), tch::Device::Cpu);
-/// assert!(ambient_eval::harness::device("tpu").is_err());
+/// use ambient_eval::harness::device;
+/// assert_eq!(device("cpu").unwrap(), tch::Device::Cpu);
+/// assert!(device("tpu").unwrap_err().to_string().contains("expected"));
+/// if !tch::Cuda::is_available() {
+///     assert!(device("cuda:1").unwrap_err().to_string().contains("no CUDA device"));
+/// }
 /// ```
 pub fn device(name: &str) -> Result<tch::Device> {
+    let cuda = |k: usize| {
+        let have = if tch::Cuda::is_available() {
+            tch::Cuda::device_count().max(0) as usize
+        } else {
+            0
+        };
+        if k < have {
+            Ok(tch::Device::Cuda(k))
+        } else if have == 0 {
+            bail!("device = {name:?}: no CUDA device is available")
+        } else {
+            bail!(
+                "device = {name:?}: there are {have} CUDA devices (cuda:0 to cuda:{})",
+                have - 1
+            )
+        }
+    };
     match name {
         "cpu" => Ok(tch::Device::Cpu),
-        "cuda" if tch::Cuda::is_available() => Ok(tch::Device::Cuda(0)),
-        "cuda" => bail!("--device cuda: no CUDA device is available"),
-        other => bail!("--device {other:?}: expected cpu or cuda"),
+        "cuda" => cuda(0),
+        other => match other.strip_prefix("cuda:").and_then(|k| k.parse().ok()) {
+            Some(k) => cuda(k),
+            None => bail!("device = {other:?}: expected \"cpu\", \"cuda\" or \"cuda:N\""),
+        },
     }
 }
 

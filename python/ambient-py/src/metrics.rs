@@ -5,8 +5,8 @@
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rayon::prelude::*;
 
+use ambient_eval::best_of_n::best_of_groups;
 use ambient_eval::environment::{EnvQuery, Environment};
 use ambient_eval::{select_best, summarize, PlanCheck, Smoothness, SuccessCriteria};
 
@@ -135,20 +135,21 @@ pub fn evaluate<'py>(
         .collect();
     let plan32: Vec<f32> = p.data.iter().map(|&v| v as f32).collect();
     let smooth = Smoothness::new(h);
-    let (checks, values): (Vec<PlanCheck>, Vec<f64>) = py.allow_threads(|| {
-        plan32
-            .par_chunks_exact(h * dof)
-            .enumerate()
-            .map(|(k, plan)| {
-                (
-                    env.check_plan(plan, &queries[k / n], &crit),
-                    smooth.of_plan(plan, dof),
-                )
-            })
-            .unzip()
+    let scored = py.allow_threads(|| {
+        let plans: Vec<&[f32]> = plan32.chunks_exact(h * dof).collect();
+        best_of_groups(
+            &plans,
+            n,
+            |k, plan| env.check_plan(plan, &queries[k / n], &crit),
+            |plan| smooth.of_plan(plan, dof),
+        )
     });
-    let selected: Vec<usize> = (0..q)
-        .map(|i| select_best(&checks[i * n..(i + 1) * n], &values[i * n..(i + 1) * n]) + i * n)
+    let (checks, values) = (&scored.checks, &scored.smoothness);
+    let selected: Vec<usize> = scored
+        .selected
+        .iter()
+        .enumerate()
+        .map(|(i, &k)| k + i * n)
         .collect();
     let (sc, sv): (Vec<PlanCheck>, Vec<f64>) =
         selected.iter().map(|&k| (checks[k], values[k])).unzip();
@@ -165,10 +166,7 @@ pub fn evaluate<'py>(
     )?;
     out.set_item("smoothness", array(py, sv.clone(), &[q])?)?;
     out.set_item("metrics", to_py(py, &summarize(&sc, &sv))?)?;
-    out.set_item(
-        "candidate_metrics",
-        to_py(py, &summarize(&checks, &values))?,
-    )?;
+    out.set_item("candidate_metrics", to_py(py, &summarize(checks, values))?)?;
     out.set_item("criteria", to_py(py, &crit)?)?;
     Ok(out)
 }

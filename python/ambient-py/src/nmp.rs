@@ -7,10 +7,10 @@ use std::sync::Mutex;
 
 use numpy::PyArrayDyn;
 use pyo3::prelude::*;
-use rayon::prelude::*;
 
-use ambient_eval::harness::checked_meta;
-use ambient_eval::{select_best, Smoothness, TimedSmoothness};
+use ambient_eval::best_of_n::best_of_groups;
+use ambient_eval::harness::{checked_meta, DefaultScene};
+use ambient_eval::{Smoothness, TimedSmoothness};
 use ambient_nmp::policy::{pad_rollouts, Policy};
 use ambient_nmp::trainer::Trainer;
 
@@ -34,17 +34,10 @@ pub struct DiffusionPlanner {
     path: PathBuf,
 }
 
+/// The harness's device parser (`cpu`, `cuda`, `cuda:N`, each checked to exist), its
+/// errors as `ValueError`.
 fn device(name: &str) -> PyResult<tch::Device> {
-    match name {
-        "cpu" => Ok(tch::Device::Cpu),
-        "cuda" => Ok(tch::Device::cuda_if_available()),
-        s => match s.strip_prefix("cuda:").and_then(|k| k.parse().ok()) {
-            Some(k) => Ok(tch::Device::Cuda(k)),
-            None => Err(value_err(format!(
-                "device = {name:?}: expected \"cpu\", \"cuda\" or \"cuda:N\""
-            ))),
-        },
-    }
+    ambient_eval::harness::device(name).map_err(|e| value_err(e.to_string()))
 }
 
 #[pymethods]
@@ -61,18 +54,14 @@ impl DiffusionPlanner {
         let scene_obj: PyObject = match scene {
             Some(s) => s.unbind(),
             None => {
-                let dof = if Trainer::locate(&checkpoint)
-                    .join("checkpoint.json")
-                    .exists()
-                {
-                    Trainer::read_meta(&checkpoint).map_err(ambient_err)?.dof
-                } else {
-                    2 // checked_meta then names the missing checkpoint
-                };
+                // A folder without a checkpoint gives the maze; checked_meta then names
+                // the missing file.
                 let module = py.import("ambient._ambient")?;
-                match dof {
-                    7 => module.getattr("ArmScene")?.call_method0("default_shelf")?,
-                    _ => module.getattr("Maze")?.call_method0("default")?,
+                match DefaultScene::for_checkpoint(&checkpoint).map_err(ambient_err)? {
+                    DefaultScene::Shelf => {
+                        module.getattr("ArmScene")?.call_method0("default_shelf")?
+                    }
+                    DefaultScene::Maze => module.getattr("Maze")?.call_method0("default")?,
                 }
                 .unbind()
             }
@@ -181,25 +170,22 @@ impl DiffusionPlanner {
             let kept: Vec<Vec<f32>> = if best_of == 1 {
                 plans
             } else {
-                let checks: Vec<_> = plans
-                    .par_iter()
-                    .map(|p| env.check_plan(p, &query, &crit))
-                    .collect();
                 let smooth = Smoothness::new(trainer.horizon);
                 let mut timed = TimedSmoothness::default();
-                (0..n)
-                    .map(|k| {
-                        let group = k * best_of..(k + 1) * best_of;
-                        let values: Vec<f64> = plans[group.clone()]
-                            .iter()
-                            .map(|p| match dt {
-                                Some(dt) => timed.of_trajectory(p, dof, dt),
-                                None => smooth.of_plan(p, dof),
-                            })
-                            .collect();
-                        let best = select_best(&checks[group.clone()], &values);
-                        plans[group.start + best].clone()
-                    })
+                let scored = best_of_groups(
+                    &plans,
+                    best_of,
+                    |_, p| env.check_plan(p, &query, &crit),
+                    |p| match dt {
+                        Some(dt) => timed.of_trajectory(p, dof, dt),
+                        None => smooth.of_plan(p, dof),
+                    },
+                );
+                scored
+                    .selected
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &best)| plans[k * best_of + best].clone())
                     .collect()
             };
             let (padded, _, longest) = pad_rollouts(&kept, dof);
