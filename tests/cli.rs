@@ -3,7 +3,6 @@
 //! Python, and clear errors on bad input. Needs the venv (`cargo xtask test`).
 
 use std::path::Path;
-use std::time::{Duration, Instant};
 
 use ambient_datasets::manifest::Manifest;
 use ambient_datasets::shard::{sha256_hex, ShardData};
@@ -607,25 +606,7 @@ fn a_killed_training_run_resumes_to_the_same_losses() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let meta = killed.join("checkpoint/checkpoint.json");
-    let t0 = Instant::now();
-    loop {
-        let step = std::fs::read_to_string(&meta)
-            .ok()
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            .and_then(|v| v["step"].as_u64());
-        if step.is_some_and(|s| s >= 50) {
-            break;
-        }
-        if let Some(status) = child.try_wait().unwrap() {
-            panic!("training exited before it could be killed: {status}");
-        }
-        // Generous: on a busy 2-core machine the first checkpoint can take minutes.
-        assert!(t0.elapsed() < Duration::from_secs(300), "no checkpoint");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
+    common::kill_at_checkpoint_step(&mut child, &killed.join("checkpoint/checkpoint.json"), 50);
     run_ok(&["train", "--config", s(&killed_cfg), "--resume"]);
     run_ok(&["train", "--config", s(&cfg(&reference))]);
     let (a, b) = (

@@ -455,7 +455,6 @@ fn psd_and_demo_run_end_to_end_on_tiny_settings() {
 /// snapshots of an uninterrupted sweep.
 #[test]
 fn a_killed_sweep_trained_together_resumes_to_the_same_losses_and_snapshots() {
-    use std::time::{Duration, Instant};
     let tmp = tempfile::tempdir().unwrap();
     let cfg = |out: &Path| {
         let p = out.with_extension("toml");
@@ -481,24 +480,11 @@ fn a_killed_sweep_trained_together_resumes_to_the_same_losses_and_snapshots() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    let meta = killed.join("runs/ambient-sigma-0.1/checkpoint/checkpoint.json");
-    let t0 = Instant::now();
-    loop {
-        let step = std::fs::read_to_string(&meta)
-            .ok()
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            .and_then(|v| v["step"].as_u64());
-        if step.is_some_and(|s| s >= 100) {
-            break;
-        }
-        if let Some(status) = child.try_wait().unwrap() {
-            panic!("the sweep exited before it could be killed: {status}");
-        }
-        assert!(t0.elapsed() < Duration::from_secs(300), "no checkpoint");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
+    common::kill_at_checkpoint_step(
+        &mut child,
+        &killed.join("runs/ambient-sigma-0.1/checkpoint/checkpoint.json"),
+        100,
+    );
     run_ok(&["sweep", "--config", s(&killed_cfg)]);
     run_ok(&["sweep", "--config", s(&cfg(&reference))]);
     for run in ["filter", "cotrain-alpha-0.1", "ambient-sigma-0.1"] {

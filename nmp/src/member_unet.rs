@@ -268,9 +268,7 @@ impl MemberUnet {
             Linear::new(p / "diffusion_step_encoder" / 3, k, 4 * d, d),
         ];
         let cond = d + cond_dim;
-        let mut dims = vec![cfg.dof];
-        dims.extend(&cfg.down_dims);
-        let pairs: Vec<(i64, i64)> = dims.windows(2).map(|w| (w[0], w[1])).collect();
+        let pairs = cfg.level_channels();
         let n = pairs.len();
         let down = pairs
             .iter()
@@ -287,7 +285,7 @@ impl MemberUnet {
                 }
             })
             .collect();
-        let mid_dim = *dims.last().expect("at least one level");
+        let mid_dim = pairs.last().expect("at least one level").1;
         let mid = [
             ResBlock::new(p / "mid_modules" / 0, k, mid_dim, mid_dim, cond, cfg),
             ResBlock::new(p / "mid_modules" / 1, k, mid_dim, mid_dim, cond, cfg),

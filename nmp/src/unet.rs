@@ -87,6 +87,25 @@ impl UnetConfig {
     }
 }
 
+impl UnetConfig {
+    /// (input, output) channels of each down level, from the plan's coordinates to the
+    /// widest level; the up levels mirror them.
+    ///
+    /// ```
+    /// use ambient_nmp::unet::UnetConfig;
+    /// let cfg = UnetConfig { dof: 2, down_dims: vec![16, 32], ..UnetConfig::default() };
+    /// assert_eq!(cfg.level_channels(), vec![(2, 16), (16, 32)]);
+    /// ```
+    pub fn level_channels(&self) -> Vec<(i64, i64)> {
+        std::iter::once(self.dof)
+            .chain(self.down_dims.iter().copied())
+            .collect::<Vec<_>>()
+            .windows(2)
+            .map(|w| (w[0], w[1]))
+            .collect()
+    }
+}
+
 impl Default for UnetConfig {
     fn default() -> Self {
         Self {
@@ -225,9 +244,7 @@ impl ConditionalUnet1D {
             ),
         ];
         let cond = d + cond_dim;
-        let mut dims = vec![cfg.dof];
-        dims.extend(&cfg.down_dims);
-        let pairs: Vec<(i64, i64)> = dims.windows(2).map(|w| (w[0], w[1])).collect();
+        let pairs = cfg.level_channels();
         let n = pairs.len();
         let down = pairs
             .iter()
@@ -250,7 +267,7 @@ impl ConditionalUnet1D {
                 }
             })
             .collect();
-        let mid_dim = *dims.last().expect("at least one level");
+        let mid_dim = pairs.last().expect("at least one level").1;
         let mid = [
             ConditionalResidualBlock1D::new(p / "mid_modules" / 0, mid_dim, mid_dim, cond, cfg),
             ConditionalResidualBlock1D::new(p / "mid_modules" / 1, mid_dim, mid_dim, cond, cfg),

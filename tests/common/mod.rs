@@ -137,6 +137,30 @@ pub fn kill_after_shards(child: &mut std::process::Child, manifest: &Path, shard
     child.wait().unwrap();
 }
 
+/// Waits until the checkpoint whose `checkpoint.json` is `meta` records at least
+/// `step` steps (the training `child` still running), then kills it with SIGKILL.
+pub fn kill_at_checkpoint_step(child: &mut std::process::Child, meta: &Path, step: u64) {
+    use std::time::{Duration, Instant};
+    let t0 = Instant::now();
+    loop {
+        let at = std::fs::read_to_string(meta)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["step"].as_u64());
+        if at.is_some_and(|s| s >= step) {
+            break;
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("training exited before it could be killed: {status}");
+        }
+        // Generous: on a busy 2-core machine the first checkpoint can take minutes.
+        assert!(t0.elapsed() < Duration::from_secs(300), "no checkpoint");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+}
+
 /// The figures of a finished sweep in `out` (evaluation `label`, if any): every run's
 /// metrics (selected and candidate) and snapshot scores, and the datasets' own figures.
 /// Wall times and paths are left out: they differ between runs of the same sweep.
