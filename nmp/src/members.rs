@@ -246,3 +246,148 @@ impl MemberTrainer {
         Ok(std::mem::take(&mut self.runs))
     }
 }
+
+/// K trained planners of one network shape sampled together: one member-batched
+/// network call per denoising step for all K planners' plans.
+///
+/// Member k's plans equal `planners[k].sample(starts, goals, n, seeds[k])` to
+/// floating-point tolerance: each member's start noise is drawn from libtorch's
+/// generator reseeded with its own seed, as [`Trainer::sample`] draws it, and its
+/// conditions are normalised with its own normaliser. Only DDIM (deterministic after the
+/// start noise) keeps that equality, so DDPM planners are refused.
+pub struct MemberSampler<'a> {
+    planners: Vec<&'a Trainer>,
+    _vs: nn::VarStore,
+    net: MemberUnet,
+}
+
+impl<'a> MemberSampler<'a> {
+    /// Stacks the EMA weights of `planners`, which must share the network, plan shape,
+    /// policy (full plans), diffusion, DDIM sampler, endpoint inpainting and device.
+    pub fn new(planners: Vec<&'a Trainer>) -> Result<Self, TrainError> {
+        let first = *planners
+            .first()
+            .ok_or_else(|| TrainError::Data("no planners to sample together".into()))?;
+        if !matches!(first.config.sampler, crate::diffusion::Sampler::Ddim { .. }) {
+            return Err(TrainError::Data(
+                "sampling together needs the DDIM sampler (DDPM draws noise at every step)".into(),
+            ));
+        }
+        if !matches!(first.config.policy, crate::policy::Policy::FullPlan) {
+            return Err(TrainError::Data(
+                "sampling together is for full-plan planners".into(),
+            ));
+        }
+        for (i, p) in planners.iter().enumerate().skip(1) {
+            let (ca, cb) = (&first.config, &p.config);
+            let (da, db) = (first.sampling_parts().1, p.sampling_parts().1);
+            let checks: [(&str, bool); 9] = [
+                ("model", ca.model == cb.model),
+                ("policy", ca.policy == cb.policy),
+                ("sampler", ca.sampler == cb.sampler),
+                (
+                    "inpaint_endpoints",
+                    ca.inpaint_endpoints == cb.inpaint_endpoints,
+                ),
+                ("prediction", da.prediction == db.prediction),
+                ("clip_sample", da.clip_sample == db.clip_sample),
+                ("diffusion_steps", ca.diffusion_steps == cb.diffusion_steps),
+                ("horizon", first.horizon == p.horizon && first.dof == p.dof),
+                ("device", first.device() == p.device()),
+            ];
+            if let Some((field, _)) = checks.iter().find(|(_, same)| !same) {
+                return Err(TrainError::Data(format!(
+                    "planner {i} cannot sample together with planner 0: their `{field}` differs"
+                )));
+            }
+        }
+        let k = planners.len() as i64;
+        let vs = nn::VarStore::new(first.device());
+        let net = MemberUnet::new(
+            &vs.root(),
+            &first.config.model,
+            first.config.policy.cond_dim(first.dof) as i64,
+            k,
+        );
+        for (i, p) in planners.iter().enumerate() {
+            net.load_member(&vs, i, p.sampling_parts().0)
+                .map_err(member_err)?;
+        }
+        Ok(Self {
+            planners,
+            _vs: vs,
+            net,
+        })
+    }
+
+    /// `n` plans per query from every planner: for planner k, `[Q, n, H, dof]` in data
+    /// units, as [`Trainer::sample`] with seed `seeds[k]`.
+    pub fn sample(
+        &self,
+        starts: &[f32],
+        goals: &[f32],
+        n: usize,
+        seeds: &[u64],
+    ) -> Result<Vec<Tensor>, TrainError> {
+        let k = self.planners.len();
+        if seeds.len() != k {
+            return Err(TrainError::Data(format!(
+                "{} seeds for {k} planners",
+                seeds.len()
+            )));
+        }
+        let first = self.planners[0];
+        let (d, h) = (first.dof as i64, first.horizon as i64);
+        let q = first.check_queries(starts, goals, n)? as i64;
+        let b = q * n as i64;
+        let device = first.device();
+        let mut x_t = Vec::with_capacity(k);
+        let mut conds = Vec::with_capacity(k);
+        let mut heads = Vec::with_capacity(k);
+        let mut tails = Vec::with_capacity(k);
+        for (p, &seed) in self.planners.iter().zip(seeds) {
+            let norm = |v: &[f32]| {
+                p.normalizer
+                    .normalize(&Tensor::from_slice(v).reshape([q, d]))
+                    .to_device(device)
+                    .repeat_interleave_self_int(n as i64, 0, None)
+            };
+            let (start, goal) = (norm(starts), norm(goals));
+            conds.push(Tensor::cat(&[&start, &goal], 1));
+            heads.push(start.unsqueeze(2));
+            tails.push(goal.unsqueeze(2));
+            tch::manual_seed(seed as i64);
+            x_t.push(Tensor::randn([b, d, h], (Kind::Float, device)));
+        }
+        let cond = Tensor::stack(&conds, 0);
+        let (head, tail) = (Tensor::cat(&heads, 0), Tensor::cat(&tails, 0));
+        let kk = k as i64;
+        let net = &self.net;
+        let denoiser = |x: &Tensor, t: &Tensor| {
+            net.forward(&x.view([kk, b, d, h]), &t.view([kk, b]), &cond)
+                .reshape([kk * b, d, h])
+        };
+        let known = match first.config.inpaint_endpoints {
+            true => crate::diffusion::Known {
+                head: Some(&head),
+                tail: Some(&tail),
+            },
+            false => crate::diffusion::Known::default(),
+        };
+        let (_, diffusion) = first.sampling_parts();
+        let x0 =
+            diffusion.sample_pinned(&denoiser, Tensor::cat(&x_t, 0), first.config.sampler, known);
+        Ok(self
+            .planners
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let plans = x0.narrow(0, i as i64 * b, b).permute([0, 2, 1]);
+                p.normalizer
+                    .denormalize(&plans)
+                    .reshape([q, n as i64, h, d])
+                    .contiguous()
+            })
+            .collect())
+    }
+}

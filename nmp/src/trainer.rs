@@ -347,6 +347,12 @@ impl Trainer {
         (&self.vs, &self.ema_vs, &mut self.opt)
     }
 
+    /// The EMA weights' store and the diffusion process (for
+    /// [`crate::members::MemberSampler`]).
+    pub(crate) fn sampling_parts(&self) -> (&nn::VarStore, &Diffusion) {
+        (&self.ema_vs, &self.diffusion)
+    }
+
     /// Trainable parameters of the network.
     pub fn parameter_count(&self) -> i64 {
         self.params.iter().map(|p| p.numel() as i64).sum()

@@ -4,7 +4,7 @@
 //! Ambient loss), through a checkpoint and resume in the middle.
 
 use ambient_nmp::loss::LossKind;
-use ambient_nmp::members::MemberTrainer;
+use ambient_nmp::members::{MemberSampler, MemberTrainer};
 use ambient_nmp::recipe::{Quality, Recipe, Source, StepAnnotation, Weighting};
 use ambient_nmp::schedule::NoiseSchedule;
 use ambient_nmp::train::OptimConfig;
@@ -244,6 +244,38 @@ fn members_follow_their_solo_runs_through_a_checkpoint_and_resume() {
         );
     }
     eprintln!("losses within {worst:.1e} (relative)");
+
+    // Sampled together, each planner's plans are its own, with and without inpainting.
+    let mut runs = runs;
+    let (starts, goals) = ([0.1f32, 0.2, 0.8, 0.3], [0.9f32, 0.7, 0.2, 0.9]);
+    let seeds = [7u64, 8, 9, 10];
+    for inpaint in [false, true] {
+        for r in &mut runs {
+            r.config.inpaint_endpoints = inpaint;
+        }
+        let together = MemberSampler::new(runs.iter().collect())
+            .unwrap()
+            .sample(&starts, &goals, 3, &seeds)
+            .unwrap();
+        for (i, run) in runs.iter().enumerate() {
+            let alone = run.sample(&starts, &goals, 3, seeds[i]).unwrap();
+            assert_eq!(together[i].size(), alone.size());
+            let d = max_diff(&together[i], &alone);
+            assert!(
+                d < 1e-4,
+                "run {i}, inpainting {inpaint}: samples differ by {d}"
+            );
+        }
+    }
+    // Different planners' plans differ: each member used its own weights.
+    let together = MemberSampler::new(runs.iter().collect())
+        .unwrap()
+        .sample(&starts, &goals, 3, &[7, 7, 7, 7])
+        .unwrap();
+    assert!(max_diff(&together[0], &together[1]) > 1e-3);
+    // DDPM draws noise at every step: refused.
+    runs[0].config.sampler = ambient_nmp::diffusion::Sampler::Ddpm;
+    assert!(MemberSampler::new(runs.iter().collect()).is_err());
 }
 
 #[test]

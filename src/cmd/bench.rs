@@ -417,11 +417,21 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
     let run: ambient_eval::harness::RunConfig = super::read_config(&a.config)?;
     if let Some(members) = a.members {
         let command = std::env::args().collect::<Vec<_>>().join(" ");
-        let r =
-            super::bench_members::run(&run.train, a.horizon as usize, members, a.repeats, command)?;
+        let r = super::bench_members::run(
+            &run.train,
+            a.horizon as usize,
+            members,
+            a.repeats,
+            a.samples as usize,
+            command,
+        )?;
         println!(
             "{} members, batch {} each, {} parameters each, {} threads: together {:.4} s/step, one alone {:.4} s/step: {:.2}x the throughput of separate runs",
             r.members, r.batch_size, r.parameters_per_member, r.threads, r.together_s_per_step, r.separate_s_per_step, r.speedup
+        );
+        println!(
+            "sampling {} plans from each member: together {:.4} s, one alone {:.4} s: {:.2}x",
+            r.sampling_plans, r.sampling_together_s, r.sampling_separate_s, r.sampling_speedup
         );
         if let Some(out) = &a.out {
             super::ensure_parent(out)?;

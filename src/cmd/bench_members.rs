@@ -6,7 +6,9 @@
 //! co-trained at α = 0.5 so that every batch mixes both), with the config's network,
 //! batch size, policy and optimiser; every step builds its batches, runs forward and
 //! backward, and updates AdamW and the EMA. K runs trained separately take K times the
-//! solo step, so K members train `K × separate / together` times faster together.
+//! solo step, so K members train `K × separate / together` times faster together. The
+//! same comparison for sampling: `--samples` plans (DDIM) from every member at once
+//! ([`ambient_nmp::members::MemberSampler`]) against the same from one alone.
 
 use std::time::Instant;
 
@@ -93,6 +95,14 @@ pub struct MembersReport {
     pub parameters_per_member: i64,
     pub threads: i32,
     pub repeats: usize,
+    /// Plans each member samples (DDIM, its config's steps) in the sampling figures.
+    pub sampling_plans: usize,
+    /// Seconds to sample `sampling_plans` plans from every member at once.
+    pub sampling_together_s: f64,
+    /// Seconds to sample `sampling_plans` plans from one member alone.
+    pub sampling_separate_s: f64,
+    /// `members × sampling_separate / sampling_together`.
+    pub sampling_speedup: f64,
 }
 
 /// Times `members` runs of `train` together and one alone.
@@ -101,6 +111,7 @@ pub fn run(
     horizon: usize,
     members: usize,
     repeats: usize,
+    samples: usize,
     command: String,
 ) -> Result<MembersReport> {
     anyhow::ensure!(members >= 1, "--members: 0 (need at least 1)");
@@ -122,6 +133,30 @@ pub fn run(
         together.train_step()?;
         Ok(())
     })?;
+    let runs = together.into_runs()?;
+    // Sampling: `samples` queries (one plan each) from every member at once, against
+    // the same from one member alone.
+    let (mut sampling_together_s, mut sampling_separate_s) = (f64::NAN, f64::NAN);
+    if samples > 0 && matches!(train.policy, ambient_nmp::policy::Policy::FullPlan) {
+        let dof = train.model.dof as usize;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut ends = || -> Vec<f32> {
+            (0..samples * dof)
+                .map(|_| rng.gen_range(0.5..4.5))
+                .collect()
+        };
+        let (starts, goals) = (ends(), ends());
+        let seeds: Vec<u64> = (0..members as u64).collect();
+        let sampler = ambient_nmp::members::MemberSampler::new(runs.iter().collect())?;
+        sampling_together_s = per_step(repeats, || {
+            sampler.sample(&starts, &goals, 1, &seeds)?;
+            Ok(())
+        })?;
+        sampling_separate_s = per_step(repeats, || {
+            let _ = runs[0].sample(&starts, &goals, 1, 0)?;
+            Ok(())
+        })?;
+    }
     Ok(MembersReport {
         command,
         members,
@@ -133,5 +168,9 @@ pub fn run(
         parameters_per_member,
         threads,
         repeats,
+        sampling_plans: samples,
+        sampling_together_s,
+        sampling_separate_s,
+        sampling_speedup: members as f64 * sampling_separate_s / sampling_together_s,
     })
 }
