@@ -79,7 +79,7 @@ pub struct IkBenchArgs {
 
 #[derive(Args)]
 pub struct NmpBenchArgs {
-    /// Run file whose `[train.model]` is benchmarked.
+    /// Run file (or sweep file) whose `[train.model]` is benchmarked.
     #[arg(long, default_value = "configs/maze_ambient.toml")]
     config: PathBuf,
     /// Waypoints per plan.
@@ -414,11 +414,21 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
     use ambient_nmp::unet::ConditionalUnet1D;
     use tch::{nn, Device, Kind, Tensor};
 
-    let run: ambient_eval::harness::RunConfig = super::read_config(&a.config)?;
+    // A run file's [train], or a sweep file's shared one.
+    let train: ambient_nmp::trainer::TrainConfig = match super::read_config::<
+        ambient_eval::harness::RunConfig,
+    >(&a.config)
+    {
+        Ok(run) => run.train,
+        Err(run_err) => match super::read_config::<ambient_eval::harness::SweepConfig>(&a.config) {
+            Ok(sweep) => sweep.train,
+            Err(_) => return Err(run_err),
+        },
+    };
     if let Some(members) = a.members {
         let command = std::env::args().collect::<Vec<_>>().join(" ");
         let r = super::bench_members::run(
-            &run.train,
+            &train,
             a.horizon as usize,
             members,
             a.repeats,
@@ -429,10 +439,12 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
             "{} members, batch {} each, {} parameters each, {} threads: together {:.4} s/step, one alone {:.4} s/step: {:.2}x the throughput of separate runs",
             r.members, r.batch_size, r.parameters_per_member, r.threads, r.together_s_per_step, r.separate_s_per_step, r.speedup
         );
-        println!(
-            "sampling {} plans from each member: together {:.4} s, one alone {:.4} s: {:.2}x",
-            r.sampling_plans, r.sampling_together_s, r.sampling_separate_s, r.sampling_speedup
-        );
+        if r.sampling_together_s.is_finite() {
+            println!(
+                "sampling {} plans from each member: together {:.4} s, one alone {:.4} s: {:.2}x",
+                r.sampling_plans, r.sampling_together_s, r.sampling_separate_s, r.sampling_speedup
+            );
+        }
         if let Some(out) = &a.out {
             super::ensure_parent(out)?;
             ambient_scenes::arm::files::write_json_atomic(out, &r)?;
@@ -442,7 +454,7 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
     if a.out.is_some() {
         anyhow::bail!("--out: only with --members (the PyTorch comparison prints a table)");
     }
-    let cfg = run.train.model;
+    let cfg = train.model;
     tch::set_num_threads(2);
     tch::manual_seed(0);
     let vs = nn::VarStore::new(Device::Cpu);

@@ -67,18 +67,34 @@ fn trainer(train: &TrainConfig, horizon: usize, seed: u64) -> Result<Trainer> {
     Ok(Trainer::new(config, sources, tch::Device::Cpu)?)
 }
 
-/// Seconds per step: the median of `repeats` timed steps after two warm-up steps.
-fn per_step(repeats: usize, mut step: impl FnMut() -> Result<()>) -> Result<f64> {
-    step()?;
-    step()?;
-    let mut times = Vec::with_capacity(repeats);
+/// Seconds per call of `a` and of `b`: the medians of `repeats` timed calls each, taken
+/// in alternation (a, b, a, b, …) after `WARM_UP` untimed calls of each, so that the
+/// machine's drift over the run (this VM's step times wander by ±30 % over minutes)
+/// falls on both alike.
+fn alternating(
+    repeats: usize,
+    mut a: impl FnMut() -> Result<()>,
+    mut b: impl FnMut() -> Result<()>,
+) -> Result<(f64, f64)> {
+    const WARM_UP: usize = 3;
+    for _ in 0..WARM_UP {
+        a()?;
+        b()?;
+    }
+    let (mut ta, mut tb) = (Vec::with_capacity(repeats), Vec::with_capacity(repeats));
     for _ in 0..repeats {
         let t0 = Instant::now();
-        step()?;
-        times.push(t0.elapsed().as_secs_f64());
+        a()?;
+        ta.push(t0.elapsed().as_secs_f64());
+        let t0 = Instant::now();
+        b()?;
+        tb.push(t0.elapsed().as_secs_f64());
     }
-    times.sort_by(f64::total_cmp);
-    Ok(times[times.len() / 2])
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Ok((median(ta), median(tb)))
 }
 
 /// The figures of one `--members` run.
@@ -120,19 +136,21 @@ pub fn run(
     tch::set_num_threads(threads);
     let mut solo = trainer(train, horizon, 0)?;
     let parameters_per_member = solo.parameter_count();
-    let separate = per_step(repeats, || {
-        solo.train_step();
-        Ok(())
-    })?;
-    drop(solo);
     let runs = (0..members as u64)
         .map(|k| trainer(train, horizon, k))
         .collect::<Result<Vec<_>>>()?;
     let mut together = MemberTrainer::new(runs)?;
-    let together_s = per_step(repeats, || {
-        together.train_step()?;
-        Ok(())
-    })?;
+    let (together_s, separate) = alternating(
+        repeats,
+        || {
+            together.train_step()?;
+            Ok(())
+        },
+        || {
+            solo.train_step();
+            Ok(())
+        },
+    )?;
     let runs = together.into_runs()?;
     // Sampling: `samples` queries (one plan each) from every member at once, against
     // the same from one member alone.
@@ -148,14 +166,17 @@ pub fn run(
         let (starts, goals) = (ends(), ends());
         let seeds: Vec<u64> = (0..members as u64).collect();
         let sampler = ambient_nmp::members::MemberSampler::new(runs.iter().collect())?;
-        sampling_together_s = per_step(repeats, || {
-            sampler.sample(&starts, &goals, 1, &seeds)?;
-            Ok(())
-        })?;
-        sampling_separate_s = per_step(repeats, || {
-            let _ = runs[0].sample(&starts, &goals, 1, 0)?;
-            Ok(())
-        })?;
+        (sampling_together_s, sampling_separate_s) = alternating(
+            repeats,
+            || {
+                sampler.sample(&starts, &goals, 1, &seeds)?;
+                Ok(())
+            },
+            || {
+                let _ = runs[0].sample(&starts, &goals, 1, 0)?;
+                Ok(())
+            },
+        )?;
     }
     Ok(MembersReport {
         command,

@@ -203,7 +203,8 @@ pub struct SweepConfig {
     pub grid: Grid,
     /// Train the runs that still need training together, as the members of one
     /// network (`MemberTrainer`: each run's losses, checkpoints and samples follow its
-    /// solo training to floating-point tolerance, at a fraction of the time on a CPU;
+    /// solo training to floating-point tolerance; on 2 cores 14 maze-default runs train
+    /// 1.9× and 14 closed-loop runs 1.1× faster than one after another,
     /// docs/BENCHMARKS.md). `false`: one run after another.
     #[serde(default = "yes")]
     pub train_together: bool,
