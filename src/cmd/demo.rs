@@ -2,7 +2,7 @@
 //! dataset pair (50 GCS + 5,000 RRT plans), train data filtering, co-training and
 //! Ambient with the shipped maze planner's network and optimiser at a demo budget,
 //! evaluate each best-of-1 and best-of-N on the same held-out queries, and write the
-//! reports and plots (about 10 minutes on 2 cores).
+//! reports and plots (about 7 minutes on 2 cores; its three runs train together).
 
 use anyhow::{Context, Result};
 use clap::Args;
