@@ -47,7 +47,7 @@ fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
     let timing = json(&out2.join("runs/filter/train-time.json"));
     assert_eq!(timing["trained_together"], 3, "{timing}");
     let md2 = std::fs::read_to_string(out2.join("results.md")).unwrap();
-    assert!(md2.contains("together"), "{md2}");
+    assert!(md2.contains("(1/3 of"), "{md2}");
     let res = json(&out.join("results.json"));
     let runs = res["runs"].as_array().unwrap();
     let names: Vec<&str> = runs.iter().map(|r| r["name"].as_str().unwrap()).collect();

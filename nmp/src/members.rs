@@ -62,10 +62,18 @@ pub struct MemberTrainer {
     synced: bool,
 }
 
+/// The first field whose check failed.
+fn first_difference<'a>(checks: &[(&'a str, bool)]) -> Option<&'a str> {
+    checks
+        .iter()
+        .find(|(_, same)| !same)
+        .map(|(field, _)| *field)
+}
+
 /// What must be equal for two runs to train as members of one network.
-fn incompatibility(a: &Trainer, b: &Trainer) -> Option<String> {
+fn incompatibility(a: &Trainer, b: &Trainer) -> Option<&'static str> {
     let (ca, cb) = (&a.config, &b.config);
-    let checks: [(&str, bool); 8] = [
+    first_difference(&[
         ("model", ca.model == cb.model),
         ("optim", ca.optim == cb.optim),
         ("steps", ca.steps == cb.steps),
@@ -74,12 +82,8 @@ fn incompatibility(a: &Trainer, b: &Trainer) -> Option<String> {
         ("horizon", a.horizon == b.horizon),
         ("dof", a.dof == b.dof),
         ("step", a.step == b.step),
-    ];
-    checks
-        .iter()
-        .find(|(_, same)| !same)
-        .map(|(field, _)| field.to_string())
-        .or_else(|| (a.device() != b.device()).then(|| "device".into()))
+        ("device", a.device() == b.device()),
+    ])
 }
 
 fn member_err(e: crate::member_unet::MemberError) -> TrainError {
@@ -281,7 +285,7 @@ impl<'a> MemberSampler<'a> {
         for (i, p) in planners.iter().enumerate().skip(1) {
             let (ca, cb) = (&first.config, &p.config);
             let (da, db) = (first.sampling_parts().1, p.sampling_parts().1);
-            let checks: [(&str, bool); 9] = [
+            let differs = first_difference(&[
                 ("model", ca.model == cb.model),
                 ("policy", ca.policy == cb.policy),
                 ("sampler", ca.sampler == cb.sampler),
@@ -294,8 +298,8 @@ impl<'a> MemberSampler<'a> {
                 ("diffusion_steps", ca.diffusion_steps == cb.diffusion_steps),
                 ("horizon", first.horizon == p.horizon && first.dof == p.dof),
                 ("device", first.device() == p.device()),
-            ];
-            if let Some((field, _)) = checks.iter().find(|(_, same)| !same) {
+            ]);
+            if let Some(field) = differs {
                 return Err(TrainError::Data(format!(
                     "planner {i} cannot sample together with planner 0: their `{field}` differs"
                 )));

@@ -522,38 +522,40 @@ pub fn run(a: FuzzBenchArgs) -> Result<()> {
     let mut order: Vec<usize> = (0..targets.len()).collect();
     order.sort_by_key(|&i| !targets[i].name.starts_with("checkpoint"));
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<Option<Result<TargetReport>>>> = targets
-        .iter()
-        .map(|_| std::sync::Mutex::new(None))
-        .collect();
-    std::thread::scope(|scope| {
-        for _ in 0..a.jobs.min(targets.len()) {
-            scope.spawn(|| loop {
-                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(&i) = order.get(k) else { break };
-                let result = fuzz_target(&targets[i], &a, work.path(), keep.as_deref());
-                if let Ok(r) = &result {
-                    println!(
-                        "{:<20} {:>8} inputs  {:>7.0}/s  accepted {:>6}  clear {:>7}  unclear {:>4}  panics {:>4}",
-                        r.target, r.inputs, r.inputs_per_second, r.accepted, r.rejected_clearly, r.rejected_unclearly, r.panics
-                    );
-                    for e in &r.unclear_examples {
-                        println!("    unclear: {e}");
+    let mut results: Vec<(usize, Result<TargetReport>)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..a.jobs.min(targets.len()))
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(&i) = order.get(k) else { break done };
+                        let result = fuzz_target(&targets[i], &a, work.path(), keep.as_deref());
+                        if let Ok(r) = &result {
+                            println!(
+                                "{:<20} {:>8} inputs  {:>7.0}/s  accepted {:>6}  clear {:>7}  unclear {:>4}  panics {:>4}",
+                                r.target, r.inputs, r.inputs_per_second, r.accepted, r.rejected_clearly, r.rejected_unclearly, r.panics
+                            );
+                            for e in &r.unclear_examples {
+                                println!("    unclear: {e}");
+                            }
+                        }
+                        done.push((i, result));
                     }
-                }
-                *slots[i].lock().unwrap_or_else(|p| p.into_inner()) = Some(result);
-            });
-        }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| {
+                w.join()
+                    .expect("a fuzzing thread panicked outside its reader")
+            })
+            .collect()
     });
     std::panic::set_hook(hook);
-    let results = slots
-        .into_iter()
-        .map(|m| {
-            m.into_inner()
-                .unwrap_or_else(|p| p.into_inner())
-                .expect("every target ran")
-        })
-        .collect::<Vec<_>>();
+    results.sort_by_key(|(i, _)| *i);
+    let results = results.into_iter().map(|(_, r)| r);
     let reports = results.into_iter().collect::<Result<Vec<_>>>()?;
     if let Some(out) = &a.out {
         let body = serde_json::json!({
