@@ -102,9 +102,13 @@ fn a_killed_generation_resumes_to_identical_shards() {
             "--dp",
             "2",
             "--dq",
-            "6000",
+            "30000",
             "--shard-size",
-            "100",
+            "50",
+            // The native planner: resuming is the generator's, whichever planner fills the
+            // shards, and OMPL's RRT would spend a minute on the three runs here.
+            "--dq-planner",
+            "native-rrt",
         ]
         .iter()
         .map(|x| x.to_string())
@@ -275,6 +279,7 @@ fn bad_input_gives_one_clear_error_line_and_no_output() {
 
 #[test]
 fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
+    let _torch = common::torch_lock();
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
     run_ok(&[
@@ -566,6 +571,7 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
 
 #[test]
 fn a_killed_training_run_resumes_to_the_same_losses() {
+    let _torch = common::torch_lock();
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
     run_ok(&[

@@ -24,6 +24,7 @@ fn tiny_sweep(out: &Path, steps: usize, together: bool) -> String {
 
 #[test]
 fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
+    let _torch = common::torch_lock();
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("sweep");
     let cfg = tmp.path().join("sweep.toml");
@@ -124,6 +125,7 @@ fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
 
 #[test]
 fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy() {
+    let _torch = common::torch_lock();
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("sweep");
     let cfg = tmp.path().join("sweep.toml");
@@ -292,6 +294,7 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
 
 #[test]
 fn eval_checks_its_checkpoint_and_scores_datasets() {
+    let _torch = common::torch_lock();
     let tmp = tempfile::tempdir().unwrap();
     run_err(
         &["eval", "--checkpoint", s(&tmp.path().join("missing"))],
@@ -390,6 +393,7 @@ fn eval_checks_its_checkpoint_and_scores_datasets() {
 
 #[test]
 fn psd_and_demo_run_end_to_end_on_tiny_settings() {
+    let _torch = common::torch_lock();
     let tmp = tempfile::tempdir().unwrap();
     let demo = tmp.path().join("demo");
     let out = run_ok(&[
@@ -455,6 +459,7 @@ fn psd_and_demo_run_end_to_end_on_tiny_settings() {
 /// snapshots of an uninterrupted sweep.
 #[test]
 fn a_killed_sweep_trained_together_resumes_to_the_same_losses_and_snapshots() {
+    let _torch = common::torch_lock();
     let tmp = tempfile::tempdir().unwrap();
     let cfg = |out: &Path| {
         let p = out.with_extension("toml");

@@ -31,7 +31,9 @@ fn annotate_with(dq: &Tensor) -> (usize, Vec<f64>, Vec<usize>) {
     let cfg = ClassifierConfig {
         down_dims: vec![16, 32],
         step_embed_dim: 16,
-        steps: 1500,
+        // Measured: at 800 steps t_min is 37 with large jitter and E_q[c] at t = 0 is
+        // 0.04, as at 1,500 (0.01); at 500 the classifier has not separated yet (0.17).
+        steps: 800,
         batch_size: 128,
         ..ClassifierConfig::default()
     };

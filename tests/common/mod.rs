@@ -20,6 +20,18 @@ pub fn ambient(args: &[&str]) -> Command {
     c
 }
 
+/// Holds this test binary's libtorch lock: tests that train or sample through the CLI
+/// take it so that only one libtorch process runs at a time. Two such processes on a
+/// 2-core machine oversubscribe its cores (each runs 2 intra-op threads) and measured in
+/// `tests/eval_cli.rs` took 166 s together against 70 s one after the other.
+pub fn torch_lock() -> std::sync::MutexGuard<'static, ()> {
+    static TORCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    // A test that panicked while holding the lock has already failed; the next may run.
+    TORCH
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 pub fn run_ok(args: &[&str]) -> Output {
     let out = ambient(args).output().unwrap();
     assert!(
