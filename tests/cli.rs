@@ -310,7 +310,16 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
             s(&data.join("dq"))
         ),
     );
-    run_ok(&["train", "--config", s(&cfg)]);
+    let trained = run_ok(&["train", "--config", s(&cfg)]);
+    // stderr is a pipe, so the bar is hidden and each checkpoint logs a progress line.
+    let progress = |out: &std::process::Output| -> Vec<String> {
+        String::from_utf8_lossy(&out.stderr)
+            .lines()
+            .filter_map(|l| l.split_once("train: ").map(|(_, r)| r.to_string()))
+            .filter_map(|r| r.split_once(" (loss").map(|(step, _)| step.to_string()))
+            .collect()
+    };
+    assert_eq!(progress(&trained), ["step 3/6", "step 6/6"]);
     let ckpt = tmp.path().join("run/checkpoint");
     let csv = std::fs::read_to_string(tmp.path().join("run/loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 7, "header and one row per step: {csv}");
@@ -320,9 +329,10 @@ fn train_then_plan_on_generated_data_and_bad_configs_fail_clearly() {
     assert_eq!(meta["step"], 6);
     assert_eq!(meta["provenance"]["datasets"].as_array().unwrap().len(), 2);
     // --resume with more steps continues from the checkpoint.
-    run_ok(&["train", "--config", s(&cfg), "--resume", "--steps", "8"]);
+    let resumed = run_ok(&["train", "--config", s(&cfg), "--resume", "--steps", "8"]);
     let csv = std::fs::read_to_string(tmp.path().join("run/loss.csv")).unwrap();
     assert_eq!(csv.lines().count(), 9);
+    assert_eq!(progress(&resumed), ["step 8/8"]);
 
     let out = tmp.path().join("plans.safetensors");
     run_ok(&[

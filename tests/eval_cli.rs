@@ -491,7 +491,15 @@ fn a_killed_sweep_trained_together_resumes_to_the_same_losses_and_snapshots() {
         100,
     );
     run_ok(&["sweep", "--config", s(&killed_cfg)]);
-    run_ok(&["sweep", "--config", s(&cfg(&reference))]);
+    let swept = run_ok(&["sweep", "--config", s(&cfg(&reference))]);
+    // With stderr a pipe, every checkpoint and snapshot step logs one progress line.
+    let logged: Vec<usize> = String::from_utf8_lossy(&swept.stderr)
+        .lines()
+        .filter_map(|l| l.split_once("3 runs together (first loss shown): step "))
+        .filter_map(|(_, r)| r.split_once("/300").and_then(|(n, _)| n.parse().ok()))
+        .collect();
+    let due: Vec<usize> = (1..=300).filter(|s| s % 25 == 0 || s % 70 == 0).collect();
+    assert_eq!(logged, due);
     for run in ["filter", "cotrain-alpha-0.1", "ambient-sigma-0.1"] {
         let rows = |root: &Path| -> Vec<(usize, f64)> {
             std::fs::read_to_string(root.join("runs").join(run).join("loss.csv"))
@@ -538,4 +546,96 @@ fn a_killed_sweep_trained_together_resumes_to_the_same_losses_and_snapshots() {
         1e-4,
         "figures",
     );
+}
+
+#[test]
+fn an_annotated_ambient_run_trains_on_the_classifiers_per_sample_sigmas() {
+    let _torch = common::torch_lock();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sweep");
+    let cfg = tmp.path().join("sweep.toml");
+    let write_cfg = |seed: u64| {
+        std::fs::write(
+            &cfg,
+            format!(
+                "out = \"{}\"\ncheckpoint_every = 5\n\
+                 [data]\ndp = 6\ndq = 30\ndq_planner = \"native-rrt\"\n\
+                 [eval]\nqueries = 8\nbest_of = 1\n\
+                 [grid]\nfilter = false\ncotrain_alpha = []\nambient_sigma_tmin = [0.1]\n\
+                 ablation_sigma_tmin = []\nambient_annotated = true\n\
+                 [annotate]\nsteps = 30\nseed = {seed}\n\
+                 [train]\nsteps = 10\nbatch_size = 8\n\
+                 [train.model]\ndown_dims = [16, 32]\nstep_embed_dim = 16\n",
+                s(&out)
+            ),
+        )
+        .unwrap();
+    };
+    write_cfg(0);
+    run_ok(&["sweep", "--config", s(&cfg)]);
+    let ann = out.join("annotation");
+    let summary = json(&ann.join("annotation.json"));
+    let res = json(&out.join("results.json"));
+    let run = res["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["name"] == "ambient-annotated")
+        .expect("the annotated run is reported")
+        .clone();
+    assert_eq!(run["method"], "ambient_annotated");
+    // Its parameter is the classifier's σ_tmin for the whole of D_q.
+    assert_eq!(run["parameter"], summary["sigma_tmin"]);
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(
+        md.contains("Ambient, per-sample σ_tmin (classifier)"),
+        "{md}"
+    );
+    // It trained on the per-sample file, together with the swept Ambient run.
+    let record = json(&out.join("runs/ambient-annotated/run.json"));
+    assert_eq!(
+        record["data"]["dq"][0]["annotations"].as_str().unwrap(),
+        s(&ann.join("sigma.safetensors"))
+    );
+    let timing = json(&out.join("runs/ambient-annotated/train-time.json"));
+    assert_eq!(timing["trained_together"], 2, "{timing}");
+    // The sweep's annotation is `ambient annotate`'s with the same settings, bit for bit.
+    let cli = tmp.path().join("cli-annotation");
+    let data = out.join("data");
+    run_ok(&[
+        "annotate",
+        "--dp",
+        s(&data.join("dp")),
+        "--dq",
+        s(&data.join("dq")),
+        "--steps",
+        "30",
+        "--out",
+        s(&cli),
+    ]);
+    let cli_summary = json(&cli.join("annotation.json"));
+    for key in ["t_min", "sigma_tmin", "final_bce", "dp", "dq"] {
+        assert_eq!(summary[key], cli_summary[key], "{key}");
+    }
+    assert_eq!(
+        std::fs::read(ann.join("sigma.safetensors")).unwrap(),
+        std::fs::read(cli.join("sigma.safetensors")).unwrap()
+    );
+    // A rerun reads the annotation back; other classifier settings are refused, not
+    // mixed with runs trained on the first annotation.
+    let stamp = || {
+        std::fs::metadata(ann.join("sigma.safetensors"))
+            .unwrap()
+            .modified()
+            .unwrap()
+    };
+    let before = stamp();
+    run_ok(&["sweep", "--config", s(&cfg)]);
+    assert_eq!(stamp(), before, "the annotation was redone");
+    write_cfg(1);
+    run_err(
+        &["sweep", "--config", s(&cfg)],
+        &["annotation", "other datasets or classifier settings"],
+    );
+    assert_eq!(stamp(), before);
 }

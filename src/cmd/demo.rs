@@ -61,6 +61,7 @@ pub fn demo_config(a: &DemoArgs) -> Result<SweepConfig> {
         cotrain_alpha: vec![0.019],
         ambient_sigma_tmin: vec![0.074],
         ablation_sigma_tmin: Vec::new(),
+        ambient_annotated: false,
     };
     Ok(cfg)
 }

@@ -46,6 +46,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod annotate;
 pub mod classical;
 pub mod config;
 pub mod error;
@@ -54,6 +55,7 @@ mod report;
 pub mod run;
 pub mod sweep;
 
+pub use annotate::{annotate_dq, read_annotation, AnnotationSummary, SIGMA_FILE, SUMMARY_FILE};
 pub use classical::{evaluate_classical, ClassicalPlanner, PlanningTime};
 pub use config::read_config;
 pub use error::{HarnessError, Result};
@@ -77,4 +79,41 @@ pub(crate) fn progress_bar(len: usize, template: &str) -> indicatif::ProgressBar
         bar.set_style(style);
     }
     bar
+}
+
+/// Training progress as log lines for when the bar is hidden (stderr redirected to a
+/// file, as for an hour-long sweep under `nohup`): one line per checkpoint with the
+/// step, the loss and the time left at the rate since this process started.
+pub(crate) struct ProgressLog {
+    started: std::time::Instant,
+    first_step: usize,
+    total: usize,
+    enabled: bool,
+}
+
+impl ProgressLog {
+    /// Logs only when `bar` is hidden; `step` is where training (re)starts.
+    pub(crate) fn new(bar: &indicatif::ProgressBar, step: usize, total: usize) -> Self {
+        Self {
+            started: std::time::Instant::now(),
+            first_step: step,
+            total,
+            enabled: bar.is_hidden(),
+        }
+    }
+
+    /// One line: `what` at `step` of the total, with `loss`.
+    pub(crate) fn checkpoint(&self, what: &str, step: usize, loss: f64) {
+        if !self.enabled || step <= self.first_step {
+            return;
+        }
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let per_step = elapsed / (step - self.first_step) as f64;
+        let left = per_step * self.total.saturating_sub(step) as f64;
+        tracing::info!(
+            "{what}: step {step}/{} (loss {loss:.4}), {per_step:.3} s per step, about {:.0} min left",
+            self.total,
+            left / 60.0
+        );
+    }
 }

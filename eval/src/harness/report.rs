@@ -36,9 +36,13 @@ fn smooth(m: &Option<MeanSe>) -> String {
 }
 
 fn param(r: &RunResult) -> String {
-    match r.parameter {
-        Some(v) => format!("{} = {v}", r.method.parameter()),
-        None => "—".into(),
+    match (r.parameter, r.method) {
+        // The classifier's σ_tmin is a measurement, not a grid value.
+        (Some(v), Method::AmbientAnnotated) => {
+            format!("per sample ({} = {v:.3})", r.method.parameter())
+        }
+        (Some(v), _) => format!("{} = {v}", r.method.parameter()),
+        (None, _) => "—".into(),
     }
 }
 
@@ -55,12 +59,14 @@ pub(crate) fn write_reports(
         .with_context(|| format!("{}: cannot write", path.display()))?;
 
     let mut series = Vec::new();
-    // Ambient blue and co-training red, as in the paper's figure.
+    // Ambient blue and co-training red, as in the paper's figure (series take the
+    // palette's colours in order).
     for method in [
         Method::Ambient,
         Method::Cotrain,
         Method::Filter,
         Method::Ablation,
+        Method::AmbientAnnotated,
     ] {
         let points: Vec<ParetoPoint> = res
             .runs
@@ -69,7 +75,11 @@ pub(crate) fn write_reports(
             .filter_map(|r| {
                 let s = r.metrics.smoothness?;
                 Some(ParetoPoint {
-                    label: r.parameter.map_or(String::new(), |v| format!("{v}")),
+                    label: match (r.parameter, method) {
+                        (Some(v), Method::AmbientAnnotated) => format!("{v:.3}"),
+                        (Some(v), _) => format!("{v}"),
+                        (None, _) => String::new(),
+                    },
                     success: r.metrics.success_rate,
                     success_ci: r.metrics.success_ci,
                     smoothness: s.mean,

@@ -193,6 +193,7 @@ pub fn train_run(
         "train {bar:40} {pos}/{len} [{elapsed_precise} < {eta}] {msg}",
     );
     bar.set_position(trainer.step as u64);
+    let log = super::ProgressLog::new(&bar, trainer.step, total);
     while trainer.step < total {
         let lr = trainer.config.optim.lr_at(trainer.step, total);
         let loss = trainer.train_step();
@@ -201,6 +202,7 @@ pub fn train_run(
         bar.set_message(format!("loss {loss:.4}"));
         if book.save_due(trainer.step, total) {
             book.save(&trainer, total)?;
+            log.checkpoint("train", trainer.step, loss);
         }
     }
     bar.finish_and_clear();
@@ -268,6 +270,7 @@ pub fn train_runs_together(
                 .collect(),
         )?;
         bar.set_position(members.step() as u64);
+        let log = super::ProgressLog::new(&bar, members.step(), total);
         while members.step() < until {
             let lr = optim.lr_at(members.step(), total);
             let losses = members.train_step()?;
@@ -281,10 +284,16 @@ pub fn train_runs_together(
                 losses.len(),
                 losses[0]
             ));
+            let mut saved = false;
             for (k, &i) in group.iter().enumerate() {
                 if books[i].save_due(step, total) {
                     books[i].save(members.run(k)?, total)?;
+                    saved = true;
                 }
+            }
+            if saved {
+                let what = format!("{} runs together (first loss shown)", losses.len());
+                log.checkpoint(&what, step, losses[0]);
             }
         }
         for (t, &i) in members.into_runs()?.into_iter().zip(&group) {

@@ -1,7 +1,7 @@
 //! Sweeps: train and evaluate a grid of recipes (data filtering, co-training over α,
-//! Ambient over σ_tmin, the "D_q only above t_min" ablation) on one pair of datasets of
-//! any environment, resumably, and write the paper-style table, the Pareto plot and
-//! `results.json`.
+//! Ambient over σ_tmin, the "D_q only above t_min" ablation, and Ambient with the t_min
+//! classifier's per-sample σ_tmin) on one pair of datasets of any environment,
+//! resumably, and write the paper-style table, the Pareto plot and `results.json`.
 
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -12,6 +12,7 @@ use ambient_datasets::atomic::write_atomic;
 use ambient_datasets::generate::{generate_maze_datasets, DqPlanner, MazeDatasetsConfig, Runtime};
 use ambient_datasets::psd::{average_psd, Psd};
 use ambient_datasets::Dataset;
+use ambient_nmp::classifier::ClassifierConfig;
 use ambient_nmp::diffusion::Sampler;
 use ambient_nmp::policy::{ChunkSpec, Policy};
 use ambient_nmp::recipe::{Recipe, Weighting};
@@ -20,6 +21,7 @@ use ambient_planners::arm_plan::ArmPlannerKind;
 use ambient_scenes::arm::ArmScene;
 use ambient_scenes::Maze;
 
+use super::annotate::{annotate_dq, read_annotation, AnnotationSummary, SIGMA_FILE};
 use super::error::{bail, Context, HarnessError, Result};
 use super::evaluate::{evaluate_checkpoint, evaluate_dataset, one_line, EvalConfig, EvalReport};
 use super::report::write_reports;
@@ -168,6 +170,10 @@ pub struct Grid {
     pub ambient_sigma_tmin: Vec<f64>,
     /// σ_tmin values of the ablation "D_q only above t_min, D_p only at or below".
     pub ablation_sigma_tmin: Vec<f64>,
+    /// Add the run `ambient-annotated`: Ambient with every D_q sample's own σ_tmin from
+    /// the t_min classifier (`annotate`, as `ambient annotate` makes it), in place of one
+    /// swept value. The classifier trains once per sweep, into OUT/annotation.
+    pub ambient_annotated: bool,
 }
 
 impl Default for Grid {
@@ -177,6 +183,7 @@ impl Default for Grid {
             cotrain_alpha: vec![0.005, 0.01, 0.019, 0.05, 0.1, 0.3],
             ambient_sigma_tmin: vec![0.025, 0.05, 0.074, 0.1, 0.2, 0.4],
             ablation_sigma_tmin: vec![0.074],
+            ambient_annotated: false,
         }
     }
 }
@@ -203,11 +210,17 @@ pub struct SweepConfig {
     pub grid: Grid,
     /// Train the runs that still need training together, as the members of one
     /// network (`MemberTrainer`: each run's losses, checkpoints and samples follow its
-    /// solo training to floating-point tolerance; on 2 cores 14 maze-default runs train
-    /// 1.9× and 14 closed-loop runs 1.1× faster than one after another,
-    /// docs/BENCHMARKS.md). `false`: one run after another.
+    /// solo training to floating-point tolerance; in the benchmark on 2 cores 14
+    /// maze-default runs train 1.9× and 14 closed-loop runs 1.1× faster than one after
+    /// another, and the full maze grid ran slower than that, docs/BENCHMARKS.md).
+    /// `false`: one run after another.
     #[serde(default = "yes")]
     pub train_together: bool,
+    /// The t_min classifier of the `ambient-annotated` run (`grid.ambient_annotated`);
+    /// its noise schedule is `train.diffusion_steps`'. More `steps` cost about as much
+    /// time each as a training step of the default maze network.
+    #[serde(default)]
+    pub annotate: ClassifierConfig,
 }
 
 fn yes() -> bool {
@@ -226,15 +239,28 @@ pub enum Method {
     Cotrain,
     Ambient,
     Ablation,
+    /// Ambient with per-sample σ_tmin from the t_min classifier; its parameter is the
+    /// classifier's σ_tmin for the whole dataset.
+    AmbientAnnotated,
 }
 
 impl Method {
+    /// Every method, in the order of the reports' table.
+    pub const ALL: [Method; 5] = [
+        Method::Filter,
+        Method::Cotrain,
+        Method::Ambient,
+        Method::Ablation,
+        Method::AmbientAnnotated,
+    ];
+
     pub fn title(self) -> &'static str {
         match self {
             Method::Filter => "Data filtering",
             Method::Cotrain => "Co-training",
             Method::Ambient => "Ambient",
             Method::Ablation => "Ablation: D_q only above t_min",
+            Method::AmbientAnnotated => "Ambient, per-sample σ_tmin (classifier)",
         }
     }
 
@@ -244,6 +270,7 @@ impl Method {
             Method::Filter => "",
             Method::Cotrain => "α",
             Method::Ambient | Method::Ablation => "σ_tmin",
+            Method::AmbientAnnotated => "D_q's σ_tmin",
         }
     }
 }
@@ -386,19 +413,84 @@ pub fn runs(cfg: &SweepConfig, dp: &Path, dq: &Path) -> Vec<RunSpec> {
             Some(s),
         ));
     }
+    if cfg.grid.ambient_annotated {
+        // The parameter is known once the classifier has run (`sweep` fills it in).
+        let mut spec = mk(
+            ANNOTATED_RUN.into(),
+            Method::AmbientAnnotated,
+            None,
+            Recipe::Ambient { weighting },
+            None,
+        );
+        for e in &mut spec.run.data.dq {
+            e.annotations = Some(annotation_dir(cfg).join(SIGMA_FILE));
+        }
+        out.push(spec);
+    }
     out
+}
+
+/// The name of the run of `grid.ambient_annotated`.
+pub const ANNOTATED_RUN: &str = "ambient-annotated";
+
+/// Where a sweep keeps the t_min classifier's annotation of its D_q.
+pub fn annotation_dir(cfg: &SweepConfig) -> PathBuf {
+    cfg.out.join("annotation")
+}
+
+/// The annotation of `dq` against `dp` in [`annotation_dir`]: read back when a finished
+/// one was made with the same inputs and settings, made otherwise. One made with other
+/// settings is an error rather than replaced, since a run may have trained on it.
+fn ensure_annotation(
+    cfg: &SweepConfig,
+    dp: &Path,
+    dq: &Path,
+    device: tch::Device,
+) -> Result<AnnotationSummary> {
+    let dir = annotation_dir(cfg);
+    let steps = cfg.train.diffusion_steps;
+    if let Some(done) = read_annotation(&dir)? {
+        if done.made_with(dp, dq, &cfg.annotate, steps) {
+            return Ok(done);
+        }
+        bail!(
+            "{}: this annotation was made with other datasets or classifier settings (seed {}, {} steps, tau {}); remove it or choose another `out`",
+            dir.display(),
+            done.seed,
+            done.classifier_steps,
+            done.tau
+        );
+    }
+    tracing::info!(
+        "annotating D_q: the t_min classifier, {} steps",
+        cfg.annotate.steps
+    );
+    let bar = super::progress_bar(
+        cfg.annotate.steps,
+        "classifier {bar:40} {pos}/{len} [{elapsed_precise} < {eta}] {msg}",
+    );
+    let t0 = Instant::now();
+    let summary = annotate_dq(dp, dq, &dir, &cfg.annotate, steps, device, &|s, l| {
+        bar.set_position(s as u64);
+        bar.set_message(format!("BCE {l:.4}"));
+    });
+    bar.finish_and_clear();
+    let summary = summary?;
+    tracing::info!(
+        "D_q's sigma_tmin = {:.4} (t_min = {}) in {:.0} s; per-sample sigma in {}",
+        summary.sigma_tmin,
+        summary.t_min,
+        t0.elapsed().as_secs_f64(),
+        dir.join(SIGMA_FILE).display()
+    );
+    Ok(summary)
 }
 
 /// Per method, the run with the highest success rate; among runs within one percentage
 /// point of it, the smoothest (mean over successful plans).
 pub fn best_runs(results: &[RunResult]) -> Vec<(Method, String)> {
     let mut best = Vec::new();
-    for method in [
-        Method::Filter,
-        Method::Cotrain,
-        Method::Ambient,
-        Method::Ablation,
-    ] {
+    for method in Method::ALL {
         let of: Vec<&RunResult> = results.iter().filter(|r| r.method == method).collect();
         let metrics: Vec<&Metrics> = of.iter().map(|r| &r.metrics).collect();
         if let Some(k) = pick_best(&metrics) {
@@ -484,6 +576,14 @@ pub fn sweep(cfg: &SweepConfig, only: &[String], ctx: &SweepContext) -> Result<S
         }
         specs.retain(|s| only.contains(&s.name));
     }
+    if specs.iter().any(|s| s.method == Method::AmbientAnnotated) {
+        let summary = ensure_annotation(cfg, &dp, &dq, device)?;
+        for spec in &mut specs {
+            if spec.method == Method::AmbientAnnotated {
+                spec.value = Some(summary.sigma_tmin);
+            }
+        }
+    }
     for spec in &specs {
         check_run_record(spec)?;
     }
@@ -521,6 +621,19 @@ fn validate(cfg: &SweepConfig) -> Result<()> {
     in_unit("cotrain_alpha", &cfg.grid.cotrain_alpha)?;
     in_unit("ambient_sigma_tmin", &cfg.grid.ambient_sigma_tmin)?;
     in_unit("ablation_sigma_tmin", &cfg.grid.ablation_sigma_tmin)?;
+    if cfg.grid.ambient_annotated {
+        if !(0.0..0.5).contains(&cfg.annotate.tau) {
+            bail!("annotate.tau = {}: must lie in [0, 0.5)", cfg.annotate.tau);
+        }
+        if cfg.annotate.steps == 0 || cfg.annotate.batch_size < 2 || cfg.annotate.draws == 0 {
+            bail!(
+                "annotate: steps = {}, batch_size = {}, draws = {}: need steps and draws at least 1 and batch_size at least 2",
+                cfg.annotate.steps,
+                cfg.annotate.batch_size,
+                cfg.annotate.draws
+            );
+        }
+    }
     if cfg.eval.queries == 0 || cfg.eval.best_of == 0 {
         bail!("eval.queries and eval.best_of must be at least 1");
     }
