@@ -1026,7 +1026,8 @@ fn a_tiny_shelf_sweep_trains_evaluates_and_its_files_recheck_in_python() {
         &["--planner \"rrt-star\"", "shortcut"],
     );
 
-    // Best-of-N latency: N plans for one query, every one checked, the best kept.
+    // Best-of-N latency: N plans for one query, the best kept by the bounded pick, which
+    // the bench checks against checking every candidate.
     let bench = dir.path().join("best-of.json");
     let args = [
         "bench",
@@ -1044,6 +1045,9 @@ fn a_tiny_shelf_sweep_trains_evaluates_and_its_files_recheck_in_python() {
         b["median_sample_ms"].as_f64().unwrap(),
     );
     assert!(sample > 0.0 && total >= sample, "{b}");
+    let certified = b["median_certified"].as_f64().unwrap();
+    assert!((1.0..=4.0).contains(&certified), "{b}");
+    assert!(b["median_check_all_ms"].as_f64().unwrap() > 0.0, "{b}");
     let line = run_ok(&["eval", "--dataset", s(&out.join("data/dp"))]);
     assert!(
         String::from_utf8_lossy(&line.stdout).contains("success 100.0 %"),

@@ -1,8 +1,25 @@
 //! Best-of-N selection: of N candidate plans for one query, keep the one with the fewest
 //! colliding checks; ties go to the smallest maximum penetration, then to the lowest
-//! smoothness value. N = 1 is the plain planner.
+//! smoothness value, then to the earlier candidate. N = 1 is the plain planner.
+//!
+//! Two ways to get there: [`best_of_groups`] checks every candidate (what an evaluation
+//! needs, since it reports all of them), and [`pick_best`] checks only as many as it takes
+//! to prove which one wins (what a planner needs), from a cheap lower bound of each
+//! candidate's check ([`CheckBound`]).
+
+use std::cmp::Ordering;
 
 use crate::success::PlanCheck;
+
+/// Best-of-N's order: fewer colliding checks, then less maximum penetration, then a lower
+/// smoothness value, then the earlier index (floats in their total order, so NaN ranks
+/// last and the order is total).
+fn rank(a: (usize, f64, f64, usize), b: (usize, f64, f64, usize)) -> Ordering {
+    a.0.cmp(&b.0)
+        .then(a.1.total_cmp(&b.1))
+        .then(a.2.total_cmp(&b.2))
+        .then(a.3.cmp(&b.3))
+}
 
 /// Index of the candidate best-of-N keeps (the first of equals).
 ///
@@ -20,19 +37,147 @@ pub fn select_best(checks: &[PlanCheck], smoothness: &[f64]) -> usize {
             checks[i].colliding_checks,
             checks[i].max_penetration,
             smoothness[i],
+            i,
         )
     };
     (1..checks.len()).fold(0, |best, i| {
-        let (a, b) = (key(i), key(best));
-        let better = a.0 < b.0
-            || (a.0 == b.0 && a.1.total_cmp(&b.1).is_lt())
-            || (a.0 == b.0 && a.1 == b.1 && a.2.total_cmp(&b.2).is_lt());
-        if better {
+        if rank(key(i), key(best)).is_lt() {
             i
         } else {
             best
         }
     })
+}
+
+/// A lower bound of a candidate's [`PlanCheck`] in best-of-N's order, from a test cheaper
+/// than the full check: the candidate has at least `colliding_checks` colliding checks
+/// and a maximum penetration (m) of at least `max_penetration`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CheckBound {
+    pub colliding_checks: usize,
+    pub max_penetration: f64,
+}
+
+impl CheckBound {
+    /// The bound that knows nothing: every check counts at least 0 collisions and a
+    /// maximum penetration of at least 0 m (a check's `max_penetration` is never below 0).
+    pub const NONE: Self = Self {
+        colliding_checks: 0,
+        max_penetration: 0.0,
+    };
+
+    /// Whether `check` satisfies this bound.
+    pub fn holds_for(&self, check: &PlanCheck) -> bool {
+        check.colliding_checks >= self.colliding_checks
+            && check.max_penetration >= self.max_penetration
+    }
+}
+
+/// The candidate [`pick_best`] keeps, and how much checking it took.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pick {
+    /// Index of the kept candidate: the one [`select_best`] keeps over all full checks.
+    pub index: usize,
+    /// Its full check.
+    pub check: PlanCheck,
+    /// Its smoothness value.
+    pub smoothness: f64,
+    /// How many candidates were fully checked (1 to N).
+    pub checked: usize,
+}
+
+/// Best-of-N for one query, checking as few candidates as it can: every candidate gets
+/// the cheap `bound` and its `smoothness`; then candidates are fully `check`ed in the
+/// order of their bounds, `batch` at a time on rayon's threads, until the best full check
+/// so far ranks before the next bound. Every unchecked candidate then ranks after the
+/// kept one, so the pick is exactly [`select_best`]'s over all full checks — provided
+/// `bound` is a true lower bound ([`CheckBound::holds_for`]; checked in debug builds).
+/// The pick does not depend on `batch` or the thread count; only `checked` does.
+///
+/// Costs: N bounds and N smoothness values, plus `checked` full checks — 1 when the
+/// smoothest candidate with a clean bound is clean, up to N when bounds are loose.
+///
+/// ```
+/// use ambient_eval::best_of_n::{pick_best, CheckBound};
+/// use ambient_eval::PlanCheck;
+/// // A plan "collides" once per negative value; the bound sees only the first value.
+/// let check = |p: &[f32]| {
+///     let n = p.iter().filter(|&&v| v < 0.0).count();
+///     PlanCheck { colliding_checks: n, max_penetration: 0.0, start_error: 0.0,
+///         goal_error: 0.0, success: n == 0 }
+/// };
+/// let bound = |p: &[f32]| CheckBound { colliding_checks: (p[0] < 0.0) as usize,
+///     max_penetration: 0.0 };
+/// let plans = vec![vec![-1.0f32, -1.0], vec![1.0, -1.0], vec![2.0, 2.0], vec![3.0, 3.5]];
+/// let pick = pick_best(&plans, bound, check, |p| (p[1] - p[0]).abs() as f64, 1);
+/// assert_eq!((pick.index, pick.check.colliding_checks), (2, 0));
+/// assert!(pick.checked < plans.len()); // plan 0's bound already ranks it after plan 2
+/// ```
+pub fn pick_best<P: AsRef<[f32]> + Sync>(
+    plans: &[P],
+    bound: impl Fn(&[f32]) -> CheckBound + Sync,
+    check: impl Fn(&[f32]) -> PlanCheck + Sync,
+    mut smoothness: impl FnMut(&[f32]) -> f64,
+    batch: usize,
+) -> Pick {
+    use rayon::prelude::*;
+    assert!(!plans.is_empty(), "best-of-N needs a candidate");
+    let batch = batch.max(1);
+    let bounds: Vec<CheckBound> = plans.par_iter().map(|p| bound(p.as_ref())).collect();
+    let smooth: Vec<f64> = plans.iter().map(|p| smoothness(p.as_ref())).collect();
+    let lower = |i: usize| {
+        (
+            bounds[i].colliding_checks,
+            bounds[i].max_penetration,
+            smooth[i],
+            i,
+        )
+    };
+    let mut order: Vec<usize> = (0..plans.len()).collect();
+    order.sort_by(|&a, &b| rank(lower(a), lower(b)));
+    let mut best: Option<(usize, PlanCheck)> = None;
+    let exact = |i: usize, c: &PlanCheck| (c.colliding_checks, c.max_penetration, smooth[i], i);
+    let (mut next, mut checked) = (0, 0);
+    while next < order.len() {
+        // Candidates from `next` on whose bound does not already rank after the best.
+        let open = order[next..(next + batch).min(order.len())]
+            .iter()
+            .take_while(|&&i| match &best {
+                Some((b, c)) => rank(lower(i), exact(*b, c)).is_lt(),
+                None => true,
+            })
+            .count();
+        if open == 0 {
+            break;
+        }
+        let round = &order[next..next + open];
+        let checks: Vec<PlanCheck> = round
+            .par_iter()
+            .map(|&i| check(plans[i].as_ref()))
+            .collect();
+        for (&i, c) in round.iter().zip(checks) {
+            debug_assert!(
+                bounds[i].holds_for(&c),
+                "candidate {i}: bound {:?} exceeds its check {c:?}",
+                bounds[i]
+            );
+            if best
+                .as_ref()
+                .is_none_or(|(b, bc)| rank(exact(i, &c), exact(*b, bc)).is_lt())
+            {
+                best = Some((i, c));
+            }
+        }
+        next += open;
+        checked += open;
+    }
+    let (index, check) = best.expect("at least one candidate is checked");
+    Pick {
+        index,
+        check,
+        smoothness: smooth[index],
+        checked,
+    }
 }
 
 /// Every candidate's check and smoothness, and each query's pick.

@@ -28,7 +28,11 @@ use ambient_scenes::arm::ArmScene;
 use ambient_scenes::QueryError;
 use ambient_scenes::{Maze, QuerySampler, SamplerConfig};
 
-use crate::success::{check_arm_plan, check_maze_plan, PlanCheck, SuccessCriteria};
+use crate::best_of_n::CheckBound;
+use crate::success::{
+    bound_arm_plan, check_arm_plan, check_maze_plan, PlanCheck, SuccessCriteria,
+    ARM_BOUND_SEGMENT_SAMPLES,
+};
 
 /// One query: start and goal configurations (the plan's units: m or rad).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -96,6 +100,18 @@ pub trait Environment: Send + Sync {
     fn check_query(&self, q: &[f64], argument: &str) -> Result<(), QueryError>;
     /// Checks a row-major `[L, dof]` plan against `query`.
     fn check_plan(&self, plan: &[f32], query: &EnvQuery, criteria: &SuccessCriteria) -> PlanCheck;
+    /// A lower bound of [`Environment::check_plan`]'s figures that costs much less, for
+    /// best-of-N planning ([`crate::best_of_n::pick_best`]). The default knows nothing
+    /// ([`CheckBound::NONE`]), which is right where the full check is already cheap.
+    fn check_bound(
+        &self,
+        plan: &[f32],
+        query: &EnvQuery,
+        criteria: &SuccessCriteria,
+    ) -> CheckBound {
+        let _ = (plan, query, criteria);
+        CheckBound::NONE
+    }
     /// Draws `plans` into an SVG at `out`, titled `title`.
     fn plot_plans(&self, plans: &[ShownPlan], title: &str, out: &Path) -> Result<(), DatasetError>;
 }
@@ -304,6 +320,18 @@ impl Environment for ArmEnvironment {
             &query.start,
             &query.goal,
             criteria,
+        )
+    }
+    /// Signed distances at the waypoints and [`ARM_BOUND_SEGMENT_SAMPLES`] configurations
+    /// inside each segment ([`bound_arm_plan`]): a few per segment against the certified
+    /// check's many.
+    fn check_bound(&self, plan: &[f32], _: &EnvQuery, criteria: &SuccessCriteria) -> CheckBound {
+        bound_arm_plan(
+            self.scene.checker(),
+            plan,
+            self.dof(),
+            criteria,
+            ARM_BOUND_SEGMENT_SAMPLES,
         )
     }
     fn plot_plans(&self, plans: &[ShownPlan], title: &str, out: &Path) -> Result<(), DatasetError> {

@@ -14,6 +14,8 @@
 //!   successful plans, as the paper does, and over all plans.
 //! - **Best-of-N** ([`select_best`]): of N candidates per query keep the one with the
 //!   fewest colliding checks; ties: smallest maximum penetration, then lowest smoothness.
+//!   A planner gets the same pick from [`best_of_n::pick_best`], which fully checks only
+//!   the candidates a cheap lower bound ([`bound_arm_plan`]) leaves in the running.
 //! - **Intervals**: 95 % Clopper–Pearson ([`clopper_pearson`]) for success rates,
 //!   standard errors ([`mean_se`]) for means.
 //!
@@ -42,5 +44,6 @@ pub use metrics::{summarize, Metrics, CONFIDENCE};
 pub use pareto::{pareto_front, plot_pareto, ParetoPoint, ParetoSeries, PlotError};
 pub use smoothness::{Smoothness, TimedSmoothness};
 pub use success::{
-    check_arm_plan, check_maze_plan, PlanCheck, SuccessCriteria, ARM_PENETRATION_RESOLUTION,
+    bound_arm_plan, check_arm_plan, check_maze_plan, PlanCheck, SuccessCriteria,
+    ARM_BOUND_SEGMENT_SAMPLES, ARM_PENETRATION_RESOLUTION,
 };

@@ -2,6 +2,8 @@
 //! starting and ending where the query asks.
 
 use ambient_scenes::arm::ArmChecker;
+
+use crate::best_of_n::CheckBound;
 use ambient_scenes::Maze;
 use serde::{Deserialize, Serialize};
 
@@ -140,6 +142,85 @@ pub fn check_maze_plan<T: Copy + Into<f64>>(
         success: colliding == 0
             && start_error <= criteria.start_tolerance
             && goal_error <= criteria.goal_tolerance,
+    }
+}
+
+/// Interior configurations per segment that [`bound_arm_plan`] tests when the
+/// environment bounds a plan ([`crate::environment::ArmEnvironment`]). Each costs one
+/// signed distance per segment (the bound costs `H + (H − 1)·m` distances against the
+/// certified check's hundreds per segment of a long jump); more samples tighten the bound
+/// for plans that collide between their waypoints, so fewer candidates are certified.
+/// 3 certified the fewest candidates in the least time on the arm sweep's checkpoints
+/// (docs/BENCHMARKS.md, "Best-of-100 latency").
+pub const ARM_BOUND_SEGMENT_SAMPLES: usize = 3;
+
+/// A lower bound of [`check_arm_plan`]'s figures from a few configurations per segment
+/// instead of the certified walk along it: each waypoint deeper than the threshold is one
+/// colliding check, and a segment is one when either end or any of its
+/// `segment_samples` evenly spaced interior configurations is deeper than the threshold
+/// (the walk visits both ends exactly and cannot step over a configuration that deep);
+/// the maximum penetration is at least the deepest waypoint's. Best-of-N planning
+/// ([`crate::best_of_n::pick_best`]) uses it to certify only the candidates that can
+/// still win.
+///
+/// ```
+/// use ambient_eval::{bound_arm_plan, check_arm_plan, SuccessCriteria};
+/// use ambient_scenes::arm::{ArmScene, PANDA_HOME};
+/// let scene = ArmScene::default_shelf();
+/// let mut goal = PANDA_HOME.to_vec();
+/// goal[0] += 0.1;
+/// let plan: Vec<f64> = PANDA_HOME.iter().chain(&goal).copied().collect();
+/// let crit = SuccessCriteria::arm();
+/// let b = bound_arm_plan(scene.checker(), &plan, PANDA_HOME.len(), &crit, 1);
+/// assert!(b.holds_for(&check_arm_plan(scene.checker(), &plan, &PANDA_HOME, &goal, &crit)));
+/// ```
+pub fn bound_arm_plan<T: Copy + Into<f64>>(
+    checker: &ArmChecker,
+    plan: &[T],
+    dof: usize,
+    criteria: &SuccessCriteria,
+    segment_samples: usize,
+) -> CheckBound {
+    assert!(
+        dof > 0 && plan.len() >= 2 * dof && plan.len().is_multiple_of(dof),
+        "an arm plan is [H, dof] with H ≥ 2"
+    );
+    let threshold = criteria.penetration_threshold;
+    let depth = |q: &[f64]| {
+        let d = checker.signed_distance(q);
+        if d.is_nan() {
+            f64::INFINITY
+        } else {
+            -d
+        }
+    };
+    let (mut colliding, mut max_pen) = (0usize, 0.0f64);
+    let (mut previous, mut previous_deep) = (Vec::new(), false);
+    let mut between = vec![0.0; dof];
+    for waypoint in plan.chunks_exact(dof) {
+        let q: Vec<f64> = waypoint.iter().map(|&v| v.into()).collect();
+        let pen = depth(&q);
+        let deep = pen > threshold;
+        colliding += deep as usize;
+        max_pen = max_pen.max(pen);
+        if !previous.is_empty() {
+            // Interior samples only matter when neither end already marks the segment.
+            let segment_deep = deep
+                || previous_deep
+                || (1..=segment_samples).any(|j| {
+                    let t = j as f64 / (segment_samples + 1) as f64;
+                    for ((x, a), b) in between.iter_mut().zip(&previous).zip(&q) {
+                        *x = a + t * (b - a);
+                    }
+                    depth(&between) > threshold
+                });
+            colliding += segment_deep as usize;
+        }
+        (previous, previous_deep) = (q, deep);
+    }
+    CheckBound {
+        colliding_checks: colliding,
+        max_penetration: max_pen,
     }
 }
 

@@ -1,12 +1,15 @@
 //! `ambient bench best-of`: the latency of best-of-N planning for one query — N plans
-//! sampled in one batch, every one checked, the best kept — as a planner is called.
+//! sampled in one batch, the best kept — as a planner is called. The pick is made twice
+//! per query: by checking every candidate (as an evaluation does, the reference) and by
+//! [`pick_best`] (a waypoint bound first, certifying only the candidates that can still
+//! win, as a planner does); the two must agree.
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use ambient_eval::best_of_n::best_of_groups;
+use ambient_eval::best_of_n::{best_of_groups, pick_best};
 use ambient_eval::harness::checked_meta;
 use ambient_eval::Smoothness;
 use ambient_nmp::policy::Policy;
@@ -31,6 +34,15 @@ pub struct BestOfBenchArgs {
     /// Write the figures as JSON here.
     #[arg(long)]
     out: Option<PathBuf>,
+}
+
+/// One timed query (s).
+struct Row {
+    sample: f64,
+    check_all: f64,
+    pick: f64,
+    checked: usize,
+    success: bool,
 }
 
 /// The median of `v` (interpolated between the middle two for an even count).
@@ -72,25 +84,45 @@ pub fn run(a: BestOfBenchArgs) -> Result<()> {
         )?;
         let t1 = Instant::now();
         let candidates: Vec<&[f32]> = plans.chunks_exact(h * dof).collect();
-        let scored = best_of_groups(
+        let all = best_of_groups(
             &candidates,
             a.n,
             |_, p| env.check_plan(p, q, &criteria),
             |p| smooth.of_plan(p, dof),
         );
         let t2 = Instant::now();
+        let pick = pick_best(
+            &candidates,
+            |p| env.check_bound(p, q, &criteria),
+            |p| env.check_plan(p, q, &criteria),
+            |p| smooth.of_plan(p, dof),
+            rayon::current_num_threads(),
+        );
+        let t3 = Instant::now();
+        if pick.index != all.selected[0] || pick.check != all.checks[pick.index] {
+            bail!(
+                "query {k}: the bounded pick (candidate {}) differs from checking all (candidate {})",
+                pick.index,
+                all.selected[0]
+            );
+        }
         if k > 0 {
-            rows.push((
-                (t1 - t0).as_secs_f64(),
-                (t2 - t1).as_secs_f64(),
-                (t2 - t0).as_secs_f64(),
-                scored.picked()[0].0.success,
-            ));
+            rows.push(Row {
+                sample: (t1 - t0).as_secs_f64(),
+                check_all: (t2 - t1).as_secs_f64(),
+                pick: (t3 - t2).as_secs_f64(),
+                checked: pick.checked,
+                success: pick.check.success,
+            });
         }
     }
-    let col = |i: usize| -> Vec<f64> { rows.iter().map(|r| [r.0, r.1, r.2][i] * 1e3).collect() };
-    let (mut sample, mut check, mut total) = (col(0), col(1), col(2));
-    let solved = rows.iter().filter(|r| r.3).count();
+    let ms = |f: fn(&Row) -> f64| -> Vec<f64> { rows.iter().map(|r| f(r) * 1e3).collect() };
+    let mut sample = ms(|r| r.sample);
+    let mut check_all = ms(|r| r.check_all);
+    let mut pick = ms(|r| r.pick);
+    let mut total: Vec<f64> = sample.iter().zip(&pick).map(|(s, p)| s + p).collect();
+    let mut checked: Vec<f64> = rows.iter().map(|r| r.checked as f64).collect();
+    let solved = rows.iter().filter(|r| r.success).count();
     let figures = serde_json::json!({
         "checkpoint": a.checkpoint,
         "scene": env.name(),
@@ -99,18 +131,26 @@ pub fn run(a: BestOfBenchArgs) -> Result<()> {
         "threads": rayon::current_num_threads(),
         "median_total_ms": median(&mut total),
         "median_sample_ms": median(&mut sample),
-        "median_check_select_ms": median(&mut check),
+        "median_pick_ms": median(&mut pick),
+        "median_check_all_ms": median(&mut check_all),
+        "median_certified": median(&mut checked),
         "max_total_ms": total.iter().copied().fold(0.0, f64::max),
         "selected_successes": solved,
     });
+    let fig = |k: &str| figures[k].as_f64().unwrap_or(f64::NAN);
     println!(
-        "best of {} on {} queries ({} threads): median {:.1} ms per query (sampling {:.1} ms, checking and selection {:.1} ms); {solved} selected plans succeed",
+        "best of {} on {} queries ({} threads): median {:.1} ms per query (sampling {:.1} ms, \
+         picking {:.1} ms with {} of {} candidates certified; checking all {:.1} ms); \
+         {solved} selected plans succeed",
         a.n,
         rows.len(),
         figures["threads"],
-        figures["median_total_ms"].as_f64().unwrap_or(f64::NAN),
-        figures["median_sample_ms"].as_f64().unwrap_or(f64::NAN),
-        figures["median_check_select_ms"].as_f64().unwrap_or(f64::NAN),
+        fig("median_total_ms"),
+        fig("median_sample_ms"),
+        fig("median_pick_ms"),
+        fig("median_certified"),
+        a.n,
+        fig("median_check_all_ms"),
     );
     if let Some(out) = &a.out {
         super::ensure_parent(out)?;

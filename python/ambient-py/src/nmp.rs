@@ -8,7 +8,7 @@ use std::sync::Mutex;
 use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 
-use ambient_eval::best_of_n::best_of_groups;
+use ambient_eval::best_of_n::pick_best;
 use ambient_eval::harness::{checked_meta, DefaultScene};
 use ambient_eval::{Smoothness, TimedSmoothness};
 use ambient_nmp::policy::{pad_rollouts, Policy};
@@ -172,20 +172,23 @@ impl DiffusionPlanner {
             } else {
                 let smooth = Smoothness::new(trainer.horizon);
                 let mut timed = TimedSmoothness::default();
-                let scored = best_of_groups(
-                    &plans,
-                    best_of,
-                    |_, p| env.check_plan(p, &query, &crit),
-                    |p| match dt {
-                        Some(dt) => timed.of_trajectory(p, dof, dt),
-                        None => smooth.of_plan(p, dof),
-                    },
-                );
-                scored
-                    .selected
-                    .iter()
-                    .enumerate()
-                    .map(|(k, &best)| plans[k * best_of + best].clone())
+                // Only the picks are returned, so each query's group is checked only as far
+                // as it takes to prove its pick (the same pick as checking all).
+                plans
+                    .chunks(best_of)
+                    .map(|group| {
+                        let pick = pick_best(
+                            group,
+                            |p| env.check_bound(p, &query, &crit),
+                            |p| env.check_plan(p, &query, &crit),
+                            |p| match dt {
+                                Some(dt) => timed.of_trajectory(p, dof, dt),
+                                None => smooth.of_plan(p, dof),
+                            },
+                            rayon::current_num_threads(),
+                        );
+                        group[pick.index].clone()
+                    })
                     .collect()
             };
             let (padded, _, longest) = pad_rollouts(&kept, dof);
