@@ -638,4 +638,37 @@ fn an_annotated_ambient_run_trains_on_the_classifiers_per_sample_sigmas() {
         &["annotation", "other datasets or classifier settings"],
     );
     assert_eq!(stamp(), before);
+    // Bad classifier settings are refused by the one check that the sweep (before it
+    // generates or trains anything) and `ambient annotate` share, naming field and value.
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    let fresh = tmp.path().join("fresh");
+    std::fs::write(
+        &cfg,
+        text.replace(s(&out), s(&fresh))
+            .replace("[annotate]\n", "[annotate]\ntau = 0.5\n"),
+    )
+    .unwrap();
+    run_err(
+        &["sweep", "--config", s(&cfg)],
+        &["annotate: tau = 0.5", "[0, 0.5)"],
+    );
+    assert!(
+        !fresh.join("data").exists(),
+        "the sweep generated data first"
+    );
+    run_err(
+        &[
+            "annotate",
+            "--dp",
+            s(&data.join("dp")),
+            "--dq",
+            s(&data.join("dq")),
+            "--tau",
+            "0.7",
+            "--out",
+            s(&tmp.path().join("bad-annotation")),
+        ],
+        &["tau = 0.7", "[0, 0.5)"],
+    );
+    assert!(!tmp.path().join("bad-annotation").exists());
 }

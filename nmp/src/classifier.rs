@@ -50,6 +50,43 @@ impl Default for ClassifierConfig {
     }
 }
 
+impl ClassifierConfig {
+    /// Checks the settings, naming the field and its value: `tau` in [0, 0.5), `steps`
+    /// and `draws` at least 1, `batch_size` at least 2 (half D_p, half D_q), `lr`
+    /// positive and finite, `down_dims` and `step_embed_dim` positive.
+    ///
+    /// ```
+    /// use ambient_nmp::classifier::ClassifierConfig;
+    /// assert!(ClassifierConfig::default().check().is_ok());
+    /// let bad = ClassifierConfig { tau: 0.5, ..Default::default() };
+    /// assert_eq!(bad.check().unwrap_err(), "tau = 0.5: must lie in [0, 0.5)");
+    /// ```
+    pub fn check(&self) -> Result<(), String> {
+        if !(0.0..0.5).contains(&self.tau) {
+            return Err(format!("tau = {}: must lie in [0, 0.5)", self.tau));
+        }
+        if self.steps == 0 || self.draws == 0 || self.batch_size < 2 {
+            return Err(format!(
+                "steps = {}, draws = {}, batch_size = {}: steps and draws must be at least 1 and batch_size at least 2",
+                self.steps, self.draws, self.batch_size
+            ));
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return Err(format!("lr = {}: must be positive", self.lr));
+        }
+        if self.down_dims.is_empty()
+            || self.down_dims.iter().any(|&d| d <= 0)
+            || self.step_embed_dim <= 0
+        {
+            return Err(format!(
+                "down_dims = {:?}, step_embed_dim = {}: need at least one level and positive widths",
+                self.down_dims, self.step_embed_dim
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Encoder → mean over time → logit.
 pub struct NoisyClassifier {
     embed_dim: i64,

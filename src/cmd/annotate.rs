@@ -41,9 +41,8 @@ pub fn run(a: AnnotateArgs) -> Result<()> {
         seed: a.seed,
         ..ClassifierConfig::default()
     };
-    if !(0.0..0.5).contains(&a.tau) {
-        anyhow::bail!("--tau {}: must lie in [0, 0.5)", a.tau);
-    }
+    // `annotate_dq` checks the settings (`ClassifierConfig::check`) before it reads or
+    // writes anything.
     let bar = ProgressBar::new(cfg.steps as u64);
     bar.set_style(ProgressStyle::with_template(
         "classifier {bar:40} {pos}/{len} [{elapsed_precise}] {msg}",

@@ -15,7 +15,7 @@ use ambient_nmp::diffusion::{Diffusion, Prediction};
 use ambient_nmp::schedule::NoiseSchedule;
 use ambient_nmp::train::{Normalizer, PlanTensors};
 
-use super::error::{bail, Context, HarnessError, Result};
+use super::error::{Context, HarnessError, Result};
 
 /// The per-sample σ file, which training reads (`DqEntry::annotations`).
 pub const SIGMA_FILE: &str = "sigma.safetensors";
@@ -91,12 +91,8 @@ pub fn annotate_dq(
     dev: tch::Device,
     progress: &dyn Fn(usize, f64),
 ) -> Result<AnnotationSummary> {
-    if !(0.0..0.5).contains(&cfg.tau) {
-        bail!("tau = {}: must lie in [0, 0.5)", cfg.tau);
-    }
-    if cfg.steps == 0 {
-        bail!("classifier steps = 0: must be at least 1");
-    }
+    cfg.check()
+        .map_err(|e| HarnessError::Invalid(format!("classifier: {e}")))?;
     let (p, q) = (Dataset::open(dp)?, Dataset::open(dq)?);
     p.check_compatible(&q)?;
     let b = p.bounds().union(&q.bounds());

@@ -622,17 +622,9 @@ fn validate(cfg: &SweepConfig) -> Result<()> {
     in_unit("ambient_sigma_tmin", &cfg.grid.ambient_sigma_tmin)?;
     in_unit("ablation_sigma_tmin", &cfg.grid.ablation_sigma_tmin)?;
     if cfg.grid.ambient_annotated {
-        if !(0.0..0.5).contains(&cfg.annotate.tau) {
-            bail!("annotate.tau = {}: must lie in [0, 0.5)", cfg.annotate.tau);
-        }
-        if cfg.annotate.steps == 0 || cfg.annotate.batch_size < 2 || cfg.annotate.draws == 0 {
-            bail!(
-                "annotate: steps = {}, batch_size = {}, draws = {}: need steps and draws at least 1 and batch_size at least 2",
-                cfg.annotate.steps,
-                cfg.annotate.batch_size,
-                cfg.annotate.draws
-            );
-        }
+        cfg.annotate
+            .check()
+            .map_err(|e| HarnessError::Invalid(format!("annotate: {e}")))?;
     }
     if cfg.eval.queries == 0 || cfg.eval.best_of == 0 {
         bail!("eval.queries and eval.best_of must be at least 1");
@@ -1101,6 +1093,24 @@ mod tests {
     fn the_shelf_sweeps_share_their_runs_and_bracket_the_papers_optima() {
         let n1 = shipped("shelf_sweep.toml");
         let best = shipped("shelf_sweep_best_of_100.toml");
+        // The wide file is the same sweep on a wider network: data, grid and evaluation
+        // equal, so its figures compare with the narrow runs' query for query.
+        let wide = shipped("shelf_sweep_wide.toml");
+        assert_eq!(
+            (&wide.data, &wide.grid, &wide.eval),
+            (&n1.data, &n1.grid, &n1.eval)
+        );
+        assert_eq!(wide.train.model.down_dims, [32, 64, 128]);
+        assert_ne!(wide.out, n1.out);
+        let wide_best = shipped("shelf_sweep_wide_best_of_100.toml");
+        assert_eq!(
+            SweepConfig {
+                eval: wide.eval.clone(),
+                ..wide_best.clone()
+            },
+            wide
+        );
+        assert_eq!(wide_best.eval, best.eval);
         assert_eq!(n1.data.environment, SweepEnvironment::Shelf);
         assert_eq!((n1.train.model.dof, n1.train.policy), (7, Policy::FullPlan));
         assert!(n1.grid.cotrain_alpha.contains(&0.091));

@@ -108,7 +108,9 @@ impl DiffusionPlanner {
     /// fewest colliding checks (then the least penetration, then the smoothest).
     /// Returns `(n, H, dof)` float32; a closed-loop (chunk) policy's rollouts are
     /// padded with their last position to the longest. With `best_of=1` and the same
-    /// seed, the plans equal `ambient plan`'s.
+    /// seed, the plans equal `ambient plan`'s. Only the candidates that can still win
+    /// are fully checked (a cheap bound ranks the rest out first: for the arm, 2–3 of
+    /// 100 certified, docs/BENCHMARKS.md), and the pick is that of checking all.
     #[pyo3(signature = (start, goal, n=1, best_of=1, seed=0, goal_tolerance=None, penetration=None))]
     #[allow(clippy::too_many_arguments)]
     fn plan<'py>(
