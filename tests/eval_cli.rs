@@ -638,6 +638,14 @@ fn an_annotated_ambient_run_trains_on_the_classifiers_per_sample_sigmas() {
         &["annotation", "other datasets or classifier settings"],
     );
     assert_eq!(stamp(), before);
+    // So is a setting the summary's headline fields do not show (noise draws per sample).
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    std::fs::write(&cfg, text.replace("seed = 1\n", "seed = 0\ndraws = 2\n")).unwrap();
+    run_err(
+        &["sweep", "--config", s(&cfg)],
+        &["annotation", "other datasets or classifier settings"],
+    );
+    assert_eq!(stamp(), before);
     // Bad classifier settings are refused by the one check that the sweep (before it
     // generates or trains anything) and `ambient annotate` share, naming field and value.
     let text = std::fs::read_to_string(&cfg).unwrap();

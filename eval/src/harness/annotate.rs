@@ -43,6 +43,10 @@ pub struct AnnotationSummary {
     /// schedule's, so that its σ map to the same steps).
     #[serde(default = "hundred")]
     pub diffusion_steps: usize,
+    /// Every classifier setting (absent in older files, which [`Self::made_with`] then
+    /// judges by `seed`, `classifier_steps` and `tau` alone).
+    #[serde(default)]
+    pub classifier: Option<ClassifierConfig>,
 }
 
 fn hundred() -> usize {
@@ -59,12 +63,13 @@ impl AnnotationSummary {
         cfg: &ClassifierConfig,
         diffusion_steps: usize,
     ) -> bool {
-        self.dp == dp
-            && self.dq == dq
-            && self.seed == cfg.seed
-            && self.classifier_steps == cfg.steps
-            && self.tau == cfg.tau
-            && self.diffusion_steps == diffusion_steps
+        let settings = match &self.classifier {
+            Some(made) => made == cfg,
+            None => {
+                self.seed == cfg.seed && self.classifier_steps == cfg.steps && self.tau == cfg.tau
+            }
+        };
+        self.dp == dp && self.dq == dq && self.diffusion_steps == diffusion_steps && settings
     }
 }
 
@@ -119,6 +124,7 @@ pub fn annotate_dq(
         sigma_tmin: ann.sigma_tmin,
         final_bce: ann.final_loss,
         diffusion_steps,
+        classifier: Some(cfg.clone()),
     };
     std::fs::create_dir_all(out).with_context(|| format!("{}: cannot create", out.display()))?;
     write_outputs(out, &ann, &summary, &diffusion.schedule)?;
