@@ -99,6 +99,24 @@ fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
     }
     run_ok(&["sweep", "--config", s(&cfg)]);
     assert_eq!(before, names.iter().map(|n| stamp(n)).collect::<Vec<_>>());
+    // The datasets' rows are kept (dataset-rows/) and read back, not rechecked: a kept
+    // figure changed by hand is what a rerun reports, until the key it was computed
+    // from (here the shards' checksums) no longer matches the data.
+    let kept = out.join("dataset-rows/dq.json");
+    let dq_rate = |out: &Path| {
+        json(&out.join("results.json"))["datasets"][1]["metrics"]["success_rate"].clone()
+    };
+    let true_rate = dq_rate(&out);
+    let mut row = json(&kept);
+    assert_eq!(row["row"]["metrics"]["success_rate"], true_rate);
+    row["row"]["metrics"]["success_rate"] = serde_json::json!(0.123);
+    std::fs::write(&kept, row.to_string()).unwrap();
+    run_ok(&["sweep", "--config", s(&cfg)]);
+    assert_eq!(dq_rate(&out), 0.123, "the kept row was not read back");
+    row["key"]["shards"][0] = serde_json::json!("sha256:0");
+    std::fs::write(&kept, row.to_string()).unwrap();
+    run_ok(&["sweep", "--config", s(&cfg)]);
+    assert_eq!(dq_rate(&out), true_rate, "a row of other data was reused");
     // A changed config for the same folders is refused, not mixed in.
     std::fs::write(&cfg, tiny_sweep(&out, 13, false)).unwrap();
     run_err(&["sweep", "--config", s(&cfg)], &["another config"]);

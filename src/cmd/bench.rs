@@ -103,6 +103,9 @@ pub struct NmpBenchArgs {
     /// With `--members`: write the figures as JSON here.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// With `--members`: libtorch's intra-op threads (the machine's 2 cores by default).
+    #[arg(long, default_value_t = 2)]
+    threads: i32,
 }
 
 #[derive(Args)]
@@ -433,11 +436,12 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
             members,
             a.repeats,
             a.samples as usize,
+            a.threads,
             command,
         )?;
         println!(
-            "{} members, batch {} each, {} parameters each, {} threads: together {:.4} s/step, one alone {:.4} s/step: {:.2}x the throughput of separate runs",
-            r.members, r.batch_size, r.parameters_per_member, r.threads, r.together_s_per_step, r.separate_s_per_step, r.speedup
+            "{} members, batch {} each, {} parameters each, {} threads: together {:.4} s/step (mean {:.4}), one alone {:.4} s/step (mean {:.4}): {:.2}x the throughput of separate runs",
+            r.members, r.batch_size, r.parameters_per_member, r.threads, r.together_s_per_step, r.together_mean_s_per_step, r.separate_s_per_step, r.separate_mean_s_per_step, r.speedup
         );
         if r.sampling_together_s.is_finite() {
             println!(

@@ -67,15 +67,32 @@ fn trainer(train: &TrainConfig, horizon: usize, seed: u64) -> Result<Trainer> {
     Ok(Trainer::new(config, sources, tch::Device::Cpu)?)
 }
 
-/// Seconds per call of `a` and of `b`: the medians of `repeats` timed calls each, taken
-/// in alternation (a, b, a, b, …) after `WARM_UP` untimed calls of each, so that the
+/// Median and mean seconds of a set of timed calls.
+#[derive(Clone, Copy)]
+struct Timing {
+    median: f64,
+    mean: f64,
+}
+
+impl Timing {
+    fn of(mut v: Vec<f64>) -> Self {
+        v.sort_by(f64::total_cmp);
+        Self {
+            median: v[v.len() / 2],
+            mean: v.iter().sum::<f64>() / v.len() as f64,
+        }
+    }
+}
+
+/// Seconds per call of `a` and of `b` over `repeats` timed calls each, taken in
+/// alternation (a, b, a, b, …) after `WARM_UP` untimed calls of each, so that the
 /// machine's drift over the run (this VM's step times wander by ±30 % over minutes)
 /// falls on both alike.
 fn alternating(
     repeats: usize,
     mut a: impl FnMut() -> Result<()>,
     mut b: impl FnMut() -> Result<()>,
-) -> Result<(f64, f64)> {
+) -> Result<(Timing, Timing)> {
     const WARM_UP: usize = 3;
     for _ in 0..WARM_UP {
         a()?;
@@ -90,11 +107,7 @@ fn alternating(
         b()?;
         tb.push(t0.elapsed().as_secs_f64());
     }
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    Ok((median(ta), median(tb)))
+    Ok((Timing::of(ta), Timing::of(tb)))
 }
 
 /// The figures of one `--members` run.
@@ -102,8 +115,14 @@ fn alternating(
 pub struct MembersReport {
     pub command: String,
     pub members: usize,
+    /// Median seconds of one step of all members together.
     pub together_s_per_step: f64,
+    /// Median seconds of one step of one member alone.
     pub separate_s_per_step: f64,
+    /// Mean seconds of one step together: what a long run pays, slow steps included.
+    pub together_mean_s_per_step: f64,
+    /// Mean seconds of one step alone.
+    pub separate_mean_s_per_step: f64,
     /// `members × separate / together`.
     pub speedup: f64,
     pub batch_size: usize,
@@ -128,11 +147,12 @@ pub fn run(
     members: usize,
     repeats: usize,
     samples: usize,
+    threads: i32,
     command: String,
 ) -> Result<MembersReport> {
     anyhow::ensure!(members >= 1, "--members: 0 (need at least 1)");
     anyhow::ensure!(repeats >= 1, "--repeats: 0 (need at least 1)");
-    let threads = 2;
+    anyhow::ensure!(threads >= 1, "--threads: {threads} (need at least 1)");
     tch::set_num_threads(threads);
     let mut solo = trainer(train, horizon, 0)?;
     let parameters_per_member = solo.parameter_count();
@@ -140,7 +160,7 @@ pub fn run(
         .map(|k| trainer(train, horizon, k))
         .collect::<Result<Vec<_>>>()?;
     let mut together = MemberTrainer::new(runs)?;
-    let (together_s, separate) = alternating(
+    let (train_together, train_separate) = alternating(
         repeats,
         || {
             together.train_step()?;
@@ -166,7 +186,7 @@ pub fn run(
         let (starts, goals) = (ends(), ends());
         let seeds: Vec<u64> = (0..members as u64).collect();
         let sampler = ambient_nmp::members::MemberSampler::new(runs.iter().collect())?;
-        (sampling_together_s, sampling_separate_s) = alternating(
+        let (t, s) = alternating(
             repeats,
             || {
                 sampler.sample(&starts, &goals, 1, &seeds)?;
@@ -177,13 +197,16 @@ pub fn run(
                 Ok(())
             },
         )?;
+        (sampling_together_s, sampling_separate_s) = (t.median, s.median);
     }
     Ok(MembersReport {
         command,
         members,
-        together_s_per_step: together_s,
-        separate_s_per_step: separate,
-        speedup: members as f64 * separate / together_s,
+        together_s_per_step: train_together.median,
+        separate_s_per_step: train_separate.median,
+        together_mean_s_per_step: train_together.mean,
+        separate_mean_s_per_step: train_separate.mean,
+        speedup: members as f64 * train_separate.median / train_together.median,
         batch_size: train.batch_size,
         horizon,
         parameters_per_member,

@@ -49,6 +49,7 @@
 pub mod annotate;
 pub mod classical;
 pub mod config;
+pub mod dataset_rows;
 pub mod error;
 pub mod evaluate;
 mod report;

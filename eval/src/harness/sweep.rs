@@ -10,8 +10,6 @@ use std::time::Instant;
 use ambient_datasets::arm::{generate_arm_datasets, ArmDatasetsConfig};
 use ambient_datasets::atomic::write_atomic;
 use ambient_datasets::generate::{generate_maze_datasets, DqPlanner, MazeDatasetsConfig, Runtime};
-use ambient_datasets::psd::{average_psd, Psd};
-use ambient_datasets::Dataset;
 use ambient_nmp::classifier::ClassifierConfig;
 use ambient_nmp::diffusion::Sampler;
 use ambient_nmp::policy::{ChunkSpec, Policy};
@@ -22,8 +20,10 @@ use ambient_scenes::arm::ArmScene;
 use ambient_scenes::Maze;
 
 use super::annotate::{annotate_dq, read_annotation, AnnotationSummary, SIGMA_FILE};
+use super::dataset_rows::dataset_row;
+pub use super::dataset_rows::{dataset_psd, DatasetResult};
 use super::error::{bail, Context, HarnessError, Result};
-use super::evaluate::{evaluate_checkpoint, evaluate_dataset, one_line, EvalConfig, EvalReport};
+use super::evaluate::{evaluate_checkpoint, one_line, EvalConfig, EvalReport};
 use super::report::write_reports;
 use super::run::{
     snapshot_dir, snapshots, train_run, train_runs_together, DataConfig, DqEntry, RunConfig,
@@ -98,8 +98,9 @@ pub struct SweepEval {
     /// Names this evaluation, so that several evaluations share one sweep's trained
     /// runs (a sweep file that differs only in `[eval]` retrains nothing): each run's
     /// figures go to `runs/NAME/eval-LABEL/` (validation: `validation-LABEL/`,
-    /// `snapshots-LABEL.csv`) and the reports to `results-LABEL.{md,json}` and
-    /// `pareto-LABEL.{svg,png}`. `None`: `eval/`, `results.md`, ….
+    /// `snapshots-LABEL.csv`), the datasets' rows to `dataset-rows-LABEL/` and the
+    /// reports to `results-LABEL.{md,json}` and `pareto-LABEL.{svg,png}`. `None`:
+    /// `eval/`, `dataset-rows/`, `results.md`, ….
     pub label: Option<String>,
     /// Overrides every run's diffusion sampler (`{ kind = "ddpm" }` costs T / K times
     /// the network calls of DDIM-K per rollout).
@@ -331,14 +332,6 @@ pub struct SweepResults {
     pub wall_time_s: f64,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct DatasetResult {
-    pub name: String,
-    pub dir: PathBuf,
-    pub metrics: Metrics,
-    pub psd_slope: f64,
-}
-
 /// Expands the grid into runs over the datasets in `dp` and `dq`.
 pub fn runs(cfg: &SweepConfig, dp: &Path, dq: &Path) -> Vec<RunSpec> {
     let mut out = Vec::new();
@@ -550,21 +543,23 @@ pub fn sweep(cfg: &SweepConfig, only: &[String], ctx: &SweepContext) -> Result<S
         }
     };
     let (dp, dq) = (data.join("dp"), data.join("dq"));
-    let mut datasets = Vec::new();
-    for (name, dir) in [("D_p", &dp), ("D_q", &dq)] {
-        let rollout = match cfg.train.policy {
-            Policy::Chunk(spec) => Some(spec),
-            Policy::FullPlan => None,
-        };
-        let report = evaluate_dataset(dir, cfg.eval.criteria.as_ref(), rollout)?;
-        datasets.push(DatasetResult {
-            name: format!("{name} ({})", dataset_generator(dir)?),
-            dir: dir.clone(),
-            metrics: report.metrics,
-            psd_slope: dataset_psd(dir)?.slope,
-        });
-    }
     let env = environment_of(ambient_datasets::Dataset::open(&dp)?.scene());
+    let criteria = cfg.eval.criteria.unwrap_or_else(|| env.default_criteria());
+    let rollout = match cfg.train.policy {
+        Policy::Chunk(spec) => Some(spec),
+        Policy::FullPlan => None,
+    };
+    let rows = cfg.out.join(cfg.eval.named(DATASET_ROWS_DIR));
+    let mut datasets = Vec::new();
+    for (role, dir, file) in [("D_p", &dp, "dp.json"), ("D_q", &dq, "dq.json")] {
+        datasets.push(dataset_row(
+            role,
+            dir,
+            &criteria,
+            rollout,
+            &rows.join(file),
+        )?);
+    }
     let mut specs = runs(cfg, &dp, &dq);
     if !only.is_empty() {
         if let Some(bad) = only.iter().find(|n| !specs.iter().any(|s| &s.name == *n)) {
@@ -669,11 +664,9 @@ fn validate(cfg: &SweepConfig) -> Result<()> {
     Ok(())
 }
 
-fn dataset_generator(dir: &Path) -> Result<String> {
-    let ds = ambient_datasets::Dataset::open(dir)?;
-    let g = &ds.manifest().generator;
-    Ok(format!("{} {}, {} plans", g.backend, g.name, ds.len()))
-}
+/// The folder (in the sweep's `out`, `dataset-rows-LABEL` for a labelled evaluation)
+/// that keeps the datasets' own rows (`dp.json`, `dq.json`; [`dataset_row`]).
+pub const DATASET_ROWS_DIR: &str = "dataset-rows";
 
 /// What a run folder records about the run it holds, so a changed config is noticed.
 const RUN_FILE: &str = "run.json";
@@ -953,21 +946,6 @@ pub fn generate_data(data: &SweepData, out: &Path, rt: &Runtime) -> Result<()> {
         report.dq_seconds
     );
     Ok(())
-}
-
-/// The PSD of one dataset, normalised over its own plans.
-pub fn dataset_psd(dir: &Path) -> Result<Psd> {
-    let ds = Dataset::open(dir)?;
-    if ds.is_empty() {
-        bail!("{}: the dataset has no plans", dir.display());
-    }
-    Ok(average_psd(
-        ds.plans(),
-        ds.len(),
-        ds.horizon(),
-        ds.dof(),
-        &ds.bounds(),
-    ))
 }
 
 #[cfg(test)]
