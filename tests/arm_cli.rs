@@ -976,6 +976,44 @@ fn a_tiny_shelf_sweep_trains_evaluates_and_its_files_recheck_in_python() {
     let r = read(&e.join("eval.json"));
     assert_eq!(r["config"]["criteria"]["penetration_threshold"], 0.01);
     assert_eq!(r["config"]["criteria"]["start_tolerance"], 0.2);
+    // Best of 6 checking only the candidates that can win: the same picks as checking
+    // all six, the stored bounds and picks recheck in Python, no candidate figures.
+    let (all, picked) = (dir.path().join("eval-all"), dir.path().join("eval-pick"));
+    let args = [
+        "eval",
+        "--checkpoint",
+        s(&ckpt),
+        "--queries",
+        "4",
+        "--best-of",
+        "6",
+    ];
+    run_ok(&[&args[..], &["--out", s(&all)]].concat());
+    run_ok(&[&args[..], &["--pick-only", "--out", s(&picked)]].concat());
+    let (ra, rp) = (
+        read(&all.join("eval.json")),
+        read(&picked.join("eval.json")),
+    );
+    assert_eq!(ra["metrics"], rp["metrics"]);
+    assert!(
+        ra["candidate_metrics"].is_object() && rp["candidate_metrics"].is_null(),
+        "{rp}"
+    );
+    assert_eq!(rp["config"]["check_all_candidates"], false);
+    let re = python_json(&[script.as_os_str(), picked.as_os_str()]);
+    assert_eq!(re["selection_follows_rule"], true, "{re}");
+    assert_eq!(re["success_flags_agree"], true, "{re}");
+    let certified = re["certified"].as_u64().unwrap();
+    assert!((4..=24).contains(&certified), "{re}");
+    let code = "import sys, json; from safetensors.numpy import load_file; \
+                print(json.dumps([load_file(f)['selected'].tolist() for f in sys.argv[1:]]))";
+    let sel = python_json(&[
+        std::ffi::OsStr::new("-c"),
+        std::ffi::OsStr::new(code),
+        all.join("plans.safetensors").as_os_str(),
+        picked.join("plans.safetensors").as_os_str(),
+    ]);
+    assert_eq!(sel[0], sel[1], "the picks differ");
     let maze = dir.path().join("maze.json");
     run_ok(&["scene", "maze", "--out", s(&maze)]);
     run_err(

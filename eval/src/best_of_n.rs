@@ -73,8 +73,10 @@ impl CheckBound {
     }
 }
 
-/// The candidate [`pick_best`] keeps, and how much checking it took.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The candidate [`pick_best`] keeps, how much checking it took, and what it knew of
+/// every candidate (the evidence that the pick wins: every candidate not fully checked
+/// has a bound that ranks after the pick).
+#[derive(Debug, Clone, PartialEq)]
 pub struct Pick {
     /// Index of the kept candidate: the one [`select_best`] keeps over all full checks.
     pub index: usize,
@@ -84,6 +86,12 @@ pub struct Pick {
     pub smoothness: f64,
     /// How many candidates were fully checked (1 to N).
     pub checked: usize,
+    /// Every candidate's lower bound, in candidate order.
+    pub bounds: Vec<CheckBound>,
+    /// Every candidate's full check where one was made (`checked` of them), else `None`.
+    pub checks: Vec<Option<PlanCheck>>,
+    /// Every candidate's smoothness value.
+    pub smoothness_of: Vec<f64>,
 }
 
 /// Best-of-N for one query, checking as few candidates as it can: every candidate gets
@@ -136,6 +144,7 @@ pub fn pick_best<P: AsRef<[f32]> + Sync>(
     let mut order: Vec<usize> = (0..plans.len()).collect();
     order.sort_by(|&a, &b| rank(lower(a), lower(b)));
     let mut best: Option<(usize, PlanCheck)> = None;
+    let mut full: Vec<Option<PlanCheck>> = vec![None; plans.len()];
     let exact = |i: usize, c: &PlanCheck| (c.colliding_checks, c.max_penetration, smooth[i], i);
     let (mut next, mut checked) = (0, 0);
     while next < order.len() {
@@ -156,6 +165,7 @@ pub fn pick_best<P: AsRef<[f32]> + Sync>(
             .map(|&i| check(plans[i].as_ref()))
             .collect();
         for (&i, c) in round.iter().zip(checks) {
+            full[i] = Some(c);
             debug_assert!(
                 bounds[i].holds_for(&c),
                 "candidate {i}: bound {:?} exceeds its check {c:?}",
@@ -177,6 +187,9 @@ pub fn pick_best<P: AsRef<[f32]> + Sync>(
         check,
         smoothness: smooth[index],
         checked,
+        bounds,
+        checks: full,
+        smoothness_of: smooth,
     }
 }
 

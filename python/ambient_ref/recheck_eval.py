@@ -9,6 +9,12 @@ whether each success flag equals "no colliding check and both ends within the re
 tolerances" (end errors recomputed here from the plans), and whether each selected index
 follows the best-of-N rule (fewest colliding checks, then smallest maximum penetration,
 then lowest smoothness, then the first).
+
+An evaluation that fully checked only the candidates that could still win (`ambient eval
+--pick-only`) stores a `certified` flag per candidate, and for the others their lower
+bounds (colliding checks, penetration) with success 0. Success flags are then compared
+on the certified candidates, and the rule holds when the selected candidate is the best
+of the certified ones and every other candidate's bound already ranks after it.
 """
 
 import json
@@ -51,11 +57,13 @@ def main():
     expected_ok = (colliding == 0) & (start_err <= crit["start_tolerance"] + 1e-6) & (goal_err <= crit["goal_tolerance"] + 1e-6)
     # Ends within 1e-6 of a tolerance are float32 rounding, not a disagreement.
     edge = (np.abs(start_err - crit["start_tolerance"]) < 1e-6) | (np.abs(goal_err - crit["goal_tolerance"]) < 1e-6)
-    flags_agree = bool(((expected_ok == ok.astype(bool)) | edge).all())
-    rule = True
+    certified = d["certified"].astype(bool) if "certified" in d else np.ones((q, n), dtype=bool)
+    flags_agree = bool((((expected_ok == ok.astype(bool)) | edge) | ~certified).all())
+    rule = bool(certified[np.arange(q), sel].all())
     if "max_penetration" in d:
         for i in range(q):
             keys = [(int(colliding[i, j]), float(d["max_penetration"][i, j]), float(d["smoothness"][i, j]), j) for j in range(n)]
+            # Certified: exact keys; the others: lower bounds, which must rank after the pick.
             rule &= min(keys)[3] == int(sel[i])
     out = {
         "queries": int(q),
@@ -68,6 +76,7 @@ def main():
         "max_length": int(lengths.max()),
         "selected_in_range": bool(((sel >= 0) & (sel < n)).all()),
         "success_flags_agree": flags_agree,
+        "certified": int(certified.sum()),
         "selection_follows_rule": bool(rule),
     }
     json.dump(out, sys.stdout)

@@ -46,6 +46,12 @@ pub struct EvalArgs {
     /// Plans sampled per query; the best is kept (1: the plain planner).
     #[arg(long, default_value_t = 1)]
     best_of: usize,
+    /// Fully check only the candidates that can still win best-of-N, after a cheap lower
+    /// bound of every candidate: the same pick, in a fraction of the checking (on the
+    /// arm's best of 100, 2–3 candidates certified instead of 100), but the candidates'
+    /// own figures (`candidate_metrics`) are not reported.
+    #[arg(long, conflicts_with_all = ["dataset", "planner"])]
+    pick_only: bool,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Take the queries from this dataset's (start, goal) pairs instead (e.g. the training
@@ -164,6 +170,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             inpaint_endpoints: a.inpaint_endpoints,
             diffusion_sampler: a.diffusion_sampler,
             low_pass_time_constant: a.low_pass_tau,
+            check_all_candidates: !a.pick_only,
             ..EvalConfig::held_out(env.as_ref(), a.queries, a.best_of, a.seed, criteria)
         };
         evaluate_checkpoint(

@@ -226,7 +226,7 @@ pub fn evaluate_classical(
         scene: SceneRef::of(env),
         config: config.clone(),
         rollout: None,
-        candidate_metrics: metrics.clone(),
+        candidate_metrics: Some(metrics.clone()),
         metrics,
         checkpoint_step: None,
         planning_time: Some(PlanningTime {

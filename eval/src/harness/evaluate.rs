@@ -15,7 +15,7 @@ use ambient_nmp::trainer::{CheckpointMeta, Trainer};
 use ambient_scenes::seed::derive_seed;
 
 use super::error::{bail, Context, HarnessError, Result};
-use crate::best_of_n::best_of_groups;
+use crate::best_of_n::{best_of_groups, pick_best};
 use crate::environment::{environment_of, EnvQuery, Environment, QuerySampling, ShownPlan};
 use crate::{summarize, Metrics, PlanCheck, Smoothness, SuccessCriteria, TimedSmoothness};
 
@@ -49,8 +49,11 @@ pub struct EvalReport {
     pub rollout: Option<ChunkSpec>,
     /// Figures over the selected plan of each query (best-of-N; N = 1: every plan).
     pub metrics: Metrics,
-    /// Figures over every candidate plan (the N = 1 estimate from the same samples).
-    pub candidate_metrics: Metrics,
+    /// Figures over every candidate plan (the N = 1 estimate from the same samples);
+    /// absent when only the candidates that could win were checked
+    /// (`config.check_all_candidates = false`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub candidate_metrics: Option<Metrics>,
     /// Training step of the checkpoint, if any.
     pub checkpoint_step: Option<usize>,
     /// For a classical planner (`subject = "planner"`): its planning time.
@@ -99,6 +102,16 @@ pub struct EvalConfig {
     #[serde(default)]
     pub low_pass_time_constant: Option<f64>,
     pub criteria: SuccessCriteria,
+    /// Fully check every candidate of best-of-N (`true`, the default: every candidate's
+    /// figures are reported), or only those that can still win (`false`: the same pick,
+    /// from the environment's cheap lower bounds first, [`pick_best`]; on the arm's
+    /// best of 100, 2–3 candidates certified instead of 100).
+    #[serde(default = "yes")]
+    pub check_all_candidates: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl EvalConfig {
@@ -122,6 +135,7 @@ impl EvalConfig {
             diffusion_sampler: None,
             low_pass_time_constant: None,
             criteria,
+            check_all_candidates: true,
         }
     }
 }
@@ -275,6 +289,9 @@ pub fn evaluate_checkpoint(
     let mut selected = Vec::new();
     let mut candidates: Vec<(PlanCheck, f64)> = Vec::new();
     let mut chosen: Vec<(PlanCheck, f64)> = Vec::new();
+    // Per candidate: whether it was fully checked (all are, unless only the candidates
+    // that could win are checked).
+    let mut certified: Vec<u8> = Vec::new();
     for (chunk_index, chunk) in queries.chunks(per_batch).enumerate() {
         let starts: Vec<f32> = chunk
             .iter()
@@ -295,20 +312,52 @@ pub fn evaluate_checkpoint(
                     .collect()
             }
         };
-        // Checking dominates for the arm (certified segments): best_of_groups checks
-        // the candidates in parallel.
-        let scored = best_of_groups(
-            &plans,
-            n,
-            |i, plan| env.check_plan(plan, &chunk[i / n], &config.criteria),
-            |plan| match rollout {
-                Some(spec) => timed.of_trajectory(plan, dof, spec.dt),
-                None => smooth.of_plan(plan, dof),
-            },
-        );
-        selected.extend(scored.selected.iter().map(|&k| k as i64));
-        chosen.extend(scored.picked());
-        candidates.extend(scored.checks.iter().copied().zip(scored.smoothness));
+        let mut smoothness_of = |plan: &[f32]| match rollout {
+            Some(spec) => timed.of_trajectory(plan, dof, spec.dt),
+            None => smooth.of_plan(plan, dof),
+        };
+        if config.check_all_candidates || n == 1 {
+            // Checking dominates for the arm (certified segments): best_of_groups checks
+            // the candidates in parallel.
+            let scored = best_of_groups(
+                &plans,
+                n,
+                |i, plan| env.check_plan(plan, &chunk[i / n], &config.criteria),
+                smoothness_of,
+            );
+            selected.extend(scored.selected.iter().map(|&k| k as i64));
+            chosen.extend(scored.picked());
+            candidates.extend(scored.checks.iter().copied().zip(scored.smoothness));
+        } else {
+            for (query, group) in chunk.iter().zip(plans.chunks(n)) {
+                let pick = pick_best(
+                    group,
+                    |plan| env.check_bound(plan, query, &config.criteria),
+                    |plan| env.check_plan(plan, query, &config.criteria),
+                    &mut smoothness_of,
+                    rayon::current_num_threads(),
+                );
+                selected.push(pick.index as i64);
+                chosen.push((pick.check, pick.smoothness));
+                for ((full, bound), value) in pick
+                    .checks
+                    .iter()
+                    .zip(&pick.bounds)
+                    .zip(&pick.smoothness_of)
+                {
+                    certified.push(u8::from(full.is_some()));
+                    // An uncertified candidate is stored as its lower bound, not a success.
+                    let check = full.unwrap_or(PlanCheck {
+                        colliding_checks: bound.colliding_checks,
+                        max_penetration: bound.max_penetration,
+                        start_error: f64::NAN,
+                        goal_error: f64::NAN,
+                        success: false,
+                    });
+                    candidates.push((check, *value));
+                }
+            }
+        }
         all_plans.extend(plans);
         bar.inc(chunk.len() as u64);
     }
@@ -324,7 +373,7 @@ pub fn evaluate_checkpoint(
         config: config.clone(),
         rollout,
         metrics: summarize(&sc, &ss),
-        candidate_metrics: summarize(&cc, &cs),
+        candidate_metrics: certified.is_empty().then(|| summarize(&cc, &cs)),
         checkpoint_step: Some(meta.step),
         planning_time: None,
         wall_time_s: started.elapsed().as_secs_f64(),
@@ -339,7 +388,7 @@ pub fn evaluate_checkpoint(
         &selected,
         &cc,
         &cs,
-        Vec::new(),
+        certified_tensor(&certified, queries.len(), n),
     )?;
     let shown: Vec<ShownPlan> = queries
         .iter()
@@ -364,6 +413,22 @@ pub fn evaluate_checkpoint(
     // `cached_or_evaluate` trusts).
     write_report(&report, out)?;
     Ok(report)
+}
+
+/// `certified` (`[queries, N]`, 1 where a candidate was fully checked) for
+/// `plans.safetensors`, when only some were; nothing when all were.
+fn certified_tensor(
+    certified: &[u8],
+    queries: usize,
+    n: usize,
+) -> Vec<(&'static str, tch::Tensor)> {
+    if certified.is_empty() {
+        return Vec::new();
+    }
+    vec![(
+        "certified",
+        tch::Tensor::from_slice(certified).reshape([queries as i64, n as i64]),
+    )]
 }
 
 /// Writes every candidate with its checks, and the `extra` tensors, into
@@ -531,9 +596,10 @@ pub fn evaluate_dataset(
             diffusion_sampler: None,
             low_pass_time_constant: None,
             criteria,
+            check_all_candidates: true,
         },
         rollout,
-        candidate_metrics: metrics.clone(),
+        candidate_metrics: Some(metrics.clone()),
         metrics,
         checkpoint_step: None,
         planning_time: None,

@@ -108,6 +108,10 @@ pub struct SweepEval {
     /// Overrides a chunk policy's `low_pass_time_constant`, s: its executed positions
     /// pass through a first-order low-pass filter, as the paper's robot's do.
     pub low_pass_time_constant: Option<f64>,
+    /// `false`: fully check only the best-of-N candidates that can still win (the same
+    /// pick from a fraction of the checking; the candidates' own figures are then not
+    /// reported). `true` (the default): check every candidate.
+    pub check_all_candidates: bool,
 }
 
 impl SweepEval {
@@ -130,6 +134,7 @@ impl SweepEval {
         EvalConfig {
             diffusion_sampler: self.diffusion_sampler,
             low_pass_time_constant: self.low_pass_time_constant,
+            check_all_candidates: self.check_all_candidates,
             ..EvalConfig::held_out(env, queries, self.best_of, seed, criteria)
         }
     }
@@ -146,6 +151,7 @@ impl Default for SweepEval {
             label: None,
             diffusion_sampler: None,
             low_pass_time_constant: None,
+            check_all_candidates: true,
         }
     }
 }
@@ -1096,6 +1102,9 @@ mod tests {
         // The best-of-100 file differs only in [eval]: it retrains nothing, and its
         // queries are the first ones of the same held-out stream.
         assert_eq!((best.eval.best_of, best.eval.seed), (100, n1.eval.seed));
+        // All of the same queries, certifying only the candidates that can still win.
+        assert_eq!(best.eval.queries, n1.eval.queries);
+        assert!(n1.eval.check_all_candidates && !best.eval.check_all_candidates);
         assert_ne!(best.eval.named("eval"), n1.eval.named("eval"));
         assert_eq!(
             SweepConfig {
