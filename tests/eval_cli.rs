@@ -245,7 +245,15 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
     let run_dir = out.join("runs/ambient-sigma-0.1");
     let trained = std::fs::read(run_dir.join("train-time.json")).unwrap();
     let first_report = std::fs::read(eval_dir.join("eval.json")).unwrap();
+    // The datasets' rows do not depend on the label: the labelled sweep reads back the
+    // unlabelled one's and rechecks no plan.
+    let rows = out.join("dataset-rows/dq.json");
+    let kept_rows = std::fs::metadata(&rows).unwrap().modified().unwrap();
     run_ok(&["sweep", "--config", s(&labelled)]);
+    assert_eq!(
+        std::fs::metadata(&rows).unwrap().modified().unwrap(),
+        kept_rows
+    );
     check_fixture(
         "maze_sweep_closed_loop_lp",
         &sweep_figures(&out, Some("lp")),

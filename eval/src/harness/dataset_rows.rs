@@ -149,7 +149,8 @@ pub fn dataset_row(
 ) -> Result<DatasetResult> {
     let manifest = Manifest::load(&dir.join(MANIFEST_FILE))?;
     let key = key_of(dir, &manifest, criteria, rollout);
-    if let Some(row) = kept(file, &key) {
+    // An unfinished dataset is never read back: checking it below names what is missing.
+    if let Some(row) = kept(file, &key).filter(|_| manifest.complete) {
         tracing::info!(
             "{role}: its row read back from {} (same data and settings)",
             file.display()

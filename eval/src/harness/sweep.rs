@@ -98,9 +98,8 @@ pub struct SweepEval {
     /// Names this evaluation, so that several evaluations share one sweep's trained
     /// runs (a sweep file that differs only in `[eval]` retrains nothing): each run's
     /// figures go to `runs/NAME/eval-LABEL/` (validation: `validation-LABEL/`,
-    /// `snapshots-LABEL.csv`), the datasets' rows to `dataset-rows-LABEL/` and the
-    /// reports to `results-LABEL.{md,json}` and `pareto-LABEL.{svg,png}`. `None`:
-    /// `eval/`, `dataset-rows/`, `results.md`, ….
+    /// `snapshots-LABEL.csv`) and the reports to `results-LABEL.{md,json}` and
+    /// `pareto-LABEL.{svg,png}`. `None`: `eval/`, `results.md`, ….
     pub label: Option<String>,
     /// Overrides every run's diffusion sampler (`{ kind = "ddpm" }` costs T / K times
     /// the network calls of DDIM-K per rollout).
@@ -555,7 +554,9 @@ pub fn sweep(cfg: &SweepConfig, only: &[String], ctx: &SweepContext) -> Result<S
         Policy::Chunk(spec) => Some(spec),
         Policy::FullPlan => None,
     };
-    let rows = cfg.out.join(cfg.eval.named(DATASET_ROWS_DIR));
+    // Shared by every labelled evaluation: a label changes how runs are scored, rarely
+    // the criteria, and a row of other settings is recomputed in place.
+    let rows = cfg.out.join(DATASET_ROWS_DIR);
     let mut datasets = Vec::new();
     for (role, dir, file) in [("D_p", &dp, "dp.json"), ("D_q", &dq, "dq.json")] {
         datasets.push(dataset_row(
@@ -670,8 +671,8 @@ fn validate(cfg: &SweepConfig) -> Result<()> {
     Ok(())
 }
 
-/// The folder (in the sweep's `out`, `dataset-rows-LABEL` for a labelled evaluation)
-/// that keeps the datasets' own rows (`dp.json`, `dq.json`; [`dataset_row`]).
+/// The folder (in the sweep's `out`, shared by labelled evaluations) that keeps the
+/// datasets' own rows (`dp.json`, `dq.json`; [`dataset_row`]).
 pub const DATASET_ROWS_DIR: &str = "dataset-rows";
 
 /// What a run folder records about the run it holds, so a changed config is noticed.
