@@ -254,6 +254,14 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
         std::fs::metadata(&rows).unwrap().modified().unwrap(),
         kept_rows
     );
+    assert!(
+        !out.join("dataset-rows-lp").exists(),
+        "the labelled sweep kept rows of its own"
+    );
+    assert_eq!(
+        json(&out.join("results-lp.json"))["datasets"],
+        json(&out.join("results.json"))["datasets"]
+    );
     check_fixture(
         "maze_sweep_closed_loop_lp",
         &sweep_figures(&out, Some("lp")),
