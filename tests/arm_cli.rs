@@ -555,6 +555,94 @@ fn check_arm_plans(ds: &ambient_datasets::Dataset, scene: &ArmScene, max_penetra
     }
 }
 
+/// A search that runs out of iterations fails at the same point on every run: the cap,
+/// not the clock, decides which attempts fail (so which query a slot keeps), and
+/// `ambient bench arm-iterations` replays exactly the searches generation ran.
+#[test]
+fn an_iteration_cap_decides_d_q_failures_and_the_bench_replays_them() {
+    use ambient_datasets::manifest::Manifest;
+    let tmp = tempfile::tempdir().unwrap();
+    let cap = 40;
+    let cfg = tmp.path().join("cap.toml");
+    // Below the median search (about 250 iterations on the shelf), so attempts fail.
+    std::fs::write(&cfg, format!("[dq.plan]\nmax_iterations = {cap}\n")).unwrap();
+    let mut manifests = Vec::new();
+    for (name, workers) in [("one", "1"), ("two", "2")] {
+        let out = tmp.path().join(name);
+        run_ok(&[
+            "generate",
+            "shelf",
+            "--out",
+            s(&out),
+            "--config",
+            s(&cfg),
+            "--dp",
+            "0",
+            "--dq",
+            "12",
+            "--shard-size",
+            "4",
+            "--seed",
+            "3",
+            "--workers",
+            workers,
+        ]);
+        let m = Manifest::load(&out.join("dq/manifest.json")).unwrap();
+        assert_eq!(m.generator.params["dq"]["plan"]["max_iterations"], cap);
+        manifests.push(m);
+    }
+    let (a, b) = (&manifests[0], &manifests[1]);
+    assert_eq!((&a.shards, &a.counts), (&b.shards, &b.counts));
+    let failures: Vec<_> = a.shards.iter().flat_map(|s| &s.failures).collect();
+    assert!(!failures.is_empty(), "a cap of {cap} failed no attempt");
+    for f in &failures {
+        assert_eq!(
+            f.reason,
+            format!("no solution after {cap} iterations (the iteration cap)"),
+            "slot {} attempt {}",
+            f.slot,
+            f.attempt
+        );
+    }
+    // The bench draws each slot's first attempt as generation does: the same ones fail.
+    let json = tmp.path().join("bench.json");
+    run_ok(&[
+        "bench",
+        "arm-iterations",
+        "--seed",
+        "3",
+        "--slots",
+        "12",
+        "--max-iterations",
+        &cap.to_string(),
+        "--out",
+        s(&json),
+    ]);
+    let bench: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = bench["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 12);
+    let mut bench_failed: Vec<u64> = rows
+        .iter()
+        .filter(|r| r["solved"] == false)
+        .map(|r| {
+            assert_eq!(r["iterations"], cap);
+            r["slot"].as_u64().unwrap()
+        })
+        .collect();
+    let mut first_failed: Vec<u64> = failures
+        .iter()
+        .filter(|f| f.attempt == 0)
+        .map(|f| f.slot)
+        .collect();
+    bench_failed.sort_unstable();
+    first_failed.sort_unstable();
+    assert_eq!(bench_failed, first_failed);
+    // Every solved search stayed within the cap.
+    assert!(rows
+        .iter()
+        .all(|r| r["iterations"].as_u64().unwrap() <= cap as u64));
+}
+
 #[test]
 fn shelf_datasets_are_deterministic_checked_and_readable_from_python() {
     use ambient_datasets::Dataset;

@@ -189,6 +189,13 @@ impl ArmDatasetsConfig {
                     );
                 }
             }
+            if plan.max_iterations == 0 {
+                return bad(
+                    &format!("{field}.max_iterations"),
+                    "0".into(),
+                    "must be >= 1 (iterations)",
+                );
+            }
             if !(plan.time_limit_s.is_finite() && plan.time_limit_s > 0.0) {
                 return bad(
                     &format!("{field}.time_limit_s"),

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::arm_validity::{ArmValidity, ArmValidityError, ARM_MOTION_SPACING};
 use crate::bridge::ompl::{MotionCheck, OmplConfig, OmplPlanner, OmplPlannerKind};
-use crate::problem::{Path, PlanError, Planner, Termination};
+use crate::problem::{Path, PlanError, Termination};
 use crate::rrt_connect::{RrtConnect, RrtConnectConfig};
 use crate::shortcut::{simplify, SimplifyConfig};
 use crate::space::SpaceInformation;
@@ -25,6 +25,15 @@ pub const CERTIFY_CLEARANCE: f64 = 1e-4;
 /// Re-plans (each at a quarter of the spacing, from a fresh seed) before a path that
 /// fails certification is reported as [`PlanError::Uncertified`].
 pub const CERTIFY_REPLANS: u64 = 3;
+
+/// Default iteration cap of the native arm planner ([`ArmPlanConfig::max_iterations`]),
+/// chosen from `ambient bench arm-iterations` over D_q's first 10,000 searches
+/// (docs/BENCHMARKS.md, "The arm planner's iteration cap"). Their iterations are heavy
+/// tailed (median 245, 99th percentile 3·10⁵, largest 6.4·10⁷): a search whose trees
+/// are trapped skips nearly every sample at about 0.14 µs each. This cap gives up on 8
+/// of those 10,000 (VAMP's 10⁵ would give up on 152), and ends a hopeless search after
+/// 1.2–1.6 s here, inside the 10 s clock on a machine 6× slower.
+pub const ARM_MAX_ITERATIONS: usize = 10_000_000;
 
 /// Which RRTConnect plans.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -64,7 +73,14 @@ pub struct ArmPlanConfig {
     pub simplify: Option<SimplifyConfig>,
     /// Motion-check spacing (rad).
     pub spacing: f64,
-    /// Wall-clock limit of the planner (s).
+    /// Iteration cap of the native planner (samples drawn): a search that has not
+    /// connected by then fails. It is what ends a hopeless search, at the same point on
+    /// every machine, so that a dataset's failed attempts (and so its plans) do not depend
+    /// on the machine's speed; [`ARM_MAX_ITERATIONS`] says how it was chosen. Runtime of
+    /// a failing search grows linearly with it. OMPL's planner has only the clock.
+    pub max_iterations: usize,
+    /// Wall-clock limit of the planner (s): a safety net behind `max_iterations`, which
+    /// binds first at the defaults (a search that ends here is not reproducible).
     pub time_limit_s: f64,
     /// Certify every motion of the returned path continuously
     /// ([`ArmChecker::certify_segment`] with this minimum clearance, m) rather than only
@@ -79,13 +95,14 @@ pub struct ArmPlanConfig {
 
 impl Default for ArmPlanConfig {
     /// Native RRTConnect with VAMP's settings, 1/32 rad motion checks, no
-    /// simplification, 10 s.
+    /// simplification, [`ARM_MAX_ITERATIONS`] iterations, 10 s.
     fn default() -> Self {
         Self {
             planner: ArmPlannerKind::NativeRrtConnect,
             rrt_connect: RrtConnectConfig::arm(),
             simplify: None,
             spacing: ARM_MOTION_SPACING,
+            max_iterations: ARM_MAX_ITERATIONS,
             time_limit_s: 10.0,
             certify_clearance: None,
         }
@@ -115,6 +132,9 @@ pub struct ArmPlanOutcome {
     pub replanned: bool,
     /// Calls from OMPL into Rust's checks (0 for the native planner).
     pub callbacks: u64,
+    /// Iterations of the native planner's search (summed over re-plans); `None` for
+    /// OMPL, which does not report them.
+    pub iterations: Option<usize>,
 }
 
 /// Why a query could not be attempted.
@@ -166,18 +186,25 @@ pub fn plan_arm(
     let si = SpaceInformation::new(arm.space::<7>()?, &arm, &arm);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut callbacks = 0;
+    let mut iterations = None;
     let (planned, setup_us, plan_us, solve_us) = match config.planner {
         ArmPlannerKind::NativeRrtConnect => {
             let setup_us = micros(t_setup);
             let termination = Termination {
-                max_iterations: usize::MAX,
+                max_iterations: config.max_iterations,
                 time_limit_s: config.time_limit_s,
             };
             let t = Instant::now();
-            let r =
-                RrtConnect::new(config.rrt_connect).solve(&si, start, goal, &termination, &mut rng);
+            let r = RrtConnect::new(config.rrt_connect).search(
+                &si,
+                start,
+                goal,
+                &termination,
+                &mut rng,
+            );
             let us = micros(t);
-            (r, setup_us, us, us)
+            iterations = Some(r.iterations);
+            (r.path, setup_us, us, us)
         }
         ArmPlannerKind::OmplRrtConnect => {
             let ompl = ompl_planner(&arm, config)?;
@@ -219,6 +246,7 @@ pub fn plan_arm(
         certify_us: 0.0,
         replanned: false,
         callbacks,
+        iterations,
     };
     if let (Some(clearance), Ok(path)) = (config.certify_clearance, &outcome.path) {
         let t = Instant::now();
@@ -242,6 +270,7 @@ pub fn plan_arm(
                 outcome.plan_us += again.plan_us;
                 outcome.solve_us += again.solve_us;
                 outcome.callbacks += again.callbacks;
+                outcome.iterations = outcome.iterations.zip(again.iterations).map(|(a, b)| a + b);
                 let Ok(raw) = again.path else { continue };
                 outcome.raw_length = again.raw_length;
                 let mut candidates = Vec::with_capacity(2);

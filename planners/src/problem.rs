@@ -40,10 +40,9 @@ impl Termination {
     }
 
     /// The error for a search that used all `max_iterations`.
-    pub fn exhausted(&self, started: std::time::Instant) -> PlanError {
-        PlanError::Timeout {
+    pub fn exhausted(&self) -> PlanError {
+        PlanError::IterationLimit {
             iterations: self.max_iterations,
-            elapsed_s: started.elapsed().as_secs_f64(),
         }
     }
 }
@@ -64,8 +63,13 @@ pub enum PlanError {
     InvalidStart(Vec<f64>),
     #[error("goal state {0:?} is invalid")]
     InvalidGoal(Vec<f64>),
+    /// The wall clock ended the search: where it stops depends on the machine's speed.
     #[error("no solution after {iterations} iterations ({elapsed_s:.3} s)")]
     Timeout { iterations: usize, elapsed_s: f64 },
+    /// Every allowed iteration was used: the same seed stops here on every machine, so
+    /// the message carries no time.
+    #[error("no solution after {iterations} iterations (the iteration cap)")]
+    IterationLimit { iterations: usize },
     #[error("{0}")]
     Backend(String),
     #[error("segment {segment} of the path comes within {min_clearance} m of a collision at t = {t:.3} (certified motion check)")]

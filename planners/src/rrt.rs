@@ -92,7 +92,7 @@ impl<const D: usize> Planner<D> for Rrt {
                 return Ok(trace(&tree, &parent, tree.len() - 1));
             }
         }
-        Err(termination.exhausted(t0))
+        Err(termination.exhausted())
     }
 }
 

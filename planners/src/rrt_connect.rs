@@ -180,20 +180,84 @@ impl<const D: usize> Planner<D> for RrtConnect {
         termination: &Termination,
         rng: &mut ChaCha8Rng,
     ) -> Result<Path<D>, PlanError> {
-        check_endpoints(si, &start, &goal)?;
+        self.search(si, start, goal, termination, rng).path
+    }
+}
+
+/// A search's outcome with the work it took.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Search<const D: usize> {
+    /// The joined path, or why there is none.
+    pub path: Result<Path<D>, PlanError>,
+    /// Samples drawn (iterations of the main loop); 0 when the direct motion was free
+    /// or an endpoint was invalid. What [`Termination::max_iterations`] caps.
+    pub iterations: usize,
+}
+
+impl RrtConnect {
+    /// [`Planner::solve`], also reporting the iterations used: the figure an iteration
+    /// cap is chosen from (a cap, unlike the wall clock, ends a search at the same
+    /// point on every machine).
+    ///
+    /// ```
+    /// use ambient_planners::problem::Termination;
+    /// use ambient_planners::rrt_connect::RrtConnect;
+    /// use ambient_planners::space::{BoxSpace, SpaceInformation};
+    /// use ambient_planners::validity::{DiscreteMotionValidator, StateValidityChecker};
+    /// use rand::SeedableRng;
+    /// // The unit square without a wall at x = 0.5 below y = 0.8.
+    /// struct Wall;
+    /// impl StateValidityChecker<2> for Wall {
+    ///     fn is_valid(&self, q: &[f64; 2]) -> bool {
+    ///         !((q[0] - 0.5).abs() < 0.05 && q[1] < 0.8)
+    ///     }
+    /// }
+    /// let motion = DiscreteMotionValidator { checker: &Wall, resolution: 0.01 };
+    /// let si = SpaceInformation::new(BoxSpace::new([0.0; 2], [1.0; 2]), &Wall, &motion);
+    /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    /// let planner = RrtConnect::default();
+    /// let s = planner.search(&si, [0.1, 0.1], [0.9, 0.1], &Termination::default(), &mut rng);
+    /// assert!(s.path.is_ok() && s.iterations >= 1);
+    /// // Capped below what it took, the same seed fails at the cap.
+    /// let cap = Termination { max_iterations: s.iterations - 1, ..Termination::default() };
+    /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    /// assert!(planner.search(&si, [0.1, 0.1], [0.9, 0.1], &cap, &mut rng).path.is_err());
+    /// ```
+    pub fn search<const D: usize>(
+        &self,
+        si: &SpaceInformation<'_, D>,
+        start: [f64; D],
+        goal: [f64; D],
+        termination: &Termination,
+        rng: &mut ChaCha8Rng,
+    ) -> Search<D> {
+        if let Err(e) = check_endpoints(si, &start, &goal) {
+            return Search {
+                path: Err(e),
+                iterations: 0,
+            };
+        }
         let range = si.space.range_or_default(self.config.range);
         let t0 = Instant::now();
         if self.config.direct_first && si.motion.check_motion(&start, &goal) {
-            return Ok(Path {
-                states: vec![start, goal],
-            });
+            return Search {
+                path: Ok(Path {
+                    states: vec![start, goal],
+                }),
+                iterations: 0,
+            };
         }
         let domain = self.config.dynamic_domain.as_ref();
         let mut trees = [Tree::rooted(start), Tree::rooted(goal)];
         // `a` is the tree that grows towards the sample this iteration.
         let mut a = 0;
         for iteration in 0..termination.max_iterations {
-            termination.check(iteration, t0)?;
+            if let Err(e) = termination.check(iteration, t0) {
+                return Search {
+                    path: Err(e),
+                    iterations: iteration,
+                };
+            }
             if self.config.balance && trees[0].len() != trees[1].len() {
                 a = usize::from(trees[1].len() < trees[0].len());
             }
@@ -208,12 +272,18 @@ impl<const D: usize> Planner<D> for RrtConnect {
                     status = trees[b].grow(si, &added, range, None);
                 }
                 if status == Grow::Reached {
-                    return Ok(join(&trees));
+                    return Search {
+                        path: Ok(join(&trees)),
+                        iterations: iteration + 1,
+                    };
                 }
             }
             a = b;
         }
-        Err(termination.exhausted(t0))
+        Search {
+            path: Err(termination.exhausted()),
+            iterations: termination.max_iterations,
+        }
     }
 }
 

@@ -81,7 +81,11 @@ fn invalid_endpoints_and_iteration_limits_are_clear_errors() {
     let e = rrt
         .solve(&si, [0.5, 0.5], [4.5, 4.5], &tight, &mut rng)
         .unwrap_err();
-    assert!(matches!(e, PlanError::Timeout { iterations: 3, .. }), "{e}");
+    assert_eq!(e, PlanError::IterationLimit { iterations: 3 });
+    assert_eq!(
+        e.to_string(),
+        "no solution after 3 iterations (the iteration cap)"
+    );
 }
 
 /// A 7-D box world with a slab obstacle that leaves a window: the planners are generic

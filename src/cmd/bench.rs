@@ -34,6 +34,9 @@ pub enum BenchCommand {
     /// Best-of-N planning latency of a trained planner: N plans for one query, checked
     /// and the best kept.
     BestOf(super::bench_best_of::BestOfBenchArgs),
+    /// Native RRTConnect's iterations on the arm datasets' own queries, replayed: the
+    /// figure its iteration cap is chosen from.
+    ArmIterations(super::bench_iterations::ArmIterationsBenchArgs),
     /// Every file reader fed mutated valid files: panics and unclear errors counted.
     Fuzz(super::bench_fuzz::FuzzBenchArgs),
 }
@@ -346,6 +349,7 @@ pub fn run(c: BenchCommand) -> Result<()> {
         BenchCommand::Mbm(a) => super::mbm::run(a),
         BenchCommand::Trajopt(a) => super::bench_trajopt::run(a),
         BenchCommand::BestOf(a) => super::bench_best_of::run(a),
+        BenchCommand::ArmIterations(a) => super::bench_iterations::run(a),
         BenchCommand::Fuzz(a) => super::bench_fuzz::run(a),
     }
 }

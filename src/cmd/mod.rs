@@ -4,6 +4,7 @@ pub mod annotate;
 pub mod bench;
 pub mod bench_best_of;
 pub mod bench_fuzz;
+pub mod bench_iterations;
 pub mod bench_members;
 pub mod bench_trajopt;
 pub mod collide;

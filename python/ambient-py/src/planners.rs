@@ -230,6 +230,7 @@ pub fn rrt_connect<'py>(
                 planner: ArmPlannerKind::NativeRrtConnect,
                 rrt_connect: convert::config(RrtConnectConfig::arm(), config, "RRTConnect config")?,
                 simplify: simplify.then(SimplifyConfig::default),
+                max_iterations: t.max_iterations,
                 time_limit_s: t.time_limit_s,
                 ..ArmPlanConfig::default()
             };
