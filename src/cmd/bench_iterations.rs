@@ -97,19 +97,25 @@ pub fn run(a: ArmIterationsBenchArgs) -> Result<()> {
     let rows: Vec<Option<Row>> = slots
         .par_iter()
         .map(|&slot| {
-            let q = sample_query(&scene, query_seed, slot, &cfg.common.queries)?;
-            let seed = derive_seed(a.seed, &[PLANNER_STREAM, slot, 0]);
-            let out = plan_arm(scene.checker(), &q.start, &q.goal, &plan, seed).ok()?;
+            let row = match sample_query(&scene, query_seed, slot, &cfg.common.queries) {
+                // As in generation, a slot whose sampler finds no start/goal is no search.
+                None => None,
+                Some(q) => {
+                    let seed = derive_seed(a.seed, &[PLANNER_STREAM, slot, 0]);
+                    let out = plan_arm(scene.checker(), &q.start, &q.goal, &plan, seed)?;
+                    Some(Row {
+                        slot,
+                        solved: out.path.is_ok(),
+                        iterations: out.iterations.unwrap_or(0),
+                        plan_us: out.plan_us,
+                        error: out.path.err().map(|e| e.to_string()),
+                    })
+                }
+            };
             bar.inc(1);
-            Some(Row {
-                slot,
-                solved: out.path.is_ok(),
-                iterations: out.iterations.unwrap_or(0),
-                plan_us: out.plan_us,
-                error: out.path.err().map(|e| e.to_string()),
-            })
+            Ok(row)
         })
-        .collect();
+        .collect::<Result<_, ambient_planners::arm_plan::ArmPlanError>>()?;
     bar.finish_and_clear();
     let skipped = rows.iter().filter(|r| r.is_none()).count();
     let rows: Vec<Row> = rows.into_iter().flatten().collect();
