@@ -29,10 +29,10 @@ pub const CERTIFY_REPLANS: u64 = 3;
 /// Default iteration cap of the native arm planner ([`ArmPlanConfig::max_iterations`]),
 /// chosen from `ambient bench arm-iterations` over D_q's first 10,000 searches
 /// (docs/BENCHMARKS.md, "The arm planner's iteration cap"). Their iterations are heavy
-/// tailed (median 245, 99th percentile 3·10⁵, largest 6.4·10⁷): a search whose trees
-/// are trapped skips nearly every sample at about 0.14 µs each. This cap gives up on 8
-/// of those 10,000 (VAMP's 10⁵ would give up on 152), and ends a hopeless search after
-/// 1.2–1.6 s here, inside the 10 s clock on a machine 6× slower.
+/// tailed (median 245, 99th percentile 3·10⁵, largest 1.3·10⁸): a search whose trees
+/// are trapped skips nearly every sample at 0.06–0.14 µs each. This cap gives up on 9
+/// of those 10,000 (VAMP's 10⁵ would give up on 153), and ends a hopeless search after
+/// 0.6–1.4 s here, inside the 10 s clock on a machine about 7× slower.
 pub const ARM_MAX_ITERATIONS: usize = 10_000_000;
 
 /// Which RRTConnect plans.

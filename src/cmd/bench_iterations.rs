@@ -53,6 +53,10 @@ struct Row {
     error: Option<String>,
 }
 
+/// Searches longer than this (iterations) show what an iteration costs where a cap
+/// binds: nearly every sample skipped by the dynamic domain.
+const LONG_SEARCH: usize = 1_000_000;
+
 /// Nearest-rank quantile of sorted values.
 fn quantile(sorted: &[usize], q: f64) -> usize {
     if sorted.is_empty() {
@@ -139,6 +143,18 @@ pub fn run(a: ArmIterationsBenchArgs) -> Result<()> {
         }
     };
     let (us_solved, us_failed) = (per_iteration(&|r| r.solved), per_iteration(&|r| !r.solved));
+    // What an iteration costs where a cap binds: in the long (mostly skipping) searches.
+    let long: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.iterations > LONG_SEARCH)
+        .map(|r| r.plan_us / r.iterations as f64)
+        .collect();
+    let long_range = (
+        long.iter().copied().fold(f64::INFINITY, f64::min),
+        long.iter().copied().fold(0.0, f64::max),
+    );
+    let [p50, p90, p99, p999] = [0.5, 0.9, 0.99, 0.999].map(|q| quantile(&solved, q));
+    let largest = solved.last().copied().unwrap_or(0);
     let hardest = rows
         .iter()
         .filter(|r| r.solved)
@@ -153,11 +169,11 @@ pub fn run(a: ArmIterationsBenchArgs) -> Result<()> {
     );
     println!(
         "iterations of the solved: p50 {}, p90 {}, p99 {}, p99.9 {}, max {}{}",
-        quantile(&solved, 0.5),
-        quantile(&solved, 0.9),
-        quantile(&solved, 0.99),
-        quantile(&solved, 0.999),
-        solved.last().copied().unwrap_or(0),
+        p50,
+        p90,
+        p99,
+        p999,
+        largest,
         hardest.map_or(String::new(), |r| format!(
             " (slot {}, {:.3} s)",
             r.slot,
@@ -167,6 +183,14 @@ pub fn run(a: ArmIterationsBenchArgs) -> Result<()> {
     println!(
         "time per iteration: {us_solved:.2} µs over the solved searches, {us_failed:.3} µs over the failed"
     );
+    if !long.is_empty() {
+        println!(
+            "time per iteration in the {} searches of over {LONG_SEARCH} iterations: {:.2}–{:.2} µs",
+            long.len(),
+            long_range.0,
+            long_range.1
+        );
+    }
     for r in rows.iter().filter(|r| !r.solved) {
         println!(
             "  failed: slot {} after {} iterations, {:.3} s: {}",
@@ -193,14 +217,17 @@ pub fn run(a: ArmIterationsBenchArgs) -> Result<()> {
             "skipped": skipped,
             "solved": solved.len(),
             "iterations_solved": {
-                "p50": quantile(&solved, 0.5),
-                "p90": quantile(&solved, 0.9),
-                "p99": quantile(&solved, 0.99),
-                "p999": quantile(&solved, 0.999),
-                "max": solved.last().copied().unwrap_or(0),
+                "p50": p50,
+                "p90": p90,
+                "p99": p99,
+                "p999": p999,
+                "max": largest,
             },
             "us_per_iteration_solved": us_solved,
             "us_per_iteration_failed": us_failed,
+            "us_per_iteration_long_searches": if long.is_empty() { serde_json::Value::Null } else {
+                serde_json::json!({"over_iterations": LONG_SEARCH, "searches": long.len(), "min": long_range.0, "max": long_range.1})
+            },
             "solved_above_cap": caps.iter().map(|(c, n)| serde_json::json!({"cap": c, "solved_searches_lost": n})).collect::<Vec<_>>(),
             "rows": rows,
         });
