@@ -47,8 +47,23 @@ fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
     );
     let timing = json(&out2.join("runs/filter/train-time.json"));
     assert_eq!(timing["trained_together"], 3, "{timing}");
+    // Each run's share of the steps taken together; the three add up to no more than
+    // the session.
+    let shares: f64 = ["filter", "cotrain-alpha-0.1", "ambient-sigma-0.1"]
+        .iter()
+        .map(|r| {
+            let t = json(&out2.join("runs").join(r).join("train-time.json"));
+            let share = t["wall_time_s"].as_f64().unwrap();
+            assert!(share > 0.0, "{r}: {t}");
+            share
+        })
+        .sum();
+    assert!(
+        shares <= timing["session_wall_time_s"].as_f64().unwrap(),
+        "{shares}: {timing}"
+    );
     let md2 = std::fs::read_to_string(out2.join("results.md")).unwrap();
-    assert!(md2.contains("(1/3 of"), "{md2}");
+    assert!(md2.contains("(its share; 3 trained together)"), "{md2}");
     let res = json(&out.join("results.json"));
     let runs = res["runs"].as_array().unwrap();
     let names: Vec<&str> = runs.iter().map(|r| r["name"].as_str().unwrap()).collect();
@@ -524,7 +539,52 @@ fn a_killed_sweep_trained_together_resumes_to_the_same_losses_and_snapshots() {
         &killed.join("runs/ambient-sigma-0.1/checkpoint/checkpoint.json"),
         100,
     );
+    let train_time = |ckpt: &Path| -> f64 {
+        // A kill during the checkpoint swap leaves the complete one at `checkpoint.old`.
+        let mut file = ckpt.join("checkpoint.json");
+        if !file.exists() {
+            file = ckpt.with_extension("old").join("checkpoint.json");
+        }
+        let meta: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(file).unwrap()).unwrap();
+        meta["train_time_s"]
+            .as_f64()
+            .expect("a checkpoint records its training time")
+    };
+    let runs_dir = killed.join("runs");
+    let before_kill: Vec<f64> = ["filter", "cotrain-alpha-0.1", "ambient-sigma-0.1"]
+        .iter()
+        .map(|r| train_time(&runs_dir.join(r).join("checkpoint")))
+        .collect();
     run_ok(&["sweep", "--config", s(&killed_cfg)]);
+    // Every run's reported training time is its checkpoint's, which counts both sessions.
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(killed.join("results.json")).unwrap())
+            .unwrap();
+    for (k, run) in ["filter", "cotrain-alpha-0.1", "ambient-sigma-0.1"]
+        .iter()
+        .enumerate()
+    {
+        let reported = results["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["name"] == *run)
+            .unwrap()["train_wall_time_s"]
+            .as_f64()
+            .unwrap();
+        let dir = runs_dir.join(run);
+        let timing: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("train-time.json")).unwrap())
+                .unwrap();
+        assert_eq!(reported, train_time(&dir.join("checkpoint")), "{run}");
+        assert_eq!(timing["wall_time_s"].as_f64(), Some(reported), "{run}");
+        assert!(
+            reported > before_kill[k],
+            "{run}: {reported} s after the resume, {} s before the kill",
+            before_kill[k]
+        );
+    }
     let swept = run_ok(&["sweep", "--config", s(&cfg(&reference))]);
     // With stderr a pipe, every checkpoint and snapshot step logs one progress line.
     let logged: Vec<usize> = String::from_utf8_lossy(&swept.stderr)

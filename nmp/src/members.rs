@@ -174,6 +174,7 @@ impl MemberTrainer {
 
     /// One optimiser step of every run; returns each run's batch loss, in order.
     pub fn train_step(&mut self) -> Result<Vec<f64>, TrainError> {
+        let started = std::time::Instant::now();
         let batches: Vec<_> = self.runs.iter().map(Trainer::next_batch).collect();
         let stack = |part: fn(&(Tensor, Tensor, Tensor, Tensor)) -> &Tensor| {
             Tensor::stack(&batches.iter().map(part).collect::<Vec<_>>(), 0)
@@ -204,7 +205,13 @@ impl MemberTrainer {
         let decay = self.runs[0].config.optim.ema_decay(self.step());
         ema_update(&self.ema_vs, &self.vs, decay);
         self.synced = false;
-        Ok(Vec::<f64>::try_from(per_run.to_kind(Kind::Double))?)
+        let losses = Vec::<f64>::try_from(per_run.to_kind(Kind::Double))?;
+        // Each run's share of the step, so K runs together add up to the step's time.
+        let share = started.elapsed().as_secs_f64() / self.runs.len() as f64;
+        for run in &mut self.runs {
+            run.add_train_time(share);
+        }
+        Ok(losses)
     }
 
     /// Writes the members' weights, EMA and optimiser state back into each run's own

@@ -102,6 +102,12 @@ pub struct CheckpointMeta {
     pub dof: usize,
     /// Optimiser steps taken.
     pub step: usize,
+    /// Wall-clock seconds spent in those steps over every session that trained the run
+    /// (its share when it trained together with others; [`Trainer::train_time_s`]).
+    /// Absent in checkpoints written before it was recorded, and then unknown for the
+    /// run from there on.
+    #[serde(default)]
+    pub train_time_s: Option<f64>,
     /// Free-form provenance (dataset manifests, hashes) from the caller.
     pub provenance: serde_json::Value,
 }
@@ -113,6 +119,12 @@ pub struct Trainer {
     pub horizon: usize,
     pub dof: usize,
     pub step: usize,
+    /// Wall-clock seconds (s) spent in optimiser steps since the run began, carried
+    /// across resumes by the checkpoint, so a run trained in several sessions reports
+    /// all of it; `None` when resumed from a checkpoint that did not record it. Batch
+    /// building, forward, backward, optimiser and EMA update count; data loading and
+    /// checkpoint writing do not.
+    pub train_time_s: Option<f64>,
     device: Device,
     vs: nn::VarStore,
     ema_vs: nn::VarStore,
@@ -284,6 +296,7 @@ impl Trainer {
             horizon,
             dof,
             step: 0,
+            train_time_s: Some(0.0),
             device,
             vs,
             ema_vs,
@@ -298,6 +311,7 @@ impl Trainer {
 
     /// One optimiser step; returns the batch loss.
     pub fn train_step(&mut self) -> f64 {
+        let started = std::time::Instant::now();
         let batch = self.next_batch();
         for p in &self.params {
             let mut g = p.grad();
@@ -315,7 +329,17 @@ impl Trainer {
             &self.vs,
             self.config.optim.ema_decay(self.step),
         );
-        loss.double_value(&[])
+        // Read before the clock stops: it waits for the step's work to finish.
+        let loss = loss.double_value(&[]);
+        self.add_train_time(started.elapsed().as_secs_f64());
+        loss
+    }
+
+    /// Adds `seconds` (s) to the run's training time, when it is known.
+    pub(crate) fn add_train_time(&mut self, seconds: f64) {
+        if let Some(t) = &mut self.train_time_s {
+            *t += seconds;
+        }
     }
 
     /// The batch of the current step, `(x_t, t, cond, target)`: the recipe's draws from
@@ -388,6 +412,7 @@ impl Trainer {
             horizon: self.horizon,
             dof: self.dof,
             step: self.step,
+            train_time_s: self.train_time_s,
             provenance,
         };
         std::fs::write(
@@ -454,6 +479,7 @@ impl Trainer {
                 message,
             })?;
         t.step = meta.step;
+        t.train_time_s = meta.train_time_s;
         Ok(t)
     }
 
@@ -500,6 +526,7 @@ impl Trainer {
             horizon: meta.horizon,
             dof: meta.dof,
             step: meta.step,
+            train_time_s: meta.train_time_s,
             device,
             opt: AdamW::new(&params),
             params,

@@ -204,8 +204,12 @@ fn members_follow_their_solo_runs_through_a_checkpoint_and_resume() {
         })
         .collect::<Result<_, _>>()
         .unwrap();
+    // Each member's time so far came back with its checkpoint, one share for all.
+    let times: Vec<f64> = resumed.iter().map(|r| r.train_time_s.unwrap()).collect();
+    assert!(times[0] > 0.0 && times.iter().all(|&t| t == times[0]));
     let mut together = MemberTrainer::new(resumed).unwrap();
     assert_eq!(together.step(), STEPS / 2);
+    let clock = std::time::Instant::now();
     while together.step() < STEPS {
         for (i, l) in together.train_step().unwrap().into_iter().enumerate() {
             losses[i].push(l);
@@ -225,7 +229,18 @@ fn members_follow_their_solo_runs_through_a_checkpoint_and_resume() {
     // The losses differ between runs: the members did not collapse into one.
     assert!((losses[0][STEPS - 1] - losses[1][STEPS - 1]).abs() > 1e-6);
 
+    let second_wall = clock.elapsed().as_secs_f64();
     let runs = together.into_runs().unwrap();
+    // The K members' shares of the second half add up to no more than its wall time.
+    let added: f64 = runs
+        .iter()
+        .zip(&times)
+        .map(|(r, t)| r.train_time_s.unwrap() - t)
+        .sum();
+    assert!(
+        added > 0.0 && added <= second_wall,
+        "the members added {added} s in {second_wall} s"
+    );
     for (i, run) in runs.iter().enumerate() {
         assert_eq!(run.step, STEPS);
         let path = dir.path().join(format!("together-{i}"));

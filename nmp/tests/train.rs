@@ -165,18 +165,41 @@ fn checkpoints_reload_to_identical_outputs_and_resume_repeats_the_losses() {
         "identical outputs after reload"
     );
 
+    // The training time so far travels with the checkpoint, so a resumed run adds to it.
+    let first_time = first.train_time_s.expect("a fresh run records its time");
+    assert!(first_time > 0.0);
     let mut resumed = Trainer::resume(dir.path(), sources(64), Device::Cpu).unwrap();
     assert_eq!(resumed.step, steps / 2);
+    assert_eq!(resumed.train_time_s, Some(first_time));
+    let clock = std::time::Instant::now();
     let tail: Vec<f64> = (steps / 2..steps).map(|_| resumed.train_step()).collect();
+    let second_wall = clock.elapsed().as_secs_f64();
     assert_eq!(
         tail,
         expected[steps / 2..],
         "resumed run continues the same loss sequence"
     );
+    let total = resumed.train_time_s.unwrap();
+    assert!(
+        total > first_time && total - first_time <= second_wall,
+        "after the resume {total} s: the first session's {first_time} s plus at most this \
+         session's {second_wall} s"
+    );
 
     let meta = Trainer::read_meta(dir.path()).unwrap();
     assert_eq!(meta.step, steps / 2);
+    assert_eq!(meta.train_time_s, Some(first_time));
     assert_eq!(meta.provenance["test"], true);
+
+    // A checkpoint from before the record resumes with its time unknown, and stays so.
+    let path = dir.path().join("checkpoint.json");
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    json.as_object_mut().unwrap().remove("train_time_s");
+    std::fs::write(&path, json.to_string()).unwrap();
+    let mut legacy = Trainer::resume(dir.path(), sources(64), Device::Cpu).unwrap();
+    legacy.train_step();
+    assert_eq!(legacy.train_time_s, None);
 }
 
 #[test]

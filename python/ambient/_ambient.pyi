@@ -108,7 +108,7 @@ def rrt_connect(
     start: _Array,
     goal: _Array,
     seed: int = 0,
-    max_iterations: int = 1_000_000,
+    max_iterations: int | None = None,
     time_limit: float = 10.0,
     simplify: bool = False,
     **config: Any,

@@ -45,6 +45,28 @@ def test_arm_rrt_connect_equals_plan_classical(cli, shelf_file, tmp_path):
     assert all(scene.segment_is_free(a, b) for a, b in zip(ours[:-1], ours[1:]))
 
 
+def test_arm_rrt_connect_has_the_generators_iteration_cap(cli, tmp_path):
+    """On an arm, the default cap is D_q's (10^7), and the search counts iterations as
+    the CLI does: one of D_q's own searches, replayed by `bench arm-iterations`, solves
+    from Python with its default, fails one iteration short of the bench's count, and
+    solves at it."""
+    out = tmp_path / "it.json"
+    # Slot 318 of D_q (seed 0) is one of the 0.4 % of searches that take over 10^6
+    # iterations: the default of 10^6 shared with the maze would give up on it.
+    cli("bench", "arm-iterations", "--only", 318, "--max-iterations", 10_000_000, "--out", out)
+    (row,) = read_json(out)["rows"]
+    assert row["solved"] and row["iterations"] > 1_000_000
+    scene = ambient.ArmScene.default_shelf()
+    start, goal, seed = np.array(row["start"]), np.array(row["goal"]), row["seed"]
+    path = ambient.rrt_connect(scene, start, goal, seed=seed)
+    np.testing.assert_array_equal(path[[0, -1]], np.stack([start, goal]))
+    n = row["iterations"]
+    with pytest.raises(ambient.AmbientError, match=f"no solution after {n - 1} iterations"):
+        ambient.rrt_connect(scene, start, goal, seed=seed, max_iterations=n - 1)
+    np.testing.assert_array_equal(
+        ambient.rrt_connect(scene, start, goal, seed=seed, max_iterations=n), path)
+
+
 def test_trajopt_gives_a_smooth_certified_arm_trajectory():
     scene = ambient.ArmScene.default_shelf()
     goal = scene.home.copy()

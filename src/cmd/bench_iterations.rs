@@ -47,6 +47,11 @@ pub struct ArmIterationsBenchArgs {
 #[derive(Serialize)]
 struct Row {
     slot: u64,
+    /// The query and the planner's seed, so one search replays on its own (from Python,
+    /// `ambient.rrt_connect(scene, start, goal, seed=seed)`, or `ambient plan-classical`).
+    start: Vec<f64>,
+    goal: Vec<f64>,
+    seed: u64,
     solved: bool,
     iterations: usize,
     plan_us: f64,
@@ -109,6 +114,9 @@ pub fn run(a: ArmIterationsBenchArgs) -> Result<()> {
                     let out = plan_arm(scene.checker(), &q.start, &q.goal, &plan, seed)?;
                     Some(Row {
                         slot,
+                        start: q.start.to_vec(),
+                        goal: q.goal.to_vec(),
+                        seed,
                         solved: out.path.is_ok(),
                         iterations: out.iterations.unwrap_or(0),
                         plan_us: out.plan_us,

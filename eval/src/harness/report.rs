@@ -213,7 +213,7 @@ pub(crate) fn write_reports(
             match (r.train_wall_time_s, r.trained_together) {
                 (None, _) => "—".into(),
                 (Some(s), None) => format!("{s:.0}"),
-                (Some(s), Some(k)) => format!("{s:.0} (1/{k} of {:.0}, together)", s * k as f64),
+                (Some(s), Some(k)) => format!("{s:.0} (its share; {k} trained together)"),
             },
             r.snapshot_step
                 .map_or("last".into(), |s| format!("{s} (selected)"))

@@ -307,10 +307,12 @@ pub struct RunResult {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub snapshots: Vec<SnapshotScore>,
     pub eval: PathBuf,
-    /// Training wall time (s) of the session that finished the run; its share when
-    /// that session trained several runs together.
+    /// Wall-clock seconds the run spent in optimiser steps, over every session that
+    /// trained it (its share of the steps it took together with other runs); null when
+    /// its checkpoint predates the record.
     pub train_wall_time_s: Option<f64>,
-    /// How many runs that session trained together as one network (absent: alone).
+    /// How many runs the last session that trained it trained together as one network
+    /// (absent: alone).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trained_together: Option<usize>,
     pub eval_wall_time_s: f64,
@@ -709,12 +711,16 @@ fn trained(spec: &RunSpec) -> Result<bool> {
         && Trainer::read_meta(&ckpt)?.step >= spec.run.train.steps)
 }
 
-/// Records a run's training time: `wall_time_s` is its share of a session that trained
-/// `together` runs as one network (all of it when alone).
+/// Records a run's training time after a session that trained `together` runs as one
+/// network in `session_s` seconds: `wall_time_s` is the run's checkpoint's
+/// [`CheckpointMeta::train_time_s`](ambient_nmp::trainer::CheckpointMeta) (every
+/// session's, its share of those it trained together in), so a resumed run counts all of
+/// it; null when an older checkpoint did not record it.
 fn write_train_time(spec: &RunSpec, session_s: f64, together: usize) -> Result<()> {
     let timing = spec.run.out.join(TRAIN_TIME_FILE);
+    let total = Trainer::read_meta(&spec.run.out.join("checkpoint"))?.train_time_s;
     let body = serde_json::json!({
-        "wall_time_s": session_s / together as f64,
+        "wall_time_s": total,
         "session_wall_time_s": session_s,
         "trained_together": together,
     });
@@ -779,7 +785,8 @@ fn run_one(
     let timing = std::fs::read_to_string(&timing)
         .ok()
         .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-    let train_wall_time_s = timing.as_ref().and_then(|v| v["wall_time_s"].as_f64());
+    // The checkpoint's own record, so a run resumed across sessions counts all of them.
+    let train_wall_time_s = Trainer::read_meta(&ckpt)?.train_time_s;
     let trained_together = timing
         .as_ref()
         .and_then(|v| v["trained_together"].as_u64())

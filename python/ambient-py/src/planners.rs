@@ -8,7 +8,7 @@ use pyo3::types::PyDict;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use ambient_planners::arm_plan::{plan_arm, ArmPlanConfig, ArmPlannerKind};
+use ambient_planners::arm_plan::{plan_arm, ArmPlanConfig, ArmPlannerKind, ARM_MAX_ITERATIONS};
 use ambient_planners::arm_validity::{ArmValidity, ARM_MOTION_SPACING};
 use ambient_planners::prelude::*;
 use ambient_planners::shortcut::{simplify, SimplifyConfig};
@@ -207,8 +207,11 @@ pub fn rrt<'py>(
 /// fields (`range`, `direct_first`, `balance`, `dynamic_domain`). On an arm scene the
 /// defaults are VAMP's (`RrtConnectConfig.arm`) and the planner is the one of `ambient
 /// plan-classical`: the same seed gives the same path. `simplify=True` shortcuts it.
+/// `max_iterations` caps the search; `None` is the scene's default: on an arm the cap
+/// of `ambient generate` and `plan-classical` (`ARM_MAX_ITERATIONS`, 10⁷), on a maze
+/// 10⁶.
 #[pyfunction]
-#[pyo3(signature = (scene, start, goal, seed=0, max_iterations=1_000_000, time_limit=10.0, simplify=false, **config))]
+#[pyo3(signature = (scene, start, goal, seed=0, max_iterations=None, time_limit=10.0, simplify=false, **config))]
 #[allow(clippy::too_many_arguments)]
 pub fn rrt_connect<'py>(
     py: Python<'py>,
@@ -216,14 +219,18 @@ pub fn rrt_connect<'py>(
     start: &Bound<'py, PyAny>,
     goal: &Bound<'py, PyAny>,
     seed: u64,
-    max_iterations: usize,
+    max_iterations: Option<usize>,
     time_limit: f64,
     simplify: bool,
     config: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let scene_arg = SceneArg::extract(scene)?;
     let (s, g) = query(&scene_arg, start, goal)?;
-    let t = termination(max_iterations, time_limit)?;
+    let default_cap = match &scene_arg {
+        SceneArg::Arm(..) => ARM_MAX_ITERATIONS,
+        SceneArg::Maze(..) => Termination::default().max_iterations,
+    };
+    let t = termination(max_iterations.unwrap_or(default_cap), time_limit)?;
     match &scene_arg {
         SceneArg::Arm(arm, _) => {
             let cfg = ArmPlanConfig {
