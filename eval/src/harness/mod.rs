@@ -69,8 +69,9 @@ pub use run::{
 };
 pub use sweep::{
     arm_data_config, best_runs, dataset_psd, generate_data, maze_data_config, pick_best, runs,
-    sweep, DatasetResult, Grid, Method, RunResult, RunSpec, SnapshotScore, SnapshotSelection,
-    SweepConfig, SweepContext, SweepData, SweepEnvironment, SweepEval, SweepResults,
+    same_step_runs, sweep, DatasetResult, Grid, Method, RunResult, RunSpec, SnapshotScore,
+    SnapshotSelection, SweepConfig, SweepContext, SweepData, SweepEnvironment, SweepEval,
+    SweepResults,
 };
 
 /// A progress bar of `len` steps in `template` (hidden when stderr is not a terminal).

@@ -14,6 +14,7 @@ use ambient_nmp::classifier::ClassifierConfig;
 use ambient_nmp::diffusion::Sampler;
 use ambient_nmp::policy::{ChunkSpec, Policy};
 use ambient_nmp::recipe::{Recipe, Weighting};
+use ambient_nmp::schedule::NoiseSchedule;
 use ambient_nmp::trainer::{TrainConfig, Trainer};
 use ambient_planners::arm_plan::ArmPlannerKind;
 use ambient_scenes::arm::ArmScene;
@@ -339,6 +340,44 @@ pub struct SweepResults {
     pub wall_time_s: f64,
 }
 
+/// The grid's σ values that name the same diffusion step, as `(run, same run as, step)`:
+/// σ_tmin converts to a step of the `train.diffusion_steps`-step schedule
+/// ([`NoiseSchedule::step_at_sigma`]), so two values nearest one step train identical
+/// runs. On the paper's 100-step cosine schedule the lowest step already has σ = 0.0251,
+/// so its grid's σ_tmin = 0.0125 and 0.025 are both step 0.
+///
+/// ```
+/// use ambient_eval::harness::{read_config, same_step_runs, SweepConfig};
+/// // The arm sweep's grid, σ_tmin ∈ {0.0125, 0.025, 0.05, 0.1, 0.2}, at 100 steps.
+/// let cfg: SweepConfig = read_config("../configs/shelf_sweep.toml".as_ref()).unwrap();
+/// assert_eq!(
+///     same_step_runs(&cfg),
+///     [("ambient-sigma-0.025".to_string(), "ambient-sigma-0.0125".to_string(), 0)]
+/// );
+/// ```
+pub fn same_step_runs(cfg: &SweepConfig) -> Vec<(String, String, usize)> {
+    let schedule = NoiseSchedule::squaredcos_cap_v2(cfg.train.diffusion_steps);
+    let mut out = Vec::new();
+    for (prefix, sigmas) in [
+        ("ambient", &cfg.grid.ambient_sigma_tmin),
+        ("ablation", &cfg.grid.ablation_sigma_tmin),
+    ] {
+        let mut seen: Vec<(usize, f64)> = Vec::new();
+        for &s in sigmas {
+            let step = schedule.step_at_sigma(s);
+            match seen.iter().find(|(t, _)| *t == step) {
+                Some(&(_, first)) => out.push((
+                    format!("{prefix}-sigma-{s}"),
+                    format!("{prefix}-sigma-{first}"),
+                    step,
+                )),
+                None => seen.push((step, s)),
+            }
+        }
+    }
+    out
+}
+
 /// Expands the grid into runs over the datasets in `dp` and `dq`.
 pub fn runs(cfg: &SweepConfig, dp: &Path, dq: &Path) -> Vec<RunSpec> {
     let mut out = Vec::new();
@@ -531,6 +570,12 @@ pub struct SweepContext {
 /// ```
 pub fn sweep(cfg: &SweepConfig, only: &[String], ctx: &SweepContext) -> Result<SweepResults> {
     validate(cfg)?;
+    for (run, twin, step) in same_step_runs(cfg) {
+        tracing::warn!(
+            "{run} trains the same run as {twin}: both σ_tmin name diffusion step {step} of {}",
+            cfg.train.diffusion_steps
+        );
+    }
     let device = ctx.device;
     let started = Instant::now();
     std::fs::create_dir_all(&cfg.out)
