@@ -357,22 +357,21 @@ pub struct SweepResults {
 /// ```
 pub fn same_step_runs(cfg: &SweepConfig) -> Vec<(String, String, usize)> {
     let schedule = NoiseSchedule::squaredcos_cap_v2(cfg.train.diffusion_steps);
+    // The grid's own runs (names and σ from `runs`); the dataset folders do not matter.
+    let specs = runs(cfg, Path::new("dp"), Path::new("dq"));
+    let mut seen: Vec<(Method, usize, &str)> = Vec::new();
     let mut out = Vec::new();
-    for (prefix, sigmas) in [
-        ("ambient", &cfg.grid.ambient_sigma_tmin),
-        ("ablation", &cfg.grid.ablation_sigma_tmin),
-    ] {
-        let mut seen: Vec<(usize, f64)> = Vec::new();
-        for &s in sigmas {
-            let step = schedule.step_at_sigma(s);
-            match seen.iter().find(|(t, _)| *t == step) {
-                Some(&(_, first)) => out.push((
-                    format!("{prefix}-sigma-{s}"),
-                    format!("{prefix}-sigma-{first}"),
-                    step,
-                )),
-                None => seen.push((step, s)),
-            }
+    for spec in &specs {
+        let (Method::Ambient | Method::Ablation, Some(sigma)) = (spec.method, spec.value) else {
+            continue;
+        };
+        let step = schedule.step_at_sigma(sigma);
+        match seen
+            .iter()
+            .find(|(m, t, _)| *m == spec.method && *t == step)
+        {
+            Some(&(_, _, first)) => out.push((spec.name.clone(), first.to_string(), step)),
+            None => seen.push((spec.method, step, &spec.name)),
         }
     }
     out
