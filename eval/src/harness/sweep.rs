@@ -377,6 +377,16 @@ pub fn same_step_runs(cfg: &SweepConfig) -> Vec<(String, String, usize)> {
     out
 }
 
+/// The pairs of [`same_step_runs`] that a sweep restricted to `only` (empty: every run)
+/// trains both of: only those are worth a warning, since `--only` may pick one of a pair.
+fn same_step_runs_trained(cfg: &SweepConfig, only: &[String]) -> Vec<(String, String, usize)> {
+    let trained = |name: &str| only.is_empty() || only.iter().any(|o| o == name);
+    same_step_runs(cfg)
+        .into_iter()
+        .filter(|(run, twin, _)| trained(run) && trained(twin))
+        .collect()
+}
+
 /// Expands the grid into runs over the datasets in `dp` and `dq`.
 pub fn runs(cfg: &SweepConfig, dp: &Path, dq: &Path) -> Vec<RunSpec> {
     let mut out = Vec::new();
@@ -569,7 +579,7 @@ pub struct SweepContext {
 /// ```
 pub fn sweep(cfg: &SweepConfig, only: &[String], ctx: &SweepContext) -> Result<SweepResults> {
     validate(cfg)?;
-    for (run, twin, step) in same_step_runs(cfg) {
+    for (run, twin, step) in same_step_runs_trained(cfg, only) {
         tracing::warn!(
             "{run} trains the same run as {twin}: both σ_tmin name diffusion step {step} of {}",
             cfg.train.diffusion_steps
@@ -1023,6 +1033,36 @@ mod tests {
             spec.check().unwrap();
         }
         cfg
+    }
+
+    #[test]
+    fn a_same_step_pair_is_warned_of_only_when_both_runs_train() {
+        // The arm grid's σ_tmin 0.0125 and 0.025 are both step 0 at T = 100.
+        let cfg = shipped("shelf_sweep.toml");
+        let only = |names: &[&str]| names.iter().map(|n| n.to_string()).collect::<Vec<_>>();
+        let pair = (
+            "ambient-sigma-0.025".to_string(),
+            "ambient-sigma-0.0125".to_string(),
+            0,
+        );
+        assert_eq!(same_step_runs_trained(&cfg, &[]), vec![pair.clone()]);
+        assert_eq!(
+            same_step_runs_trained(
+                &cfg,
+                &only(&["ambient-sigma-0.0125", "ambient-sigma-0.025"])
+            ),
+            vec![pair]
+        );
+        for one in [
+            &["ambient-sigma-0.025"][..],
+            &["ambient-sigma-0.0125", "filter"],
+            &["cotrain-alpha-0.01"],
+        ] {
+            assert!(
+                same_step_runs_trained(&cfg, &only(one)).is_empty(),
+                "{one:?}"
+            );
+        }
     }
 
     #[test]
