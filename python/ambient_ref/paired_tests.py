@@ -1,14 +1,22 @@
 """Paired comparison of two `ambient eval` outputs on the same held-out queries (SciPy).
 
-usage: python paired_tests.py EVAL_DIR_A EVAL_DIR_B
-Reads each folder's plans.safetensors (the selected candidate per query) and prints JSON:
+usage: python paired_tests.py EVAL_A EVAL_B
+       python paired_tests.py --export EVAL_DIR OUT.json
+Reads each folder's plans.safetensors (the selected candidate per query), or an export of
+one, and prints JSON:
 - success: the queries only A solves, only B solves and both, with the exact McNemar
   test (two-sided binomial test of the discordant pairs, `scipy.stats.binomtest`);
 - smoothness on the queries both solve: each one's median, how often A is the smoother,
   and the Wilcoxon signed-rank test (`scipy.stats.wilcoxon`).
 The two evaluations must share their queries (same count, starts and goals).
+
+`--export` writes what a comparison needs of one evaluation (each query's outcome and
+smoothness, and a SHA-256 of its queries) to a small JSON file that can stand for the
+folder later, after the folder itself is gone: docs/results keeps these for the runs
+that later sessions compare against.
 """
 
+import hashlib
 import json
 import os
 import sys
@@ -18,19 +26,66 @@ from safetensors.numpy import load_file
 from scipy.stats import binomtest, wilcoxon
 
 
-def selected(folder):
-    """(starts, goals, success, smoothness) of each query's selected candidate."""
-    d = load_file(os.path.join(folder, "plans.safetensors"))
+EXPORT_FORMAT = "ambient-paired-outcomes"
+
+
+def queries_digest(starts, goals):
+    """SHA-256 of the queries: shape, then the starts' and goals' float32 bytes."""
+    h = hashlib.sha256()
+    for a in (starts, goals):
+        a = np.ascontiguousarray(a, dtype=np.float32)
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def selected(source):
+    """(queries digest, success, smoothness) of each query's selected candidate, from an
+    evaluation folder or an `export` of one."""
+    source = str(source)
+    if os.path.isfile(source):
+        with open(source) as f:
+            e = json.load(f)
+        if e.get("format") != EXPORT_FORMAT:
+            raise ValueError(f"{source}: format is {e.get('format')!r}, not {EXPORT_FORMAT!r}")
+        return (
+            e["queries_sha256"],
+            np.array(e["success"], bool),
+            np.array(e["smoothness"], np.float64),
+        )
+    d = load_file(os.path.join(source, "plans.safetensors"))
     sel = d["selected"].astype(np.int64)
     i = np.arange(len(sel))
-    return d["starts"], d["goals"], d["success"][i, sel].astype(bool), d["smoothness"][i, sel]
+    return (
+        queries_digest(d["starts"], d["goals"]),
+        d["success"][i, sel].astype(bool),
+        d["smoothness"][i, sel].astype(np.float64),
+    )
+
+
+def export(folder, out):
+    """Writes `folder`'s selected outcomes as a JSON file that `selected` reads back."""
+    digest, ok, smooth = selected(folder)
+    e = {
+        "format": EXPORT_FORMAT,
+        "source": str(folder),
+        "queries": int(len(ok)),
+        "queries_sha256": digest,
+        "success": [int(v) for v in ok],
+        # repr round-trips a float64 exactly; NaN (no smoothness) is written as null.
+        "smoothness": [None if np.isnan(v) else float(v) for v in smooth],
+    }
+    tmp = out + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(e, f)
+    os.replace(tmp, out)
 
 
 def compare(a, b):
     """The paired figures of two `selected` tuples."""
-    sa, ga, oka, ma = a
-    sb, gb, okb, mb = b
-    if sa.shape != sb.shape or not (np.array_equal(sa, sb) and np.array_equal(ga, gb)):
+    qa, oka, ma = a
+    qb, okb, mb = b
+    if len(oka) != len(okb) or qa != qb:
         raise ValueError("the two evaluations do not share their queries")
     only_a, only_b = int((oka & ~okb).sum()), int((~oka & okb).sum())
     out = {
@@ -62,6 +117,11 @@ def compare(a, b):
 
 
 def main():
+    if len(sys.argv) == 4 and sys.argv[1] == "--export":
+        export(sys.argv[2], sys.argv[3])
+        return
+    if len(sys.argv) != 3:
+        sys.exit(__doc__)
     print(json.dumps(compare(selected(sys.argv[1]), selected(sys.argv[2]))))
 
 

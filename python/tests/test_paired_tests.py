@@ -64,3 +64,31 @@ def test_evaluations_of_different_queries_are_refused(tmp_path):
         paired_tests.compare(
             paired_tests.selected(tmp_path / "a"), paired_tests.selected(tmp_path / "b")
         )
+
+
+def test_an_export_stands_for_its_folder(tmp_path):
+    # The comparison against an export equals the comparison against the folder, and an
+    # export of other queries is refused like the folder would be.
+    starts = np.arange(24, dtype=np.float32).reshape(12, 2)
+    a = np.array([1] * 8 + [0] * 4)
+    b = np.array([1] * 2 + [0] * 6 + [1] * 1 + [0] * 3)
+    write_eval(tmp_path / "a", a, np.arange(12.0) / 3.0, starts)
+    write_eval(tmp_path / "b", b, np.arange(12.0) + 0.5, starts)
+    write_eval(tmp_path / "c", b, np.arange(12.0), starts + 1.0)
+    for name in "ac":
+        subprocess.check_call(
+            [sys.executable, SCRIPT, "--export", str(tmp_path / name), str(tmp_path / f"{name}.json")]
+        )
+    exported = json.loads((tmp_path / "a.json").read_text())
+    assert exported["success"] == a.tolist() and exported["queries"] == 12
+    by_folder = paired_tests.compare(
+        paired_tests.selected(tmp_path / "a"), paired_tests.selected(tmp_path / "b")
+    )
+    by_export = json.loads(
+        subprocess.check_output([sys.executable, SCRIPT, str(tmp_path / "a.json"), str(tmp_path / "b")])
+    )
+    assert by_export == json.loads(json.dumps(by_folder))
+    with pytest.raises(ValueError, match="share their queries"):
+        paired_tests.compare(
+            paired_tests.selected(tmp_path / "c.json"), paired_tests.selected(tmp_path / "b")
+        )
