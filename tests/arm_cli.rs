@@ -644,6 +644,61 @@ fn an_iteration_cap_decides_d_q_failures_and_the_bench_replays_them() {
 }
 
 #[test]
+fn a_d_p_attempt_without_an_initial_path_records_the_planners_reason() {
+    use ambient_datasets::manifest::Manifest;
+    let tmp = tempfile::tempdir().unwrap();
+    let cap = 40;
+    let cfg = tmp.path().join("cap.toml");
+    // D_p's initial paths come from the same RRTConnect; a cap this low fails some.
+    std::fs::write(
+        &cfg,
+        format!("[dp.pipeline.plan]\nmax_iterations = {cap}\n"),
+    )
+    .unwrap();
+    let out = tmp.path().join("data");
+    run_ok(&[
+        "generate",
+        "shelf",
+        "--out",
+        s(&out),
+        "--config",
+        s(&cfg),
+        "--dp",
+        "6",
+        "--dq",
+        "0",
+        "--shard-size",
+        "3",
+        "--seed",
+        "3",
+    ]);
+    let m = Manifest::load(&out.join("dp/manifest.json")).unwrap();
+    assert_eq!(
+        m.generator.params["dp"]["pipeline"]["plan"]["max_iterations"],
+        cap
+    );
+    let unplanned: Vec<_> = m
+        .shards
+        .iter()
+        .flat_map(|s| &s.failures)
+        .filter(|f| f.reason.starts_with("trajopt plan_failed"))
+        .collect();
+    assert!(
+        !unplanned.is_empty(),
+        "a cap of {cap} left every initial path planned"
+    );
+    for f in unplanned {
+        assert_eq!(
+            f.reason,
+            format!("trajopt plan_failed: no solution after {cap} iterations (the iteration cap)"),
+            "slot {} attempt {}",
+            f.slot,
+            f.attempt
+        );
+    }
+}
+
+#[test]
 fn shelf_datasets_are_deterministic_checked_and_readable_from_python() {
     use ambient_datasets::Dataset;
     let tmp = tempfile::tempdir().unwrap();

@@ -393,6 +393,10 @@ impl SlotSolver for ArmNativeDpSolver<'_> {
                         control_points: r.control_points,
                     };
                     time_spline(&spline, &v, &q.start, &q.goal, self.horizon)
+                } else if let Some(error) = &r.error {
+                    // No initial path: the planner's own reason. At the iteration cap
+                    // it names no time, so the manifest's failure records reproduce.
+                    Err(format!("trajopt {}: {error}", r.status))
                 } else {
                     Err(format!(
                         "trajopt {} (min sample distance {})",

@@ -213,9 +213,17 @@ pub fn sweep_figures(out: &Path, label: Option<&str>) -> serde_json::Value {
     serde_json::json!({ "runs": runs, "datasets": datasets, "best": res["best"] })
 }
 
+/// Relative tolerance of a fixture's floats ([`check_fixture`]). libtorch's CPU kernels
+/// choose their code paths by the processor, so the same code, config and seeds train
+/// networks whose figures differ in the last digits between machines: on an AMD EPYC
+/// the fixtures' smoothness and goal errors came out up to 1.1e-5 apart (relative), every
+/// count equal (2026-12-19). A change that moves the figures moves them far more.
+pub const FIXTURE_RELATIVE_TOLERANCE: f64 = 1e-4;
+
 /// Compares `value` with the fixture `tests/fixtures/NAME.json`, which was written by
-/// the code before a change that must not move these figures. `AMBIENT_BLESS=1`
-/// (re)writes the fixture instead; a missing fixture fails.
+/// the code before a change that must not move these figures: keys, strings and integers
+/// (counts, successes, steps) exactly, floats within [`FIXTURE_RELATIVE_TOLERANCE`].
+/// `AMBIENT_BLESS=1` (re)writes the fixture instead; a missing fixture fails.
 pub fn check_fixture(name: &str, value: &serde_json::Value) {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures")
@@ -228,13 +236,20 @@ pub fn check_fixture(name: &str, value: &serde_json::Value) {
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("{}: {e} (AMBIENT_BLESS=1 writes it)", path.display()));
     let want: serde_json::Value = serde_json::from_str(&text).unwrap();
-    assert!(
-        &want == value,
-        "the figures moved from {}:\nwant {}\ngot  {}",
-        path.display(),
-        serde_json::to_string(&want).unwrap(),
-        serde_json::to_string(value).unwrap()
-    );
+    if &want != value {
+        eprintln!(
+            "{}: not bit-identical (allowed to {FIXTURE_RELATIVE_TOLERANCE:e} relative):\nwant {}\ngot  {}",
+            path.display(),
+            serde_json::to_string(&want).unwrap(),
+            serde_json::to_string(value).unwrap()
+        );
+        assert_figures_close(
+            &want,
+            value,
+            FIXTURE_RELATIVE_TOLERANCE,
+            &format!("the figures moved from {}: ", path.display()),
+        );
+    }
 }
 
 /// Asserts that two figure trees (as [`sweep_figures`] returns) agree: the same keys,

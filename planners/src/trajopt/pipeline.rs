@@ -74,12 +74,18 @@ pub struct DpRecord {
     /// trajectory was made), and its B-spline control points.
     pub path: Vec<Vec<f64>>,
     pub control_points: Vec<Vec<f64>>,
+    /// Why the planner made no initial path (`plan_failed` from the native pipeline): its
+    /// error, e.g. "no solution after 10000000 iterations (the iteration cap)"; absent
+    /// otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 impl DpRecord {
     /// A query that produced no trajectory.
     fn failed(status: &str, plan_s: f64) -> Self {
         Self {
+            error: None,
             status: status.into(),
             objective: None,
             cpu_s: 0.0,
@@ -113,13 +119,18 @@ pub fn solve_query(
     seed: u64,
 ) -> DpRecord {
     let failed = DpRecord::failed;
+    let plan_failed = |plan_s, error: String| DpRecord {
+        error: Some(error),
+        ..failed("plan_failed", plan_s)
+    };
     let planned = match plan_arm(checker, start, goal, &config.plan, seed) {
         Ok(out) => out,
-        Err(_) => return failed("plan_failed", 0.0),
+        Err(e) => return plan_failed(0.0, e.to_string()),
     };
     let plan_s = (planned.plan_us + planned.simplify_us) * 1e-6;
-    let Ok(path) = planned.path else {
-        return failed("plan_failed", plan_s);
+    let path = match planned.path {
+        Ok(path) => path,
+        Err(e) => return plan_failed(plan_s, e.to_string()),
     };
     let initial: Vec<Vec<f64>> = path.states.iter().map(|q| q.to_vec()).collect();
     let Ok(r) = optimize(checker, &initial, &config.trajopt) else {
@@ -144,6 +155,7 @@ pub fn solve_query(
             .map(|k| r.spline.value(k as f64 / (h - 1) as f64))
             .collect(),
         control_points: r.spline.control_points,
+        error: None,
     }
 }
 
@@ -277,6 +289,7 @@ pub fn solve_queries_drake(
                 iterations: 0,
                 path,
                 control_points: judged.spline.map_or(Vec::new(), |sp| sp.control_points),
+                error: None,
             }
         })
         .collect())
