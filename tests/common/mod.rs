@@ -217,7 +217,7 @@ pub fn sweep_figures(out: &Path, label: Option<&str>) -> serde_json::Value {
 /// choose their code paths by the processor, so the same code, config and seeds train
 /// networks whose figures differ in the last digits between machines: on an AMD EPYC
 /// the fixtures' smoothness and goal errors came out up to 1.1e-5 apart (relative), every
-/// count equal (2026-12-19). A change that moves the figures moves them far more.
+/// count equal (2026-12-19). Counts and successes are still compared exactly.
 pub const FIXTURE_RELATIVE_TOLERANCE: f64 = 1e-4;
 
 /// Compares `value` with the fixture `tests/fixtures/NAME.json`, which was written by
