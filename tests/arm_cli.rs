@@ -557,6 +557,36 @@ fn check_arm_plans(ds: &ambient_datasets::Dataset, scene: &ArmScene, max_penetra
 
 /// A search that runs out of iterations fails at the same point on every run: the cap,
 /// not the clock, decides which attempts fail (so which query a slot keeps), and
+/// `ambient generate shelf --seed 3` into `out` with the generator config file `cfg`,
+/// `dp` and `dq` samples in shards of `shard_size`, on `workers` workers.
+fn generate_shelf_seed3(
+    cfg: &Path,
+    out: &Path,
+    dp: &str,
+    dq: &str,
+    shard_size: &str,
+    workers: &str,
+) {
+    run_ok(&[
+        "generate",
+        "shelf",
+        "--out",
+        s(out),
+        "--config",
+        s(cfg),
+        "--dp",
+        dp,
+        "--dq",
+        dq,
+        "--shard-size",
+        shard_size,
+        "--seed",
+        "3",
+        "--workers",
+        workers,
+    ]);
+}
+
 /// `ambient bench arm-iterations` replays exactly the searches generation ran.
 #[test]
 fn an_iteration_cap_decides_d_q_failures_and_the_bench_replays_them() {
@@ -569,24 +599,7 @@ fn an_iteration_cap_decides_d_q_failures_and_the_bench_replays_them() {
     let mut manifests = Vec::new();
     for (name, workers) in [("one", "1"), ("two", "2")] {
         let out = tmp.path().join(name);
-        run_ok(&[
-            "generate",
-            "shelf",
-            "--out",
-            s(&out),
-            "--config",
-            s(&cfg),
-            "--dp",
-            "0",
-            "--dq",
-            "12",
-            "--shard-size",
-            "4",
-            "--seed",
-            "3",
-            "--workers",
-            workers,
-        ]);
+        generate_shelf_seed3(&cfg, &out, "0", "12", "4", workers);
         let m = Manifest::load(&out.join("dq/manifest.json")).unwrap();
         assert_eq!(m.generator.params["dq"]["plan"]["max_iterations"], cap);
         manifests.push(m);
@@ -656,22 +669,7 @@ fn a_d_p_attempt_without_an_initial_path_records_the_planners_reason() {
     )
     .unwrap();
     let out = tmp.path().join("data");
-    run_ok(&[
-        "generate",
-        "shelf",
-        "--out",
-        s(&out),
-        "--config",
-        s(&cfg),
-        "--dp",
-        "6",
-        "--dq",
-        "0",
-        "--shard-size",
-        "3",
-        "--seed",
-        "3",
-    ]);
+    generate_shelf_seed3(&cfg, &out, "6", "0", "3", "1");
     let m = Manifest::load(&out.join("dp/manifest.json")).unwrap();
     assert_eq!(
         m.generator.params["dp"]["pipeline"]["plan"]["max_iterations"],
