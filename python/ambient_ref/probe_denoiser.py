@@ -44,8 +44,14 @@ def alpha_bars(steps, s=0.008):
     return out
 
 
+def second_difference(x):
+    """x[..., k+2] - 2 x[..., k+1] + x[..., k] along the waypoints of x [B, dof, H]."""
+    return x[:, :, 2:] - 2 * x[:, :, 1:-1] + x[:, :, :-2]
+
+
 def rough(x):
-    return float(((x[:, :, 2:] - 2 * x[:, :, 1:-1] + x[:, :, :-2]) ** 2).mean())
+    """Mean squared second difference of x [B, dof, H] over every plan, joint and waypoint."""
+    return float((second_difference(x) ** 2).mean())
 
 
 def resample(plan, duration, dt):
@@ -80,7 +86,7 @@ STEPS = [0, 5, 10, 20, 40, 60, 80, 99]
 
 def per_plan_rough(x):
     """Mean squared second difference of each plan of x [B, dof, H]: shape [B]."""
-    return ((x[:, :, 2:] - 2 * x[:, :, 1:-1] + x[:, :, :-2]) ** 2).mean(dim=(1, 2))
+    return (second_difference(x) ** 2).mean(dim=(1, 2))
 
 
 def load(ckpt):
