@@ -6,12 +6,13 @@ usage: python unet_flops.py CHECKPOINT_DIR [--batch 100] [--horizon H] [--calls 
 Counts the FLOPs of one network call at the given batch with PyTorch's own counter
 (`torch.utils.flop_counter`: every convolution and matrix product of
 python/ambient_ref/unet.py, the Rust model's twin; the normalisations, activations and
-additions are left out, so the count is a lower bound on the work), times that call on the reference (libtorch's CPU kernels, as the Rust model
-runs them), and times a large square fp32 matrix product on the same threads: the rate
-libtorch reaches on this machine when nothing but arithmetic limits it. It prints the
-call's FLOPs, its measured time and rate, and the floor of `calls` calls
-(DDIM-10: 10) at the matrix product's rate, i.e. the least time sampling `batch` plans
-could take here however well the convolutions were written.
+additions are left out, so the count is a lower bound on the work), times that call
+on the reference (libtorch's CPU kernels, as the Rust model runs them), and times a
+large square fp32 matrix product on the same threads: the rate libtorch reaches on this
+machine when nothing but arithmetic limits it. It prints the call's FLOPs, its measured
+time and rate, and the floor of `calls` calls (DDIM-10: 10) at the matrix product's
+rate, i.e. the least time sampling `batch` plans could take here however well the
+convolutions were written. Full-plan checkpoints only.
 """
 
 import json
@@ -24,7 +25,7 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from ambient_ref.unet import from_config  # noqa: E402
+from ambient_ref.probe_denoiser import load  # noqa: E402
 
 
 def count_flops(model, *args):
@@ -63,13 +64,13 @@ def main():
         if k not in opts or not args:
             sys.exit(f"unknown or incomplete option {k}\n{__doc__}")
         opts[k] = int(args.pop(0))
-    meta = json.load(open(os.path.join(ckpt, "checkpoint.json")))
-    cfg = meta["config"]
+    meta, cfg, model = load(ckpt)
+    if cfg.get("policy", {"kind": "full_plan"})["kind"] != "full_plan":
+        sys.exit(f"{ckpt}: a chunk policy; unet_flops.py measures full-plan checkpoints")
     dof = meta["dof"]
-    horizon = opts["--horizon"] or meta.get("horizon") or cfg.get("horizon")
+    horizon = opts["--horizon"] or meta.get("horizon")
     if horizon is None:
         sys.exit(f"{ckpt}/checkpoint.json has no horizon; pass --horizon")
-    model = from_config(cfg["model"], 2 * dof).eval()
     torch.set_num_threads(opts["--threads"])
     b = opts["--batch"]
     x = torch.randn(b, dof, horizon)
