@@ -555,8 +555,6 @@ fn check_arm_plans(ds: &ambient_datasets::Dataset, scene: &ArmScene, max_penetra
     }
 }
 
-/// A search that runs out of iterations fails at the same point on every run: the cap,
-/// not the clock, decides which attempts fail (so which query a slot keeps), and
 /// `ambient generate shelf --seed 3` into `out` with the generator config file `cfg`,
 /// `dp` and `dq` samples in shards of `shard_size`, on `workers` workers.
 fn generate_shelf_seed3(
@@ -587,6 +585,8 @@ fn generate_shelf_seed3(
     ]);
 }
 
+/// A search that runs out of iterations fails at the same point on every run: the cap,
+/// not the clock, decides which attempts fail (so which query a slot keeps), and
 /// `ambient bench arm-iterations` replays exactly the searches generation ran.
 #[test]
 fn an_iteration_cap_decides_d_q_failures_and_the_bench_replays_them() {
