@@ -17,14 +17,13 @@ convolutions were written. Full-plan checkpoints only.
 
 import json
 import os
-import statistics
 import sys
-import time
 
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from ambient_ref.bench_unet import median_time  # noqa: E402
 from ambient_ref.probe_denoiser import load  # noqa: E402
 
 
@@ -34,16 +33,6 @@ def count_flops(model, *args):
     with torch.no_grad(), FlopCounterMode(display=False) as counter:
         model(*args)
     return counter.get_total_flops()
-
-
-def median_time(f, repeats):
-    f()  # warm-up: libtorch picks its kernels on the first call
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
 
 
 def gemm_rate(threads, n=2048, repeats=5):
