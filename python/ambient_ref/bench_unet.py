@@ -6,7 +6,6 @@ Prints {"train_step_s": median, "ddim_s": median} for 2 threads, as the Rust ben
 reference benchmark here uses.
 """
 import json
-import math
 import os
 import statistics
 import sys
@@ -15,6 +14,7 @@ import time
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from ambient_ref.probe_denoiser import alpha_bars  # noqa: E402
 from ambient_ref.unet import from_config  # noqa: E402
 
 # The cosine schedule's step count, as the Rust side's default.
@@ -31,17 +31,6 @@ def median_time(fn, repeats):
         fn()
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
-
-
-def cosine_alpha_bars(steps=SCHEDULE_STEPS):
-    """ᾱ_t of the cosine VP schedule (Nichol & Dhariwal, s = 0.008, β clipped at 0.999),
-    as `ambient_nmp`'s schedule computes it."""
-    f = lambda s: math.cos((s + 0.008) / 1.008 * math.pi / 2) ** 2  # noqa: E731
-    abar, acc = [], 1.0
-    for i in range(steps):
-        acc *= 1 - min(1 - f((i + 1) / steps) / f(i / steps), 0.999)
-        abar.append(acc)
-    return abar
 
 
 def main(argv):
@@ -63,7 +52,7 @@ def main(argv):
         loss.backward()
         opt.step()
 
-    abar = cosine_alpha_bars()
+    abar = alpha_bars(SCHEDULE_STEPS)
     cs = torch.randn(samples, 2 * dof)
 
     def ddim():
