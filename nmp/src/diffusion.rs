@@ -1,9 +1,12 @@
-//! The forward process and the DDPM / DDIM samplers (as diffusers' `DDPMScheduler`
-//! with fixed-small variance and `DDIMScheduler` with η = 0 and `set_alpha_to_one`).
+//! The forward process, the network's output split into (x̂₀, ε̂), and sampling with
+//! endpoint inpainting. The samplers and their timestep grids live in
+//! [`crate::sampler`] (DDIM as diffusers' `DDIMScheduler` with `set_alpha_to_one`, DDPM
+//! as `DDPMScheduler` with fixed-small variance).
 
 use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 
+pub use crate::sampler::Sampler;
 use crate::schedule::NoiseSchedule;
 
 /// What the network predicts (diffusers' `prediction_type` names).
@@ -19,16 +22,6 @@ pub enum Prediction {
     /// reproduce its nearly clean input to within the noise it removes.
     #[serde(rename = "v_prediction")]
     V,
-}
-
-/// Which reverse process to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Sampler {
-    /// Deterministic DDIM over `steps` evenly spaced steps ("leading" spacing).
-    Ddim { steps: usize },
-    /// Ancestral DDPM over all T steps.
-    Ddpm,
 }
 
 /// A denoiser: the network's output (per [`Prediction`]) for `x_t` at steps `t [B]`.
@@ -165,20 +158,13 @@ impl Diffusion {
         let big_t = self.schedule.steps();
         let mut x = x_t;
         match sampler {
-            Sampler::Ddim { steps } => {
-                let ratio = (big_t / steps.max(1)).max(1);
-                let ts: Vec<usize> = (0..steps.min(big_t)).map(|i| i * ratio).rev().collect();
-                for &t in &ts {
-                    let out = denoiser.predict(&x, &steps_tensor(t));
-                    let (x0, eps) = self.split(&out, &x, t);
-                    let x0 = pin(x0);
-                    let abar_prev = if t >= ratio {
-                        self.schedule.alpha_bar(t - ratio)
-                    } else {
-                        1.0
-                    };
-                    x = x0 * abar_prev.sqrt() + eps * (1.0 - abar_prev).sqrt();
-                }
+            Sampler::Ddim { .. } | Sampler::DpmSolver2m { .. } => {
+                let estimate = |x: &Tensor, t: usize| {
+                    let out = denoiser.predict(x, &steps_tensor(t));
+                    let (x0, eps) = self.split(&out, x, t);
+                    (pin(x0), eps)
+                };
+                x = crate::sampler::run(sampler, &self.schedule, &estimate, x);
             }
             Sampler::Ddpm => {
                 for t in (0..big_t).rev() {

@@ -7,6 +7,8 @@
 //! - [`recipe`]: which sample each batch element trains on, and at which step — data
 //!   filtering, co-training (weight α), Ambient (σ_tmin, σ_tmax, per dataset or per
 //!   sample), and the "D_q only above t_min" ablation.
+//! - [`sampler`]: the reverse process — DDIM (with a stochastic tail), DPM-Solver++ (2M)
+//!   and DDPM — on leading, trailing, linspace or Karras timestep grids.
 //! - [`policy`]: full plans (open-loop) or the paper's maze action chunks (closed-loop).
 
 pub mod classifier;
@@ -16,8 +18,10 @@ pub mod member_unet;
 pub mod members;
 pub mod policy;
 pub mod recipe;
+pub mod sampler;
 pub mod schedule;
 pub mod tensor_file;
+pub mod timesteps;
 pub mod train;
 pub mod trainer;
 pub mod unet;

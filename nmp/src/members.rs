@@ -191,10 +191,26 @@ impl MemberTrainer {
                 let _ = g.zero_();
             }
         }
-        // Each run's mean squared error over its own batch, as its solo loss.
-        let per_run = (self.net.forward(&x_t, &t, &cond) - target)
-            .square()
-            .mean_dim([1i64, 2, 3].as_slice(), false, Kind::Float);
+        // Each run's mean squared error over its own batch, as its solo loss (weighted
+        // per element by the run's timestep density, as solo training weights it).
+        let weights: Vec<Option<Tensor>> = self
+            .runs
+            .iter()
+            .zip(&batches)
+            .map(|(run, b)| run.loss_weights(&b.1))
+            .collect();
+        let error = (self.net.forward(&x_t, &t, &cond) - target).square();
+        let per_run = if weights.iter().all(Option::is_none) {
+            error.mean_dim([1i64, 2, 3].as_slice(), false, Kind::Float)
+        } else {
+            let w: Vec<Tensor> = weights
+                .into_iter()
+                .zip(&batches)
+                .map(|(w, b)| w.unwrap_or_else(|| b.1.ones_like().to_kind(Kind::Float)))
+                .collect();
+            (error.mean_dim([2i64, 3].as_slice(), false, Kind::Float) * Tensor::stack(&w, 0))
+                .mean_dim([1i64].as_slice(), false, Kind::Float)
+        };
         per_run.sum(Kind::Float).backward();
         let config = &self.runs[0].config;
         let lr = config.optim.lr_at(self.step(), config.steps);
@@ -264,8 +280,8 @@ impl MemberTrainer {
 /// Member k's plans equal `planners[k].sample(starts, goals, n, seeds[k])` to
 /// floating-point tolerance: each member's start noise is drawn from libtorch's
 /// generator reseeded with its own seed, as [`Trainer::sample`] draws it, and its
-/// conditions are normalised with its own normaliser. Only DDIM (deterministic after the
-/// start noise) keeps that equality, so DDPM planners are refused.
+/// conditions are normalised with its own normaliser. Only a deterministic sampler (DDIM
+/// with η = 0, DPM-Solver++) keeps that equality, so stochastic ones are refused.
 pub struct MemberSampler<'a> {
     planners: Vec<&'a Trainer>,
     _vs: nn::VarStore,
@@ -279,9 +295,11 @@ impl<'a> MemberSampler<'a> {
         let first = *planners
             .first()
             .ok_or_else(|| TrainError::Data("no planners to sample together".into()))?;
-        if !matches!(first.config.sampler, crate::diffusion::Sampler::Ddim { .. }) {
+        if first.config.sampler.is_stochastic() {
             return Err(TrainError::Data(
-                "sampling together needs the DDIM sampler (DDPM draws noise at every step)".into(),
+                "sampling together needs a deterministic sampler (DDIM with eta = 0 or \
+                 DPM-Solver++; DDPM and a stochastic tail draw noise at every step)"
+                    .into(),
             ));
         }
         if !matches!(first.config.policy, crate::policy::Policy::FullPlan) {

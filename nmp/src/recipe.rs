@@ -19,6 +19,7 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::schedule::NoiseSchedule;
+use crate::timesteps::TimestepDensity;
 
 /// Which kind of data a dataset holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -165,6 +166,8 @@ pub enum RecipeError {
         len: usize,
         expected: usize,
     },
+    #[error("{0}")]
+    Timesteps(String),
     #[error("the recipe needs at least one {0:?} dataset with samples")]
     NoData(Quality),
 }
@@ -194,6 +197,9 @@ pub struct BatchSampler {
     steps: usize,
     /// `admissible[d][t]`: indices of dataset `d` usable at step `t` (Ambient, ablation).
     admissible: Vec<Vec<Vec<u32>>>,
+    /// The density of the step drawn first; which data may be used at that step does
+    /// not depend on it.
+    timesteps: TimestepDensity,
 }
 
 impl BatchSampler {
@@ -279,7 +285,23 @@ impl BatchSampler {
             sources,
             steps,
             admissible,
+            timesteps: TimestepDensity::Uniform,
         })
+    }
+
+    /// The sampler drawing its steps from `timesteps` instead of uniformly (the rules
+    /// of which data may be used at a step are unchanged).
+    pub fn with_timesteps(mut self, timesteps: TimestepDensity) -> Result<Self, RecipeError> {
+        timesteps
+            .check(self.steps)
+            .map_err(RecipeError::Timesteps)?;
+        self.timesteps = timesteps;
+        Ok(self)
+    }
+
+    /// The density steps are drawn from.
+    pub fn timesteps(&self) -> TimestepDensity {
+        self.timesteps
     }
 
     pub fn recipe(&self) -> Recipe {
@@ -299,7 +321,7 @@ impl BatchSampler {
 
     /// Draws one batch element.
     pub fn draw(&self, rng: &mut impl Rng) -> Draw {
-        let t = rng.gen_range(0..self.steps);
+        let t = self.timesteps.draw(rng, self.steps);
         match self.recipe {
             Recipe::Filter => {
                 self.uniform_in(self.pick_weighted(rng, |s| s.quality == Quality::P), t, rng)

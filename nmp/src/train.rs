@@ -307,6 +307,25 @@ pub fn batch_loss(net: &ConditionalUnet1D, batch: &(Tensor, Tensor, Tensor, Tens
         .mse_loss(target, tch::Reduction::Mean)
 }
 
+/// [`batch_loss`] with each element's squared error weighted by `weights [B]` (the
+/// timestep density's importance weights); `None`: exactly [`batch_loss`].
+pub fn weighted_batch_loss(
+    net: &ConditionalUnet1D,
+    batch: &(Tensor, Tensor, Tensor, Tensor),
+    weights: Option<&Tensor>,
+) -> Tensor {
+    let Some(w) = weights else {
+        return batch_loss(net, batch);
+    };
+    let (x_t, t, cond, target) = batch;
+    let per_element = (net.forward(x_t, t, cond) - target).square().mean_dim(
+        [1i64, 2].as_slice(),
+        false,
+        tch::Kind::Float,
+    );
+    (per_element * w).mean(tch::Kind::Float)
+}
+
 /// EMA update `ema ← d ema + (1 − d) params`.
 pub fn ema_update(ema: &nn::VarStore, model: &nn::VarStore, decay: f64) {
     let _g = tch::no_grad_guard();

@@ -13,8 +13,9 @@ use crate::loss::{buffered_t_min, LossKind};
 use crate::policy::{resample, ChunkBank, Policy};
 use crate::recipe::{BatchSampler, Recipe, RecipeError, Source, StepAnnotation};
 use crate::schedule::NoiseSchedule;
+use crate::timesteps::TimestepDensity;
 use crate::train::{
-    batch_loss, draws_for_step, ema_update, make_batch, noised_batch, AdamW, Normalizer,
+    draws_for_step, ema_update, make_batch, noised_batch, weighted_batch_loss, AdamW, Normalizer,
     OptimConfig, PlanBank, PlanTensors,
 };
 use crate::unet::{ConditionalUnet1D, UnetConfig};
@@ -24,6 +25,10 @@ use crate::unet::{ConditionalUnet1D, UnetConfig};
 #[serde(deny_unknown_fields, default)]
 pub struct TrainConfig {
     pub recipe: Recipe,
+    /// How training draws diffusion steps (with the loss weight that keeps the optimum
+    /// of uniform steps). Absent in older checkpoints: uniform.
+    #[serde(default)]
+    pub timesteps: TimestepDensity,
     pub loss: LossKind,
     pub prediction: Prediction,
     pub clip_sample: bool,
@@ -49,11 +54,12 @@ impl Default for TrainConfig {
     fn default() -> Self {
         Self {
             recipe: Recipe::Filter,
+            timesteps: TimestepDensity::Uniform,
             loss: LossKind::Denoising,
             prediction: Prediction::Epsilon,
             clip_sample: true,
             diffusion_steps: 100,
-            sampler: Sampler::Ddim { steps: 10 },
+            sampler: Sampler::ddim(10),
             inpaint_endpoints: false,
             policy: Policy::FullPlan,
             model: UnetConfig::default(),
@@ -159,6 +165,7 @@ const MAX_HORIZON: usize = 65_536;
 
 fn check_config(config: &TrainConfig) -> Result<(), TrainError> {
     config.model.check().map_err(TrainError::Data)?;
+    config.sampler.check().map_err(TrainError::Data)?;
     if !(1..=MAX_DIFFUSION_STEPS).contains(&config.diffusion_steps) {
         return Err(TrainError::Data(format!(
             "diffusion_steps = {}: must be 1 to {MAX_DIFFUSION_STEPS}",
@@ -262,7 +269,8 @@ impl Trainer {
             }
             metas.push(meta);
         }
-        let sampler = BatchSampler::new(config.recipe, metas, config.diffusion_steps)?;
+        let sampler = BatchSampler::new(config.recipe, metas, config.diffusion_steps)?
+            .with_timesteps(config.timesteps)?;
         let (horizon, data) = match &config.policy {
             Policy::FullPlan => (plan_horizon, Bank::Plans(PlanBank::new(plans))),
             Policy::Chunk(spec) => (
@@ -319,7 +327,8 @@ impl Trainer {
                 let _ = g.zero_();
             }
         }
-        let loss = batch_loss(&self.net, &batch);
+        let weights = self.loss_weights(&batch.1);
+        let loss = weighted_batch_loss(&self.net, &batch, weights.as_ref());
         loss.backward();
         let lr = self.config.optim.lr_at(self.step, self.config.steps);
         self.opt.step(&self.params, lr, &self.config.optim);
@@ -333,6 +342,20 @@ impl Trainer {
         let loss = loss.double_value(&[]);
         self.add_train_time(started.elapsed().as_secs_f64());
         loss
+    }
+
+    /// Each batch element's loss weight for its steps `t [B]` under the run's timestep
+    /// density, or `None` when every weight is 1 (uniform steps).
+    pub(crate) fn loss_weights(&self, t: &Tensor) -> Option<Tensor> {
+        let table = self
+            .config
+            .timesteps
+            .weight_table(self.config.diffusion_steps)?;
+        Some(
+            Tensor::from_slice(&table)
+                .to_device(t.device())
+                .index_select(0, t),
+        )
     }
 
     /// Adds `seconds` (s) to the run's training time, when it is known.
@@ -537,29 +560,43 @@ impl Trainer {
             sampler: None,
             data: None,
         };
-        t.load_weights(dir)?;
+        t.load_ema_weights(dir)?;
         Ok(t)
     }
 
+    /// The training weights and their EMA, as [`Trainer::resume`] needs them.
     fn load_weights(&mut self, dir: &Path) -> Result<(), TrainError> {
-        for (file, vs) in [
-            ("model.safetensors", &mut self.vs),
-            ("ema.safetensors", &mut self.ema_vs),
-        ] {
-            let path = dir.join(file);
-            vs.load(&path).map_err(|e| {
-                // libtorch appends a C++ backtrace: keep its first line, the reason.
-                let text = e.to_string();
-                let reason = text.lines().next().unwrap_or("").trim();
-                TrainError::Checkpoint {
-                    path: path.clone(),
-                    message: format!(
-                        "cannot load weights: {reason} (the network checkpoint.json's `config.model` describes does not match this file)"
-                    ),
-                }
-            })?;
+        Self::load_store(dir, "model.safetensors", &mut self.vs)?;
+        self.load_ema_weights(dir)
+    }
+
+    /// The EMA weights alone: all a sampling-only planner uses, so a shipped planner
+    /// (`models/`: `checkpoint.json` and `ema.safetensors`) needs nothing else.
+    fn load_ema_weights(&mut self, dir: &Path) -> Result<(), TrainError> {
+        Self::load_store(dir, "ema.safetensors", &mut self.ema_vs)
+    }
+
+    fn load_store(dir: &Path, file: &str, vs: &mut nn::VarStore) -> Result<(), TrainError> {
+        let path = dir.join(file);
+        if !path.exists() {
+            return Err(TrainError::Checkpoint {
+                path,
+                message: "missing (a checkpoint holds checkpoint.json and ema.safetensors, \
+                          and model.safetensors and optimizer.safetensors to resume)"
+                    .into(),
+            });
         }
-        Ok(())
+        vs.load(&path).map_err(|e| {
+            // libtorch appends a C++ backtrace: keep its first line, the reason.
+            let text = e.to_string();
+            let reason = text.lines().next().unwrap_or("").trim();
+            TrainError::Checkpoint {
+                path: path.clone(),
+                message: format!(
+                    "cannot load weights: {reason} (the network checkpoint.json's `config.model` describes does not match this file)"
+                ),
+            }
+        })
     }
 
     /// Rolls a chunk policy out closed-loop, `n` times per query, with the EMA weights:

@@ -115,14 +115,14 @@ fn ddim_matches_its_closed_form_on_a_gaussian() {
     let _rng = rng_lock();
     for prediction in [Prediction::Epsilon, Prediction::Sample, Prediction::V] {
         for k in [10, 20] {
-            let x = run(prediction, Sampler::Ddim { steps: k }, 1.0);
+            let x = run(prediction, Sampler::ddim(k), 1.0);
             let (m, s) = ddim_exact_law(k);
             let (me, ce) = errors(&x, &m, &s);
             assert!(
                 me < 0.01 && ce < 0.03,
                 "{prediction:?} DDIM-{k}: {me}, {ce}"
             );
-            let wrong = run(prediction, Sampler::Ddim { steps: k }, 0.8);
+            let wrong = run(prediction, Sampler::ddim(k), 0.8);
             let (me, ce) = errors(&wrong, &m, &s);
             assert!(me > 0.02 || ce > 0.1, "a wrong denoiser must be detected");
         }
@@ -137,7 +137,7 @@ fn fine_ddim_and_ddpm_reproduce_the_gaussian() {
         // DDPM's fixed-small posterior variance ignores the uncertainty of x̂₀, which
         // shrinks the covariance by a few per cent at T = 100 (the bias vanishes as T
         // grows); DDIM over all 100 steps is tighter.
-        for (sampler, tol) in [(Sampler::Ddim { steps: 100 }, 0.05), (Sampler::Ddpm, 0.1)] {
+        for (sampler, tol) in [(Sampler::ddim(100), 0.05), (Sampler::Ddpm, 0.1)] {
             let (me, ce) = errors(&run(prediction, sampler, 1.0), &g.m, &g.s);
             assert!(
                 me < 0.01 && ce < tol,
@@ -182,7 +182,7 @@ fn pinned_sampling_hits_the_endpoints_and_leaves_independent_coordinates_alone()
     // without pinning (same noise), and the ends must come out exactly as pinned.
     let m = Tensor::from_slice(&[0.3f64, -0.2, 0.1]);
     let s = Tensor::from_slice(&[0.04f64, 0.09, 0.01]);
-    for sampler in [Sampler::Ddim { steps: 10 }, Sampler::Ddpm] {
+    for sampler in [Sampler::ddim(10), Sampler::Ddpm] {
         let d = diffusion(Prediction::Epsilon);
         let sched = d.schedule.clone();
         let denoiser = |x: &Tensor, t: &Tensor| {

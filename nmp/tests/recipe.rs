@@ -322,3 +322,218 @@ fn bad_recipes_are_clear_errors() {
         "{e}"
     );
 }
+
+const LOW_NOISE: ambient_nmp::timesteps::TimestepDensity =
+    ambient_nmp::timesteps::TimestepDensity::LowNoise {
+        fraction: 0.5,
+        below: 10,
+    };
+
+fn every_recipe() -> Vec<Recipe> {
+    vec![
+        Recipe::Filter,
+        Recipe::Cotrain { alpha: 0.3 },
+        Recipe::Ambient {
+            weighting: Weighting::Uniform,
+        },
+        Recipe::Ambient {
+            weighting: Weighting::Datasets,
+        },
+        Recipe::AblationAboveTmin,
+    ]
+}
+
+#[test]
+fn a_low_noise_step_density_draws_steps_as_stated_under_every_recipe() {
+    let schedule = NoiseSchedule::squaredcos_cap_v2(T);
+    let expected: Vec<f64> = (0..T).map(|t| LOW_NOISE.probability(t, T)).collect();
+    assert!((expected.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+    for recipe in every_recipe() {
+        let sampler = BatchSampler::new(recipe, three_sources(&schedule), T)
+            .unwrap()
+            .with_timesteps(LOW_NOISE)
+            .unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let mut steps = vec![0.0; T];
+        for _ in 0..200_000 {
+            steps[sampler.draw(&mut rng).t] += 1.0;
+        }
+        let p = chi_square_p(&steps, &expected);
+        assert!(p > 1e-3, "{recipe:?}: p = {p}");
+        // About half the draws at t < 10, against a tenth for uniform steps.
+        let low: f64 = steps[..10].iter().sum::<f64>() / 200_000.0;
+        assert!((low - 0.55).abs() < 0.01, "{recipe:?}: {low}");
+        assert!(chi_square_p(&steps, &[1.0 / T as f64; T]) < 1e-6);
+    }
+}
+
+/// P(dataset | t) for one recipe, from its rule alone (not from the sampler).
+fn data_at_step(recipe: Recipe, sources: &[Source], t: usize) -> Vec<f64> {
+    let n: Vec<f64> = sources
+        .iter()
+        .map(|s| (0..s.len).filter(|&i| admissible(s, i, t)).count() as f64)
+        .collect();
+    let normalise = |w: Vec<f64>| {
+        let total: f64 = w.iter().sum();
+        w.into_iter().map(|x| x / total).collect::<Vec<_>>()
+    };
+    let q_weight: f64 = sources
+        .iter()
+        .filter(|s| s.quality == Quality::Q)
+        .map(|s| s.weight)
+        .sum();
+    match recipe {
+        Recipe::Filter => normalise(
+            sources
+                .iter()
+                .map(|s| (s.quality == Quality::P) as u8 as f64)
+                .collect(),
+        ),
+        Recipe::Cotrain { alpha } => sources
+            .iter()
+            .map(|s| match s.quality {
+                Quality::P => alpha,
+                Quality::Q => (1.0 - alpha) * s.weight / q_weight,
+            })
+            .collect(),
+        Recipe::Ambient {
+            weighting: Weighting::Uniform,
+        } => normalise(n),
+        Recipe::Ambient {
+            weighting: Weighting::Datasets,
+        } => normalise(
+            sources
+                .iter()
+                .zip(&n)
+                .map(|(s, &c)| if c > 0.0 { s.weight } else { 0.0 })
+                .collect(),
+        ),
+        Recipe::AblationAboveTmin => {
+            let above = |s: &Source, i: usize| match &s.annotation {
+                Some(StepAnnotation::Dataset { t_min, .. }) => t > *t_min,
+                Some(StepAnnotation::PerSample { t_min, .. }) => t > t_min[i],
+                None => false,
+            };
+            let q: Vec<f64> = sources
+                .iter()
+                .map(|s| match s.quality {
+                    Quality::Q => (0..s.len).filter(|&i| above(s, i)).count() as f64,
+                    Quality::P => 0.0,
+                })
+                .collect();
+            if q.iter().sum::<f64>() > 0.0 {
+                normalise(q)
+            } else {
+                normalise(
+                    sources
+                        .iter()
+                        .map(|s| (s.quality == Quality::P) as u8 as f64 * s.len as f64)
+                        .collect(),
+                )
+            }
+        }
+    }
+}
+
+#[test]
+fn which_data_may_be_used_at_a_step_is_the_recipes_under_any_step_density() {
+    let schedule = NoiseSchedule::squaredcos_cap_v2(T);
+    let sources = three_sources(&schedule);
+    for recipe in every_recipe() {
+        let sampler = BatchSampler::new(recipe, sources.clone(), T)
+            .unwrap()
+            .with_timesteps(LOW_NOISE)
+            .unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let watched = [0usize, 3, 9, 40, 95];
+        let mut counts = vec![vec![0.0; sources.len()]; watched.len()];
+        for _ in 0..300_000 {
+            let d = sampler.draw(&mut rng);
+            let s = &sources[d.dataset];
+            if matches!(recipe, Recipe::Ambient { .. }) {
+                assert!(
+                    admissible(s, d.index, d.t),
+                    "{recipe:?}: {} {}",
+                    s.name,
+                    d.t
+                );
+            }
+            if let Some(k) = watched.iter().position(|&t| t == d.t) {
+                counts[k][d.dataset] += 1.0;
+            }
+        }
+        for (k, &t) in watched.iter().enumerate() {
+            let expected = data_at_step(recipe, &sources, t);
+            if expected.iter().filter(|&&e| e > 0.0).count() > 1 {
+                let p = chi_square_p(&counts[k], &expected);
+                assert!(
+                    p > 1e-4,
+                    "{recipe:?} at t = {t}: {:?} vs {expected:?} (p = {p})",
+                    counts[k]
+                );
+            }
+            // Impossible data never appear.
+            for (c, e) in counts[k].iter().zip(&expected) {
+                assert!(*e > 0.0 || *c == 0.0, "{recipe:?} at t = {t}");
+            }
+        }
+    }
+}
+
+#[test]
+fn importance_weights_keep_the_expected_loss_of_uniform_steps() {
+    let schedule = NoiseSchedule::squaredcos_cap_v2(T);
+    let sampler = BatchSampler::new(Recipe::Filter, three_sources(&schedule), T)
+        .unwrap()
+        .with_timesteps(LOW_NOISE)
+        .unwrap();
+    // A per-step loss shaped like the measured one: worst at t = 0.
+    let loss = |t: usize| 0.06 * (-(t as f64) / 8.0).exp() + 0.01;
+    let uniform_mean = (0..T).map(loss).sum::<f64>() / T as f64;
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let n = 400_000;
+    let (mut weighted, mut weighted2, mut plain) = (0.0, 0.0, 0.0);
+    for _ in 0..n {
+        let t = sampler.draw(&mut rng).t;
+        let v = LOW_NOISE.loss_weight(t, T) * loss(t);
+        weighted += v;
+        weighted2 += v * v;
+        plain += loss(t);
+    }
+    let (mean, nf) = (weighted / n as f64, n as f64);
+    let se = ((weighted2 / nf - mean * mean) / nf).sqrt();
+    assert!(
+        (mean - uniform_mean).abs() < 4.0 * se,
+        "{mean} vs {uniform_mean} (se {se})"
+    );
+    // Unweighted, the low-noise draws would move the objective.
+    assert!((plain / nf - uniform_mean).abs() > 100.0 * se);
+}
+
+#[test]
+fn bad_step_densities_are_clear_errors() {
+    use ambient_nmp::timesteps::TimestepDensity;
+    let schedule = NoiseSchedule::squaredcos_cap_v2(T);
+    let make = |d: TimestepDensity| {
+        BatchSampler::new(Recipe::Filter, three_sources(&schedule), T)
+            .unwrap()
+            .with_timesteps(d)
+            .unwrap_err()
+            .to_string()
+    };
+    let e = make(TimestepDensity::LowNoise {
+        fraction: 1.0,
+        below: 10,
+    });
+    assert!(e.starts_with("timesteps.fraction = 1"), "{e}");
+    let e = make(TimestepDensity::LowNoise {
+        fraction: 0.5,
+        below: 0,
+    });
+    assert!(e.starts_with("timesteps.below = 0"), "{e}");
+    let e = make(TimestepDensity::LowNoise {
+        fraction: 0.5,
+        below: 101,
+    });
+    assert!(e.contains("diffusion_steps = 100"), "{e}");
+}

@@ -498,13 +498,7 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
     let denoiser = |xt: &Tensor, tt: &Tensor| net.forward(xt, tt, &cs);
     let rust_ddim = median_time(a.repeats, || {
         let x_t = Tensor::randn([a.samples, dof, a.horizon], (Kind::Float, Device::Cpu));
-        let _ = diffusion.sample(
-            &denoiser,
-            x_t,
-            Sampler::Ddim {
-                steps: a.ddim_steps,
-            },
-        );
+        let _ = diffusion.sample(&denoiser, x_t, Sampler::ddim(a.ddim_steps));
     });
 
     let dir = std::env::temp_dir().join(format!("ambient-bench-{}", std::process::id()));

@@ -395,13 +395,15 @@ fn targets(a: &FuzzBenchArgs) -> Result<Vec<Target>> {
             ],
             reader: Box::new(load),
         });
+        // The weights a planner samples with: the EMA file (a sampling-only load never
+        // reads model.safetensors).
         t.push(Target {
             name: "checkpoint-weights",
-            seeds: vec![model],
-            file: "model.safetensors",
+            seeds: vec![ema],
+            file: "ema.safetensors",
             companions: vec![
                 ("checkpoint.json".into(), json),
-                ("ema.safetensors".into(), ema),
+                ("model.safetensors".into(), model),
             ],
             reader: Box::new(load),
         });

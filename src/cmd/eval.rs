@@ -70,9 +70,10 @@ pub struct EvalArgs {
     /// `inpaint_endpoints`.
     #[arg(long)]
     inpaint_endpoints: Option<bool>,
-    /// Reverse process used to sample: `ddim:K` (K evenly spaced DDIM steps) or `ddpm`
-    /// (all T ancestral steps, T / K times the network calls); default: the
-    /// checkpoint's `sampler`.
+    /// Reverse process used to sample: `ddim:K` or `dpm2m:K` (K network calls) or `ddpm`
+    /// (all T ancestral steps), then optional `,grid=leading|trailing|linspace|karras`,
+    /// `,final=P` (P extra calls at t = 0), and for DDIM `,eta=E,eta_tail=N` (a
+    /// stochastic tail); e.g. `ddim:10,grid=karras`. Default: the checkpoint's `sampler`.
     #[arg(long, value_parser = parse_sampler)]
     diffusion_sampler: Option<Sampler>,
     /// Execute a chunk policy's positions through a first-order low-pass filter of this
@@ -91,16 +92,9 @@ pub struct EvalArgs {
     device: String,
 }
 
-/// `ddim:K` or `ddpm`, as `--diffusion-sampler` takes it.
+/// `--diffusion-sampler`'s value (grammar: [`Sampler`]'s `FromStr`).
 fn parse_sampler(text: &str) -> std::result::Result<Sampler, String> {
-    match text.split_once(':') {
-        None if text == "ddpm" => Ok(Sampler::Ddpm),
-        Some(("ddim", k)) => match k.parse::<usize>() {
-            Ok(steps) if steps >= 1 => Ok(Sampler::Ddim { steps }),
-            _ => Err("K in ddim:K must be a whole number ≥ 1".into()),
-        },
-        _ => Err("expected ddim:K or ddpm".into()),
-    }
+    text.parse()
 }
 
 /// The evaluation scene: `--scene`, else the default scene for the checkpoint's dof.

@@ -426,7 +426,12 @@ fn main() -> ExitCode {
                 // A test filter (any argument that is not a flag) selects cargo
                 // tests only; otherwise pytest runs too, whatever cargo's result.
                 let filtered = rest.iter().any(|a| !a.starts_with('-'));
+                // Every test binary runs even after a failure, so one failure does not
+                // hide the others.
                 let mut a = strings(&["test", "--workspace"]);
+                if !rest.iter().any(|r| r == "--no-fail-fast") {
+                    a.push("--no-fail-fast".into());
+                }
                 a.extend(rest);
                 let cargo_result = cargo(&venv, &a);
                 let py_result = if filtered { Ok(()) } else { pytest(&venv) };

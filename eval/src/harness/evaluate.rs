@@ -257,6 +257,7 @@ pub fn evaluate_checkpoint(
         planner.config.inpaint_endpoints = pin;
     }
     if let Some(sampler) = config.diffusion_sampler {
+        sampler.check().map_err(HarnessError::Invalid)?;
         planner.config.sampler = sampler;
     }
     if let Some(tau) = config.low_pass_time_constant {

@@ -2,7 +2,6 @@
 //! smoothness-vs-success Pareto plot.
 
 use ambient_datasets::atomic::write_atomic;
-use ambient_nmp::diffusion::Sampler;
 use ambient_nmp::policy::Policy;
 
 use super::error::{Context, Result};
@@ -162,10 +161,10 @@ pub(crate) fn write_reports(
          Intervals: 95 % Clopper–Pearson; ± is one standard error.\n\n",
         res.wall_time_s,
         cfg.eval.queries,
-        match cfg.eval.diffusion_sampler.unwrap_or(cfg.train.sampler) {
-            Sampler::Ddim { steps } => format!("DDIM-{steps}"),
-            Sampler::Ddpm => format!("DDPM-{}", cfg.train.diffusion_steps),
-        },
+        cfg.eval
+            .diffusion_sampler
+            .unwrap_or(cfg.train.sampler)
+            .label(cfg.train.diffusion_steps),
         cfg.eval.best_of,
         env.success_rule(&criteria)
     ));
