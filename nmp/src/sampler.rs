@@ -169,9 +169,19 @@ pub enum Sampler {
 }
 
 impl Default for Sampler {
-    /// DDIM-10 on the leading grid (what older checkpoints sampled with).
+    /// The default of new training configs, chosen by the sampler table in
+    /// docs/RESULTS.md ("The low-noise end of sampling"): DDIM on the Karras grid with
+    /// 5 calls, then 5 passes at t = 0 — 10 network calls, the cost of the paper's
+    /// DDIM-10, with plans 3–7× smoother than DDIM-10 on the leading grid and no lower
+    /// success. Older checkpoints keep the sampler they record.
     fn default() -> Self {
-        Self::ddim(10)
+        Self::Ddim {
+            steps: 5,
+            grid: Grid::Karras,
+            eta: 0.0,
+            eta_tail: None,
+            final_passes: 5,
+        }
     }
 }
 

@@ -34,7 +34,8 @@ pub struct TrainConfig {
     pub clip_sample: bool,
     /// Diffusion steps T.
     pub diffusion_steps: usize,
-    /// Sampler used by [`Trainer::sample`].
+    /// Sampler used by [`Trainer::sample`] and [`Trainer::rollout`] (default:
+    /// [`Sampler::default`], 10 network calls).
     pub sampler: Sampler,
     /// Pin each sampled plan's first and last waypoints to the query's start and goal
     /// while denoising (inpainting; see [`Diffusion::sample_pinned`]). Off: the
@@ -59,7 +60,7 @@ impl Default for TrainConfig {
             prediction: Prediction::Epsilon,
             clip_sample: true,
             diffusion_steps: 100,
-            sampler: Sampler::ddim(10),
+            sampler: Sampler::default(),
             inpaint_endpoints: false,
             policy: Policy::FullPlan,
             model: UnetConfig::default(),

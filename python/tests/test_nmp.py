@@ -25,6 +25,24 @@ def test_plans_equal_the_cli_and_best_of_n_selects(cli, checkpoint, tmp_path):
     np.testing.assert_array_equal(best[0], candidates[r["selected"][0]])
 
 
+def test_a_sampler_override_plans_as_the_cli_with_the_same_sampler(cli, checkpoint, tmp_path):
+    text = "dpm2m:6,grid=karras,final=2"
+    planner = ambient.DiffusionPlanner(checkpoint, sampler=text)
+    assert planner.sampler == "DPM++2M-6 karras +2 at t=0"
+    assert ambient.DiffusionPlanner(checkpoint).sampler == "DDIM-5 karras +5 at t=0"
+    start, goal = [0.5, 0.5], [4.5, 4.5]
+    ours = planner.plan(start, goal, n=2, seed=3)
+    out = tmp_path / "plans.safetensors"
+    cli("plan", "--checkpoint", checkpoint, "--start", "0.5,0.5", "--goal", "4.5,4.5",
+        "--n", 2, "--seed", 3, "--diffusion-sampler", text, "--out", out)
+    np.testing.assert_array_equal(ours, load_file(out)["plans"][0])
+    # Another sampler gives other plans from the same noise.
+    default = ambient.DiffusionPlanner(checkpoint).plan(start, goal, n=2, seed=3)
+    assert np.abs(default - ours).max() > 1e-4
+    with pytest.raises(ValueError, match='sampler = "ddim:10,grid=cosine": .*grid must be'):
+        ambient.DiffusionPlanner(checkpoint, sampler="ddim:10,grid=cosine")
+
+
 def test_planner_errors(checkpoint, tmp_path):
     planner = ambient.DiffusionPlanner(checkpoint)
     with pytest.raises(ValueError, match="goal = .* inside a wall"):

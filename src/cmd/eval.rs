@@ -93,7 +93,7 @@ pub struct EvalArgs {
 }
 
 /// `--diffusion-sampler`'s value (grammar: [`Sampler`]'s `FromStr`).
-fn parse_sampler(text: &str) -> std::result::Result<Sampler, String> {
+pub fn parse_sampler(text: &str) -> std::result::Result<Sampler, String> {
     text.parse()
 }
 

@@ -36,6 +36,10 @@ pub struct PlanArgs {
     /// default: the built-in maze or shelf, by the checkpoint's dof.
     #[arg(long)]
     scene: Option<PathBuf>,
+    /// Reverse process, as `ambient eval --diffusion-sampler` takes it (for example
+    /// `ddim:10,grid=karras`); default: the checkpoint's `sampler`.
+    #[arg(long, value_parser = super::eval::parse_sampler)]
+    diffusion_sampler: Option<ambient_nmp::sampler::Sampler>,
 }
 
 pub fn run(a: PlanArgs) -> Result<()> {
@@ -48,7 +52,10 @@ pub fn run(a: PlanArgs) -> Result<()> {
         let q: Vec<f64> = v.iter().map(|x| *x as f64).collect();
         env.check_query(&q, name)?;
     }
-    let t = Trainer::load_for_sampling(&a.checkpoint, super::train::device(&a.device)?)?;
+    let mut t = Trainer::load_for_sampling(&a.checkpoint, super::train::device(&a.device)?)?;
+    if let Some(sampler) = a.diffusion_sampler {
+        t.config.sampler = sampler;
+    }
     super::ensure_parent(&a.out)?;
     let d = t.dof as i64;
     let tensors = if let Policy::Chunk(spec) = t.config.policy {

@@ -6,10 +6,27 @@ use std::process::{Command, Output};
 
 pub const BIN: &str = env!("CARGO_BIN_EXE_ambient");
 
+/// The instruction sets libtorch's CPU kernels may use in the tests' runs
+/// ([`ambient`]): ATen's vectorised kernels, oneDNN's JIT convolutions and MKL's matrix
+/// products each pick their code path by the processor, so the same seeds train networks
+/// whose figures differ in the last digits between an AVX-512 and an AVX2-only machine,
+/// and closed-loop rollouts amplify that past any fixed tolerance (2.4e-4 relative in a
+/// goal error's standard error, seen on a fresh AVX2 AMD EPYC). Capped at AVX2, which
+/// every x86-64 machine this project runs on has, an AVX-512 machine computes exactly
+/// the AVX2 machine's figures: measured here on an AVX-512 AMD EPYC, the capped run gave
+/// that machine's 0.5718462051183183 to the last digit (uncapped: 0.5717107647059244).
+pub const PINNED_CPU_KERNELS: [(&str, &str); 3] = [
+    ("ATEN_CPU_CAPABILITY", "avx2"),
+    ("DNNL_MAX_CPU_ISA", "AVX2"),
+    ("MKL_ENABLE_INSTRUCTIONS", "AVX2"),
+];
+
 /// The binary with none of the variables `cargo xtask` sets: it must find its venv
-/// and libpython by itself.
+/// and libpython by itself. libtorch's kernels are pinned ([`PINNED_CPU_KERNELS`]) so
+/// fixtures hold bit for bit on any x86-64 processor.
 pub fn ambient(args: &[&str]) -> Command {
     let mut c = Command::new(BIN);
+    c.envs(PINNED_CPU_KERNELS);
     c.args(args)
         .env_remove("AMBIENT_VENV")
         .env_remove("VIRTUAL_ENV")
@@ -213,11 +230,10 @@ pub fn sweep_figures(out: &Path, label: Option<&str>) -> serde_json::Value {
     serde_json::json!({ "runs": runs, "datasets": datasets, "best": res["best"] })
 }
 
-/// Relative tolerance of a fixture's floats ([`check_fixture`]). libtorch's CPU kernels
-/// choose their code paths by the processor, so the same code, config and seeds train
-/// networks whose figures differ in the last digits between machines: on an AMD EPYC
-/// the fixtures' smoothness and goal errors came out up to 1.1e-5 apart (relative), every
-/// count equal (2026-12-19). Counts and successes are still compared exactly.
+/// Relative tolerance of a fixture's floats ([`check_fixture`]). With the kernels pinned
+/// ([`PINNED_CPU_KERNELS`]) the figures are bit-identical across the processors seen
+/// here; the tolerance is a margin for a libm or kernel release that rounds a last digit
+/// differently. Counts and successes are compared exactly.
 pub const FIXTURE_RELATIVE_TOLERANCE: f64 = 1e-4;
 
 /// Compares `value` with the fixture `tests/fixtures/NAME.json`, which was written by

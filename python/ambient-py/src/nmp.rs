@@ -21,6 +21,8 @@ use crate::scenes::SceneArg;
 /// A trained diffusion planner. `scene` is the scene its starts and goals are
 /// checked in and its best-of-N candidates judged by (default: the built-in maze or
 /// shelf, by the checkpoint's dof); the checkpoint's recorded scene hash must match.
+/// `sampler` overrides the checkpoint's reverse process, in `ambient eval
+/// --diffusion-sampler`'s grammar (for example `"ddim:10,grid=karras"`).
 ///
 /// >>> planner = ambient.DiffusionPlanner("runs/demo/runs/ambient-sigma-0.074/checkpoint")  # doctest: +SKIP
 /// >>> planner.plan(start, goal, n=4, best_of=16).shape                         # doctest: +SKIP
@@ -43,13 +45,20 @@ fn device(name: &str) -> PyResult<tch::Device> {
 #[pymethods]
 impl DiffusionPlanner {
     #[new]
-    #[pyo3(signature = (checkpoint, device="cpu", scene=None))]
+    #[pyo3(signature = (checkpoint, device="cpu", scene=None, sampler=None))]
     fn new(
         py: Python<'_>,
         checkpoint: PathBuf,
         device: &str,
         scene: Option<Bound<'_, PyAny>>,
+        sampler: Option<&str>,
     ) -> PyResult<Self> {
+        let sampler: Option<ambient_nmp::sampler::Sampler> = sampler
+            .map(|text| {
+                text.parse()
+                    .map_err(|e| value_err(format!("sampler = {text:?}: {e}")))
+            })
+            .transpose()?;
         let dev = self::device(device)?;
         let scene_obj: PyObject = match scene {
             Some(s) => s.unbind(),
@@ -68,9 +77,12 @@ impl DiffusionPlanner {
         };
         let scene = SceneArg::extract(scene_obj.bind(py))?;
         checked_meta(&checkpoint, scene.env()).map_err(ambient_err)?;
-        let trainer = py
+        let mut trainer = py
             .allow_threads(|| Trainer::load_for_sampling(&checkpoint, dev))
             .map_err(ambient_err)?;
+        if let Some(s) = sampler {
+            trainer.config.sampler = s;
+        }
         Ok(Self {
             trainer: Mutex::new(trainer),
             scene,
@@ -89,6 +101,14 @@ impl DiffusionPlanner {
     #[getter]
     fn dof(&self) -> usize {
         self.lock().dof
+    }
+
+    /// The reverse process plans are sampled with, as reports name it (`DDIM-10`,
+    /// `DDIM-10 karras`, …).
+    #[getter]
+    fn sampler(&self) -> String {
+        let t = self.lock();
+        t.config.sampler.label(t.config.diffusion_steps)
     }
 
     /// The training step of the loaded weights.
