@@ -281,7 +281,7 @@ impl Sampler {
                 }
                 Ok(())
             }
-            Self::DpmSolver2m { steps, .. } if steps == 0 => {
+            Self::DpmSolver2m { steps: 0, .. } => {
                 Err("sampler.steps = 0: must be at least 1".into())
             }
             _ => Ok(()),
