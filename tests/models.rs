@@ -75,7 +75,11 @@ fn sha256(path: &Path) -> String {
 #[test]
 fn every_shipped_planner_is_what_its_table_row_says() {
     let rows = table();
-    assert!(rows.len() >= 2, "models/README.md lists {} planners", rows.len());
+    assert!(
+        rows.len() >= 2,
+        "models/README.md lists {} planners",
+        rows.len()
+    );
     let mut listed: Vec<String> = rows.iter().map(|r| r.dir.clone()).collect();
     listed.sort();
     let mut present: Vec<String> = std::fs::read_dir(models_dir())
@@ -89,7 +93,10 @@ fn every_shipped_planner_is_what_its_table_row_says() {
         })
         .collect();
     present.sort();
-    assert_eq!(listed, present, "every folder in models/ has a row, and no more");
+    assert_eq!(
+        listed, present,
+        "every folder in models/ has a row, and no more"
+    );
     for row in &rows {
         let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(&row.dir);
         let mut files: Vec<String> = std::fs::read_dir(&dir)

@@ -15,33 +15,8 @@ fn rng_lock() -> std::sync::MutexGuard<'static, ()> {
     TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// X0 ~ N(m, S): E[X0 | Xt = x] = m + S a (a² S + σ² I)⁻¹ (x − a m), a = sqrt(ᾱ_t).
-struct Gaussian {
-    m: Tensor,
-    s: Tensor,
-}
-
-impl Gaussian {
-    fn new() -> Self {
-        let m = Tensor::from_slice(&[0.3f64, -0.2, 0.1]);
-        let l =
-            Tensor::from_slice(&[0.5f64, 0.0, 0.0, 0.2, 0.3, 0.0, -0.1, 0.1, 0.2]).reshape([3, 3]);
-        let s = l.matmul(&l.tr());
-        Self { m, s }
-    }
-
-    fn posterior_mean(&self, x: &Tensor, abar: f64) -> Tensor {
-        let a = abar.sqrt();
-        let k = &self.s * (a * a) + Tensor::eye(3, (Kind::Double, Device::Cpu)) * (1.0 - abar);
-        let gain = (&self.s * a).matmul(&k.inverse());
-        &self.m + (x - &self.m * a).matmul(&gain.tr())
-    }
-
-    fn covariance(x: &Tensor) -> Tensor {
-        let c = x - x.mean_dim(0, true, Kind::Double);
-        c.tr().matmul(&c) / (x.size()[0] - 1) as f64
-    }
-}
+mod common;
+use common::Gaussian;
 
 fn diffusion(prediction: Prediction) -> Diffusion {
     Diffusion {

@@ -140,31 +140,20 @@ fn the_leading_grid_reproduces_the_original_ddim_bit_for_bit() {
     }
 }
 
-/// X0 ~ N(m, S) in 3 dimensions, its exact denoiser and its probability-flow map.
-struct Gaussian {
-    m: Tensor,
-    s: Tensor,
+mod common;
+use common::Gaussian;
+
+/// The Gaussian's probability-flow map and its exact denoiser as a network would output it.
+trait Exact {
+    fn flow_to_clean(&self, x: &Tensor, abar: f64) -> Tensor;
+    fn denoiser<'a>(
+        &'a self,
+        d: &'a Diffusion,
+        scale: f64,
+    ) -> impl Fn(&Tensor, &Tensor) -> Tensor + 'a;
 }
 
-impl Gaussian {
-    fn new() -> Self {
-        let m = Tensor::from_slice(&[0.3f64, -0.2, 0.1]);
-        let l =
-            Tensor::from_slice(&[0.5f64, 0.0, 0.0, 0.2, 0.3, 0.0, -0.1, 0.1, 0.2]).reshape([3, 3]);
-        Self {
-            m,
-            s: l.matmul(&l.tr()),
-        }
-    }
-
-    /// E[X0 | X_t = x] = m + a S (a² S + σ² I)⁻¹ (x − a m), a = sqrt(ᾱ).
-    fn posterior_mean(&self, x: &Tensor, abar: f64) -> Tensor {
-        let a = abar.sqrt();
-        let k = &self.s * abar + Tensor::eye(3, (Kind::Double, Device::Cpu)) * (1.0 - abar);
-        let gain = (&self.s * a).matmul(&k.inverse());
-        &self.m + (x - &self.m * a).matmul(&gain.tr())
-    }
-
+impl Exact for Gaussian {
     /// The probability-flow ODE from x at ᾱ to the clean sample (σ = 0), exactly: in
     /// S's eigenbasis each coordinate's marginal is N(a m_i, a² s_i + σ²) and the flow
     /// is the monotone map between them, x0_i = m_i + sqrt(s_i / (a² s_i + σ²)) (x_i − a m_i).
@@ -307,8 +296,7 @@ fn a_full_stochastic_tail_reproduces_the_gaussian_and_an_empty_one_is_determinis
     };
     // η = 1 on every step is DDPM's posterior step: the samples are N(m, S).
     let x = run(with(1.0, None), 2);
-    let c = x.shallow_clone() - x.mean_dim(0, true, Kind::Double);
-    let cov = c.tr().matmul(&c) / (x.size()[0] - 1) as f64;
+    let cov = Gaussian::covariance(&x);
     let mean_err = (x.mean_dim(0, false, Kind::Double) - &g.m)
         .abs()
         .max()
