@@ -155,41 +155,11 @@ impl Diffusion {
         let b = x_t.size()[0];
         let dev = x_t.device();
         let steps_tensor = |t: usize| Tensor::full([b], t as i64, (Kind::Int64, dev));
-        let big_t = self.schedule.steps();
-        let mut x = x_t;
-        match sampler {
-            Sampler::Ddim { .. } | Sampler::DpmSolver2m { .. } => {
-                let estimate = |x: &Tensor, t: usize| {
-                    let out = denoiser.predict(x, &steps_tensor(t));
-                    let (x0, eps) = self.split(&out, x, t);
-                    (pin(x0), eps)
-                };
-                x = crate::sampler::run(sampler, &self.schedule, &estimate, x);
-            }
-            Sampler::Ddpm => {
-                for t in (0..big_t).rev() {
-                    let out = denoiser.predict(&x, &steps_tensor(t));
-                    let (x0, _) = self.split(&out, &x, t);
-                    let x0 = pin(x0);
-                    let abar = self.schedule.alpha_bar(t);
-                    let abar_prev = if t > 0 {
-                        self.schedule.alpha_bar(t - 1)
-                    } else {
-                        1.0
-                    };
-                    let beta = self.schedule.beta(t);
-                    let c0 = abar_prev.sqrt() * beta / (1.0 - abar);
-                    let ct = (1.0 - beta).sqrt() * (1.0 - abar_prev) / (1.0 - abar);
-                    let mean = x0 * c0 + &x * ct;
-                    x = if t > 0 {
-                        let var = ((1.0 - abar_prev) / (1.0 - abar) * beta).max(1e-20);
-                        mean + x.randn_like() * var.sqrt()
-                    } else {
-                        mean
-                    };
-                }
-            }
-        }
-        x
+        let estimate = |x: &Tensor, t: usize| {
+            let out = denoiser.predict(x, &steps_tensor(t));
+            let (x0, eps) = self.split(&out, x, t);
+            (pin(x0), eps)
+        };
+        crate::sampler::run(sampler, &self.schedule, &estimate, x_t)
     }
 }

@@ -146,7 +146,8 @@ pub enum Sampler {
         /// DDPM's posterior variance at the grid's spacing.
         #[serde(default)]
         eta: f64,
-        /// How many of the last transitions use η (the stochastic tail); absent: all.
+        /// How many of the last transitions use η (the stochastic tail); absent: all. The
+        /// very last one, to the clean sample, adds no noise whatever η is.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         eta_tail: Option<usize>,
         /// Extra calls at t = 0 after the grid, each replacing the plan by the network's
@@ -438,7 +439,30 @@ pub(crate) fn run(
             }
             final_t0_passes(estimate, x, final_passes)
         }
-        Sampler::Ddpm => unreachable!("DDPM runs its own loop (Diffusion::sample_pinned)"),
+        Sampler::Ddpm => {
+            let mut x = x;
+            for t in (0..schedule.steps()).rev() {
+                let (x0, _) = estimate(&x, t);
+                let abar = schedule.alpha_bar(t);
+                let abar_prev = if t > 0 {
+                    schedule.alpha_bar(t - 1)
+                } else {
+                    1.0
+                };
+                let beta = schedule.beta(t);
+                // The posterior q(x_{t−1} | x_t, x̂₀): its mean and fixed-small variance.
+                let c0 = abar_prev.sqrt() * beta / (1.0 - abar);
+                let ct = (1.0 - beta).sqrt() * (1.0 - abar_prev) / (1.0 - abar);
+                let mean = x0 * c0 + &x * ct;
+                x = if t > 0 {
+                    let var = ((1.0 - abar_prev) / (1.0 - abar) * beta).max(1e-20);
+                    mean + x.randn_like() * var.sqrt()
+                } else {
+                    mean
+                };
+            }
+            x
+        }
     }
 }
 
