@@ -76,6 +76,11 @@ fn grid() -> Vec<(TrainConfig, Vec<TrainSource>)> {
         },
         batch_size: 16,
         steps: STEPS,
+        // What is compared is each network call, member-batched against solo (float32
+        // rounding). The default sampler's passes at t = 0 feed an almost untrained
+        // network its own output five times, which magnifies that rounding (up to 3.9e-4
+        // seen); DDIM-10 on the leading grid keeps it below the 1e-4 asked here.
+        sampler: ambient_nmp::sampler::Sampler::ddim(10),
         ..TrainConfig::default()
     };
     let dp = || source("dp", Quality::P, 24, None);

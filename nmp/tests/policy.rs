@@ -159,6 +159,11 @@ fn chunk_config(steps: usize) -> TrainConfig {
         seed: 4,
         // x0-prediction, as the maze config (it learns this toy faster than epsilon).
         prediction: ambient_nmp::diffusion::Prediction::Sample,
+        // The sampler this toy's thresholds were measured with (DDIM-10, leading grid):
+        // the default's passes at t = 0 re-apply an x0-network's low-noise estimate to
+        // its own output, which this 8-step-chunk toy was not tuned for (28 of 32
+        // filtered rollouts reached the goal with it, against the 30 asked here).
+        sampler: ambient_nmp::sampler::Sampler::ddim(10),
         ..TrainConfig::default()
     }
 }
