@@ -57,8 +57,8 @@ fn source(
     }
 }
 
-/// The grid: filtering on D_p, co-training, Ambient, Ambient with the Ambient loss; each
-/// with its own seed and data mix.
+/// The grid: filtering on D_p, co-training (on the low-noise step density), Ambient,
+/// Ambient with the Ambient loss; each with its own seed and data mix.
 fn grid() -> Vec<(TrainConfig, Vec<TrainSource>)> {
     let schedule = NoiseSchedule::squaredcos_cap_v2(100);
     let ann = StepAnnotation::from_sigmas(&schedule, 0.2, 0.0).unwrap();
@@ -98,8 +98,14 @@ fn grid() -> Vec<(TrainConfig, Vec<TrainSource>)> {
             vec![dp()],
         ),
         (
+            // Its steps from the low-noise density: members weight their losses as
+            // their solo runs do.
             TrainConfig {
                 recipe: Recipe::Cotrain { alpha: 0.3 },
+                timesteps: ambient_nmp::timesteps::TimestepDensity::LowNoise {
+                    fraction: 0.5,
+                    below: 10,
+                },
                 seed: 2,
                 ..base.clone()
             },
