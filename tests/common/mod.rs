@@ -23,7 +23,7 @@ pub const PINNED_CPU_KERNELS: [(&str, &str); 3] = [
 
 /// The binary with none of the variables `cargo xtask` sets: it must find its venv
 /// and libpython by itself. libtorch's kernels are pinned ([`PINNED_CPU_KERNELS`]) so
-/// fixtures hold bit for bit on any x86-64 processor.
+/// fixtures do not depend on whether the processor has AVX-512.
 pub fn ambient(args: &[&str]) -> Command {
     let mut c = Command::new(BIN);
     c.envs(PINNED_CPU_KERNELS);
@@ -231,9 +231,10 @@ pub fn sweep_figures(out: &Path, label: Option<&str>) -> serde_json::Value {
 }
 
 /// Relative tolerance of a fixture's floats ([`check_fixture`]). With the kernels pinned
-/// ([`PINNED_CPU_KERNELS`]) the figures are bit-identical across the processors seen
-/// here; the tolerance is a margin for a libm or kernel release that rounds a last digit
-/// differently. Counts and successes are compared exactly.
+/// ([`PINNED_CPU_KERNELS`]) an AVX-512 machine reproduces an AVX2 machine's figure to
+/// the last digit (the one failing figure, measured); the tolerance is a margin for
+/// processors not measured (Intel's MKL paths) and for a libm or kernel release that
+/// rounds a last digit differently. Counts and successes are compared exactly.
 pub const FIXTURE_RELATIVE_TOLERANCE: f64 = 1e-4;
 
 /// Compares `value` with the fixture `tests/fixtures/NAME.json`, which was written by
