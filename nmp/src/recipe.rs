@@ -299,11 +299,6 @@ impl BatchSampler {
         Ok(self)
     }
 
-    /// The density steps are drawn from.
-    pub fn timesteps(&self) -> TimestepDensity {
-        self.timesteps
-    }
-
     pub fn recipe(&self) -> Recipe {
         self.recipe
     }
