@@ -2,6 +2,7 @@
 //!
 //! - [`protocol`]: meshcat's commands (msgpack) and three.js objects;
 //! - [`view`]: the maze and the arm as commands, plans with their collisions marked;
+//! - [`camera`]: where the camera stands (the arm's chosen to see the plan);
 //! - [`plans`]: plans from evaluation files and datasets;
 //! - [`html`]: one offline file; [`server`]: the live viewer on 127.0.0.1;
 //! - [`assets`]: the Panda's meshes and meshcat's browser files.
@@ -16,6 +17,7 @@
 //! ```
 
 pub mod assets;
+pub mod camera;
 pub mod error;
 pub mod html;
 pub mod mesh;

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::camera::ArmFraming;
+
 /// How a view draws things. The defaults keep every kind of object a distinct hue, so a
 /// screenshot can tell the robot, the obstacles and the plans apart.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -50,6 +52,8 @@ pub struct Style {
     pub fps: f64,
     /// Straight joint-space sub-steps drawn per segment of the end-effector path.
     pub path_substeps: usize,
+    /// How the arm view's camera is placed to see the plan (`crate::camera`).
+    pub arm_framing: ArmFraming,
 }
 
 impl Default for Style {
@@ -77,6 +81,7 @@ impl Default for Style {
             collision: 0xe01010,
             fps: 30.0,
             path_substeps: 4,
+            arm_framing: ArmFraming::default(),
         }
     }
 }

@@ -31,6 +31,7 @@ use ambient_scenes::arm::{ArmScene, Shape, VisualGeometry};
 use ambient_scenes::Maze;
 
 use crate::assets;
+use crate::camera::{arm_camera, camera, maze_camera};
 use crate::error::{Result, ViewerError};
 use crate::mesh::TriangleMesh;
 use crate::protocol::{
@@ -171,6 +172,8 @@ pub fn build_view(
                 Some(q) => arm_query(a, q, style, &mut out),
                 None => pose_robot(a, &a.home(), &mut out),
             }
+            let (target, eye) = arm_camera(a, query, &style.arm_framing);
+            out.extend(camera(target, eye));
         }
     }
     Ok(out)
@@ -185,43 +188,6 @@ fn mesh(path: &str, geometry: Geometry, color: u32, opacity: f64) -> Command {
 
 fn hide(path: &str) -> Command {
     Command::set_property(path, "visible", PropertyValue::Bool(false))
-}
-
-/// Top-level paths of a view, moved together by [`camera`].
-/// (meshcat's own `/Axes` moves too, so it keeps marking the world origin.)
-const GROUPS: [&str; 6] = [
-    "/scene",
-    "/robot",
-    "/robot_spheres",
-    "/query",
-    "/plans",
-    "/Axes",
-];
-
-/// The camera looks at `target` from `eye` (world, m).
-///
-/// meshcat's orbit controls always turn the camera towards the viewer's origin (three.js
-/// `lookAt` takes world coordinates, whatever frame the camera sits in), so the view's
-/// groups are shifted by −`target` instead, and the camera is placed at `eye − target`
-/// in its frame, which meshcat rotates to three.js's y-up: its (x, y, z) is world
-/// (x, −z, y), so a world offset d is (d.x, d.z, −d.y) there.
-pub fn camera(target: [f64; 3], eye: [f64; 3]) -> Vec<Command> {
-    let d = [eye[0] - target[0], eye[1] - target[1], eye[2] - target[2]];
-    let mut out: Vec<Command> = GROUPS
-        .iter()
-        .map(|g| {
-            Command::set_transform(
-                g,
-                &Isometry3::translation(-target[0], -target[1], -target[2]),
-            )
-        })
-        .collect();
-    out.push(Command::set_property(
-        "/Cameras/default/rotated/<object>",
-        "position",
-        PropertyValue::Vector(vec![d[0], d[2], -d[1]]),
-    ));
-    out
 }
 
 fn f32_point(p: [f64; 3]) -> [f32; 3] {
@@ -513,29 +479,7 @@ fn arm_scene(scene: &ArmScene, style: &Style, out: &mut Vec<Command>) -> Result<
     if !style.show_robot_spheres {
         out.push(hide("/robot_spheres"));
     }
-    let (target, eye) = arm_camera(scene);
-    out.extend(camera(target, eye));
     Ok(())
-}
-
-/// Where the arm view's camera looks from and at (world, m): ahead of the base (the
-/// shelf side, +x), from the right and above, close enough that the arm fills a third of
-/// the picture.
-pub fn arm_camera(scene: &ArmScene) -> ([f64; 3], [f64; 3]) {
-    let b = scene.base().translation.vector;
-    let target = [b.x + 0.4, b.y, b.z + 0.4];
-    let eye = [b.x + 1.7, b.y - 1.2, b.z + 1.0];
-    (target, eye)
-}
-
-/// Where the maze view's camera looks from and at (world, maze units): from above and
-/// slightly south of the centre.
-pub fn maze_camera(maze: &Maze) -> ([f64; 3], [f64; 3]) {
-    let b = maze.bounds();
-    let (lo, hi) = (b.lower, b.upper);
-    let c = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, 0.0];
-    let size = (hi[0] - lo[0]).max(hi[1] - lo[1]);
-    (c, [c[0], c[1] - 0.35 * size, 1.15 * size])
 }
 
 /// Link paths of the robot that carry meshes or spheres.

@@ -7,18 +7,20 @@
 use std::path::{Path, PathBuf};
 use std::process::Command as Process;
 
-use ambient_scenes::arm::{ArmScene, PANDA_HOME};
+use ambient_scenes::arm::queries::{sample_query, ArmQueryConfig};
+use ambient_scenes::arm::{ArmScene, TargetClass, PANDA_HOME};
 use ambient_scenes::Maze;
 use ambient_viewer::assets::ViewerFiles;
+use ambient_viewer::camera::{arm_camera, maze_camera, MESHCAT_VERTICAL_FOV_DEG};
 use ambient_viewer::html::write_html;
-use ambient_viewer::view::{arm_camera, build_view, maze_camera, ViewPlan, ViewQuery, ViewScene};
+use ambient_viewer::view::{build_view, ViewPlan, ViewQuery, ViewScene};
 use ambient_viewer::Style;
 use nalgebra::{Point3, Vector3};
 
 const WIDTH: usize = 800;
 const HEIGHT: usize = 600;
 /// meshcat's default camera: `PerspectiveCamera(75, …)`, vertical field of view in degrees.
-const FOV_DEG: f64 = 75.0;
+const FOV_DEG: f64 = MESHCAT_VERTICAL_FOV_DEG;
 
 struct Image {
     rgb: Vec<[u8; 3]>,
@@ -130,6 +132,118 @@ fn out_dir() -> tempfile::TempDir {
     tempfile::tempdir().unwrap()
 }
 
+/// The world direction of the ray through pixel `px` of the camera at `eye` looking at
+/// `target` (the inverse of [`project`]).
+fn ray(eye: [f64; 3], target: [f64; 3], px: (usize, usize)) -> Vector3<f64> {
+    let (e, t) = (Point3::from(eye), Point3::from(target));
+    let f = (t - e).normalize();
+    let r = f.cross(&Vector3::z()).normalize();
+    let u = r.cross(&f);
+    let tan = (FOV_DEG.to_radians() / 2.0).tan();
+    let aspect = WIDTH as f64 / HEIGHT as f64;
+    let nx = (px.0 as f64 + 0.5) / WIDTH as f64 * 2.0 - 1.0;
+    let ny = 1.0 - (px.1 as f64 + 0.5) / HEIGHT as f64 * 2.0;
+    (f + r * (nx * tan * aspect) + u * (ny * tan)).normalize()
+}
+
+enum Hit {
+    Obstacle,
+    /// Inside or within 3 cm of a robot collision sphere (the meshes lie inside them).
+    Robot,
+    Nothing,
+}
+
+fn robot_spheres(scene: &ArmScene, q: &[f64]) -> Vec<(Vector3<f64>, f64)> {
+    let robot = scene.robot();
+    robot
+        .sphere_centers(scene.base(), q)
+        .into_iter()
+        .zip(robot.spheres())
+        .map(|(c, s)| (c, s.radius))
+        .collect()
+}
+
+/// What a ray from `eye` along `dir` meets first, marched in 2 mm steps up to 5 m.
+fn first_hit(
+    scene: &ArmScene,
+    spheres: &[(Vector3<f64>, f64)],
+    eye: [f64; 3],
+    dir: Vector3<f64>,
+) -> Hit {
+    let e = Vector3::from(eye);
+    for k in 0..2500 {
+        let x = e + dir * (0.002 * k as f64);
+        if spheres.iter().any(|(c, r)| (x - c).norm() < r + 0.03) {
+            return Hit::Robot;
+        }
+        if scene
+            .checker()
+            .obstacles()
+            .iter()
+            .any(|o| o.signed_distance(&x) < 0.0)
+        {
+            return Hit::Obstacle;
+        }
+    }
+    Hit::Nothing
+}
+
+/// The camera the arm view had before it was chosen per plan: ahead of the base and to
+/// its right, beyond the shelf (kept here to show what the choice fixes).
+fn fixed_arm_camera(scene: &ArmScene) -> ([f64; 3], [f64; 3]) {
+    let b = scene.base().translation.vector;
+    (
+        [b.x + 0.4, b.y, b.z + 0.4],
+        [b.x + 1.7, b.y - 1.2, b.z + 1.0],
+    )
+}
+
+#[test]
+fn an_arm_goal_inside_a_shelf_cavity_is_in_sight_of_the_chosen_camera() {
+    let scene = ArmScene::default_shelf();
+    let cfg = ArmQueryConfig::default();
+    let style = Style::default();
+    let queries: Vec<_> = (0..200)
+        .filter_map(|i| sample_query(&scene, 5, i, &cfg))
+        .filter(|q| q.goal_end.class == TargetClass::ShelfCavity)
+        .take(3)
+        .collect();
+    assert_eq!(queries.len(), 3, "the shelf scene has cavity goals");
+    let dir = out_dir();
+    let (mut seen, mut seen_before) = (0, 0);
+    for (k, aq) in queries.iter().enumerate() {
+        // The robot stays at the start, so the goal marker is never under the hand.
+        let query = ViewQuery {
+            start: aq.start.clone(),
+            goal: aq.goal.clone(),
+            plans: vec![ViewPlan::new("stay", vec![aq.start.clone(); 2], None)],
+        };
+        let view = ViewScene::Arm(Box::new(scene.clone()));
+        let commands = build_view(&view, Some(&query), &style).unwrap();
+        let html = dir.path().join(format!("cavity-{k}.html"));
+        write_html(&commands, &files(), "cavity", &html).unwrap();
+        let img = screenshot(&html);
+        let g = scene.robot().end_effector_position(scene.base(), &aq.goal);
+        let g = [g.x, g.y, g.z];
+        let (target, eye) = arm_camera(&scene, Some(&query), &style.arm_framing);
+        let px = project(eye, target, g);
+        let f = img.window(px, 2, hue_of(style.goal));
+        seen += (f > 0.5) as usize;
+        // The same page under the old fixed camera, for the record.
+        let (t0, e0) = fixed_arm_camera(&scene);
+        let mut old = commands.clone();
+        old.extend(ambient_viewer::camera::camera(t0, e0));
+        let html0 = dir.path().join(format!("cavity-{k}-fixed.html"));
+        write_html(&old, &files(), "cavity", &html0).unwrap();
+        let img0 = screenshot(&html0);
+        let f0 = img0.window(project(e0, t0, g), 2, hue_of(style.goal));
+        seen_before += (f0 > 0.5) as usize;
+        println!("query {k}: goal marker {f:.2} in its colour (fixed camera: {f0:.2})");
+    }
+    println!("goal markers seen: {seen} of 3 (fixed camera: {seen_before} of 3)");
+    assert_eq!(seen, 3, "every cavity goal is in sight");
+}
+
 #[test]
 fn an_arm_plan_is_drawn_robot_and_obstacles_where_the_camera_puts_them() {
     let scene = ArmScene::default_shelf();
@@ -148,7 +262,7 @@ fn an_arm_plan_is_drawn_robot_and_obstacles_where_the_camera_puts_them() {
     let html: PathBuf = dir.path().join("arm.html");
     write_html(&commands, &files(), "arm", &html).unwrap();
     let img = screenshot(&html);
-    let (target, eye) = arm_camera(&scene);
+    let (target, eye) = arm_camera(&scene, Some(&query), &style.arm_framing);
 
     // The robot: its upper arm and forearm links.
     let poses = scene.robot().link_poses(scene.base(), &q);
@@ -163,19 +277,26 @@ fn an_arm_plan_is_drawn_robot_and_obstacles_where_the_camera_puts_them() {
             "{link} at pixel {px:?}: {f:.2} of the window in the robot's colour"
         );
     }
-    // The obstacles: the table's near corner and the outer face of the shelf's right wall.
+    // The obstacles: wherever a ray through a pixel of a coarse grid first meets an
+    // obstacle (marched through the scene's own signed distances), and no robot sphere
+    // lies near that ray, the page shows the obstacles' colour.
     let wood = hue_of(style.obstacles);
-    for (what, p) in [
-        ("table", [1.15, -0.65, 0.0]),
-        ("shelf wall", [0.87, -0.27, 0.55]),
-    ] {
-        let px = project(eye, target, p);
-        let f = img.window(px, 6, &wood);
-        assert!(
-            f > 0.5,
-            "{what} at pixel {px:?}: {f:.2} of the window in the obstacles' colour"
-        );
+    let spheres = robot_spheres(&scene, &q);
+    let (mut agree, mut rays) = (0, 0);
+    for gy in 1..8 {
+        for gx in 1..10 {
+            let px = (gx * WIDTH / 10, gy * HEIGHT / 8);
+            if let Hit::Obstacle = first_hit(&scene, &spheres, eye, ray(eye, target, px)) {
+                rays += 1;
+                agree += (img.window(px, 1, &wood) > 0.5) as usize;
+            }
+        }
     }
+    assert!(rays >= 10, "only {rays} grid rays meet an obstacle");
+    assert!(
+        agree as f64 >= 0.85 * rays as f64,
+        "{agree} of {rays} pixels whose ray meets an obstacle show its colour"
+    );
     // And the page is not blank elsewhere: each kind covers a sensible share.
     assert!(
         img.fraction(&robot) > 0.005,
