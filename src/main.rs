@@ -56,6 +56,8 @@ enum Command {
     View(cmd::view::ViewArgs),
     /// The main job on small defaults: generate, summarise and plot a maze dataset.
     Demo(cmd::demo::DemoArgs),
+    /// The torch this build links, whether its CUDA support loads, the CUDA devices.
+    Info(cmd::info::InfoArgs),
     /// Serve OMPL/GCS queries on stdin/stdout (started by the dataset generator).
     #[command(hide = true)]
     BridgeWorker,
@@ -98,6 +100,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Annotate(a) => cmd::annotate::run(a),
         Command::View(a) => cmd::view::run(a),
+        Command::Info(a) => cmd::info::run(a),
         Command::BridgeWorker => unreachable!("handled before argument parsing"),
     }
 }

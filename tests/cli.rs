@@ -673,3 +673,54 @@ fn a_killed_training_run_resumes_to_the_same_losses() {
         .join("snapshots/step-000070/optimizer.safetensors")
         .exists());
 }
+
+/// `ambient info` names the torch it links and loads libtorch's CUDA support (the pinned
+/// wheel ships it); without a GPU, `--device cuda` is one clear error, not a crash.
+#[test]
+fn info_reports_torch_and_cuda_and_cuda_without_a_gpu_is_a_clear_error() {
+    let out = run_ok(&["info"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = |key: &str| {
+        stdout
+            .lines()
+            .find_map(|l| l.strip_prefix(key))
+            .unwrap_or_else(|| panic!("no `{key}` line: {stdout}"))
+            .to_string()
+    };
+    let torch = line("torch: ");
+    assert!(torch.starts_with("2."), "{torch}");
+    let libtorch = line("libtorch: ");
+    assert!(libtorch.ends_with("/libtorch_cpu.so"), "{libtorch}");
+    let ships_cuda = std::path::Path::new(&libtorch)
+        .with_file_name("libtorch_cuda.so")
+        .exists();
+    let support = line("CUDA support: ");
+    assert_eq!(
+        support.starts_with("loaded (") && support.contains("libtorch_cuda.so"),
+        ships_cuda,
+        "{support}"
+    );
+    let devices: usize = line("CUDA devices: ").parse().unwrap();
+    if devices == 0 {
+        let tmp = tempfile::tempdir().unwrap();
+        let cfg =
+            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/maze_ambient.toml");
+        let data = tmp.path().join("none");
+        run_err(
+            &[
+                "train",
+                "--config",
+                s(&cfg),
+                "--dp",
+                s(&data),
+                "--dq",
+                s(&data),
+                "--out",
+                s(&tmp.path().join("out")),
+                "--device",
+                "cuda",
+            ],
+            &["device = \"cuda\"", "no CUDA device"],
+        );
+    }
+}

@@ -52,16 +52,39 @@ pub fn emit_python_rpath() {
 /// Emits `-Wl,-rpath,<libtorch lib dir>` for a package that depends on `torch-sys`
 /// directly (torch-sys exports the directory as `DEP_TCH_LIBTORCH_LIB`), so binaries and
 /// test harnesses find `libtorch_cpu.so` in the venv's torch without `LD_LIBRARY_PATH`.
-/// `--no-as-needed` keeps `libtorch_cuda.so` linked on GPU machines.
+///
+/// `libtorch_cuda.so` is not linked (a link argument lands after torch-sys's libraries,
+/// so `--no-as-needed` here could not keep it): `ambient_nmp::cuda::load` opens it from
+/// the same directory when a CUDA device is first asked for.
 pub fn emit_libtorch_rpath() {
     println!("cargo:rerun-if-env-changed=DEP_TCH_LIBTORCH_LIB");
     match std::env::var("DEP_TCH_LIBTORCH_LIB") {
         Ok(dir) => {
             println!("cargo:rustc-link-arg=-Wl,-rpath,{dir}");
-            println!("cargo:rustc-link-arg=-Wl,--no-as-needed");
         }
         Err(_) => {
             println!("cargo:warning=DEP_TCH_LIBTORCH_LIB unset: depend on torch-sys directly")
         }
     }
+}
+
+/// Emits `AMBIENT_TORCH_VERSION` (a compile-time environment variable of the calling
+/// package): the `__version__` of the torch whose libtorch torch-sys links, read from
+/// `torch/version.py` beside its `lib` directory; `unknown` where there is none (a
+/// standalone libtorch).
+pub fn emit_torch_version() {
+    println!("cargo:rerun-if-env-changed=DEP_TCH_LIBTORCH_LIB");
+    let version = std::env::var("DEP_TCH_LIBTORCH_LIB")
+        .ok()
+        .and_then(|dir| {
+            let file = std::path::Path::new(&dir).join("../version.py");
+            std::fs::read_to_string(file).ok()
+        })
+        .and_then(|text| {
+            text.lines()
+                .find_map(|l| l.strip_prefix("__version__ = "))
+                .map(|v| v.trim().trim_matches(|c| c == '\'' || c == '"').to_string())
+        })
+        .unwrap_or_else(|| "unknown".to_string());
+    println!("cargo:rustc-env=AMBIENT_TORCH_VERSION={version}");
 }

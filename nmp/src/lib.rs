@@ -12,6 +12,7 @@
 //! - [`policy`]: full plans (open-loop) or the paper's maze action chunks (closed-loop).
 
 pub mod classifier;
+pub mod cuda;
 pub mod diffusion;
 pub mod loss;
 pub mod member_unet;

@@ -12,6 +12,7 @@ pub mod dataset;
 pub mod demo;
 pub mod eval;
 pub mod generate;
+pub mod info;
 pub mod mbm;
 pub mod plan;
 pub mod plan_classical;

@@ -78,15 +78,15 @@ fn default_every() -> usize {
 /// ```
 pub fn device(name: &str) -> Result<tch::Device> {
     let cuda = |k: usize| {
-        let have = if tch::Cuda::is_available() {
-            tch::Cuda::device_count().max(0) as usize
-        } else {
-            0
-        };
+        // libtorch's CUDA backend is loaded on demand (`ambient_nmp::cuda`).
+        if let ambient_nmp::cuda::CudaSupport::Unavailable { reason } = ambient_nmp::cuda::load() {
+            bail!("device = {name:?}: this torch has no CUDA support here ({reason})")
+        }
+        let have = ambient_nmp::cuda::device_count();
         if k < have {
             Ok(tch::Device::Cuda(k))
         } else if have == 0 {
-            bail!("device = {name:?}: no CUDA device is available")
+            bail!("device = {name:?}: no CUDA device is available (libtorch's CUDA support is loaded, but it sees no GPU)")
         } else {
             bail!(
                 "device = {name:?}: there are {have} CUDA devices (cuda:0 to cuda:{})",
