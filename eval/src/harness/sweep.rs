@@ -1213,6 +1213,44 @@ mod tests {
     }
 
     #[test]
+    fn the_shelf_headline_files_are_the_wide_sweeps_three_runs_on_the_default_sampler() {
+        let wide = shipped("shelf_sweep_wide.toml");
+        let head = shipped("shelf_headline.toml");
+        let best = shipped("shelf_headline_best_of_100.toml");
+        // The wide sweep's data, network and budget, only the paper's three runs, the
+        // default sampler, snapshots selected on validation queries.
+        assert_eq!(head.data, wide.data);
+        assert_eq!(
+            TrainConfig {
+                sampler: wide.train.sampler,
+                ..head.train.clone()
+            },
+            wide.train
+        );
+        assert_eq!(head.train.sampler, Sampler::default());
+        let (dp, dq) = (Path::new("dp"), Path::new("dq"));
+        let names: Vec<String> = runs(&head, dp, dq).into_iter().map(|r| r.name).collect();
+        assert_eq!(
+            names,
+            ["filter", "cotrain-alpha-0.091", "ambient-sigma-0.025"]
+        );
+        let sel = head.eval.select_snapshot.expect("snapshots selected");
+        assert_ne!(sel.seed, head.eval.seed);
+        assert_eq!(head.train.steps % head.snapshot_every, 0);
+        // Best of 100 retrains nothing: only [eval] differs, same held-out stream.
+        assert_eq!(
+            SweepConfig {
+                eval: head.eval.clone(),
+                ..best.clone()
+            },
+            head
+        );
+        assert_eq!((best.eval.best_of, best.eval.seed), (100, head.eval.seed));
+        assert_eq!(best.eval.queries, head.eval.queries);
+        assert!(!best.eval.check_all_candidates);
+    }
+
+    #[test]
     fn snapshot_selection_needs_snapshots_and_its_own_queries() {
         let mut cfg = shipped("maze_closed_loop_v_long.toml");
         cfg.snapshot_every = 0;
