@@ -459,9 +459,24 @@ fn psd_and_demo_run_end_to_end_on_tiny_settings() {
         "4",
         "--best-of",
         "2",
+        "--arm-planner",
+        s(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/shelf-ambient")),
+        "--arm-queries",
+        "2",
+        "--arm-best-of",
+        "2",
     ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("results.md"), "{stdout}");
+    // The arm part: the shipped planner's plans, checked, one viewer page per query.
+    let arm = json(&demo.join("arm/eval/eval.json"));
+    assert_eq!(arm["metrics"]["count"], 2, "{arm}");
+    assert_eq!(arm["scene"]["kind"], "arm");
+    for k in 0..2 {
+        let page = std::fs::read_to_string(demo.join(format!("arm/query-{k}.html"))).unwrap();
+        assert!(page.contains("meshcat"), "query-{k}.html is a viewer page");
+    }
+    assert!(stdout.contains("held-out shelf queries"), "{stdout}");
     // Best of 1 and best of N side by side, the second from the same trained runs.
     assert!(
         stdout.contains("best of 1") && stdout.contains("best of 2"),

@@ -149,6 +149,13 @@ fn every_shipped_planner_plans_and_evaluates_without_training() {
         assert_eq!(report["metrics"]["count"], 20, "{name}: {report}");
         assert_eq!(report["checkpoint_step"].as_u64(), Some(row.step));
         assert_eq!(report["scene"]["hash"], row.scene_hash.as_str());
+        // The evaluated plans open in the viewer (scene from the report).
+        let page = tmp.path().join(format!("{name}.html"));
+        run_ok(&["view", "--eval", s(&out), "--html", s(&page)]);
+        assert!(
+            page.metadata().unwrap().len() > 10_000,
+            "{name}: viewer page"
+        );
         if report["scene"]["kind"] == "arm" {
             // The arm's queries come from its sampler, which `eval` just used.
             continue;

@@ -127,6 +127,12 @@ fn native_ik_solves_what_drake_solves_and_both_verify() {
     eprintln!("native {native_solved:?} drake {drake_solved:?}; {results:?}");
     let (n, d): (usize, usize) = (native_solved.iter().sum(), drake_solved.iter().sum());
     assert!(n >= d, "native IK solved {n} targets, Drake {d}");
+    // Solving nothing would pass the comparison above: most targets are solvable.
+    assert!(
+        2 * n >= targets.len() && d > 0,
+        "native IK solved {n} of {} targets, Drake {d}",
+        targets.len()
+    );
 }
 
 #[test]

@@ -343,19 +343,31 @@ fn ik_solutions_verify_and_queries_are_reproducible() {
     let scene = ArmScene::default_shelf();
     let mut r = rng(2);
     let cfg = IkConfig::default();
+    // Up to the scene validator's 20 targets per class: the default shelf was accepted
+    // because each class has a reachable IK solution, so a class with none fails here.
+    let mut solved = Vec::new();
     for class in TargetClass::ALL {
-        let p = ambient_scenes::arm::queries::sample_target(&scene, class, &mut r).unwrap();
-        assert!(scene
-            .points_of_interest(class)
-            .iter()
-            .any(|poi| poi.contains(&p)));
-        if let Some(sol) = ik::solve(scene.checker(), &p, scene.clearance(), &cfg, &mut r) {
-            let e = scene.robot().end_effector_position(scene.base(), &sol.q);
-            assert!((e - p).norm() <= 1e-3);
-            assert!(scene.checker().signed_distance(&sol.q) >= scene.clearance());
-            assert!(scene.robot().within_limits(&sol.q));
+        for _ in 0..ShelfConfig::default().validation_targets {
+            let p = ambient_scenes::arm::queries::sample_target(&scene, class, &mut r).unwrap();
+            assert!(scene
+                .points_of_interest(class)
+                .iter()
+                .any(|poi| poi.contains(&p)));
+            if let Some(sol) = ik::solve(scene.checker(), &p, scene.clearance(), &cfg, &mut r) {
+                let e = scene.robot().end_effector_position(scene.base(), &sol.q);
+                assert!((e - p).norm() <= 1e-3);
+                assert!(scene.checker().signed_distance(&sol.q) >= scene.clearance());
+                assert!(scene.robot().within_limits(&sol.q));
+                solved.push(class);
+                break;
+            }
         }
     }
+    assert_eq!(
+        solved,
+        TargetClass::ALL,
+        "IK solved a target in these classes only"
+    );
     let qcfg = ArmQueryConfig::default();
     let a = sample_queries(&scene, 6, 4, &qcfg);
     let b = sample_queries(&scene, 3, 4, &qcfg);

@@ -69,7 +69,9 @@ fn labels_agree_with_vamp_on_motionbenchmaker() {
         "VAMP agreement {agree}/{total} = {rate:.5}; far disagreements {}",
         far.len()
     );
-    assert!(rate >= 0.999, "agreement {rate}");
+    // Every label: README and docs/RESULTS.md claim 79,800 of 79,800.
+    assert_eq!(total, 79_800, "399 problems x 200 configurations");
+    assert_eq!(agree, total, "agreement {rate}");
     assert!(
         far.is_empty(),
         "disagreements more than 1 mm from contact: {:?}",

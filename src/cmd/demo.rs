@@ -2,7 +2,9 @@
 //! dataset pair (50 GCS + 5,000 RRT plans), train data filtering, co-training and
 //! Ambient with the shipped maze planner's network and optimiser at a demo budget,
 //! evaluate each best-of-1 and best-of-N on the same held-out queries, and write the
-//! reports and plots (about 7 minutes on 2 cores; its three runs train together).
+//! reports and plots (about 7 minutes on 2 cores; its three runs train together); then
+//! plan a few held-out arm queries with the shipped arm planner (`models/`), check them
+//! and write each as a viewer HTML file (under a minute).
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -11,7 +13,15 @@ use std::path::PathBuf;
 use ambient_datasets::plot::plot_datasets;
 use ambient_datasets::Dataset;
 
-use ambient_eval::harness::{sweep, Grid, RunConfig, SweepConfig, SweepContext};
+use ambient_eval::harness::{
+    evaluate_checkpoint, one_line, sweep, DefaultScene, EvalConfig, Grid, RunConfig, SweepConfig,
+    SweepContext,
+};
+use ambient_viewer::assets::ViewerFiles;
+use ambient_viewer::html::write_html;
+use ambient_viewer::plans::{resolve, PlanSource, ViewRequest};
+use ambient_viewer::view::build_view;
+use ambient_viewer::Style;
 
 /// The paper's sweep file: the demo's data, evaluation and recipes.
 const SWEEP_CONFIG: &str = include_str!("../../configs/maze_sweep.toml");
@@ -39,6 +49,15 @@ pub struct DemoArgs {
     /// Plans per query of the second evaluation (best of N, the paper's selection).
     #[arg(long, default_value_t = 16)]
     best_of: usize,
+    /// The shipped arm planner of the arm part (a checkpoint folder).
+    #[arg(long, default_value = "models/shelf-ambient")]
+    arm_planner: PathBuf,
+    /// Held-out arm queries planned, checked and drawn (0: no arm part).
+    #[arg(long, default_value_t = 4)]
+    arm_queries: usize,
+    /// Plans sampled per arm query; the best is kept (the paper's selection).
+    #[arg(long, default_value_t = 16)]
+    arm_best_of: usize,
     #[arg(long, default_value = "cpu")]
     device: String,
 }
@@ -77,8 +96,9 @@ pub fn run(a: DemoArgs) -> Result<()> {
         a.queries,
         a.best_of
     );
+    let device = super::train::device(&a.device)?;
     let ctx = SweepContext {
-        device: super::train::device(&a.device)?,
+        device,
         runtime: Some(super::generate::runtime(None)?),
         command,
         reports: true,
@@ -123,6 +143,53 @@ pub fn run(a: DemoArgs) -> Result<()> {
         a.out.join("pareto.png").display(),
         svg.display(),
         a.out.display()
+    );
+    if a.arm_queries > 0 {
+        arm_part(&a, device)?;
+    }
+    Ok(())
+}
+
+/// Plans `arm_queries` held-out shelf queries (seed 1, the tables' evaluation stream)
+/// with the shipped arm planner, best of `arm_best_of`, certifies them by the paper's
+/// rule (2 cm), and writes the report and one viewer page per query into `OUT/arm`.
+fn arm_part(a: &DemoArgs, device: tch::Device) -> Result<()> {
+    let env = DefaultScene::for_checkpoint(&a.arm_planner)?.environment();
+    let config = EvalConfig::held_out(
+        &*env,
+        a.arm_queries,
+        a.arm_best_of,
+        1,
+        env.default_criteria(),
+    );
+    let out = a.out.join("arm");
+    let eval = out.join("eval");
+    let report = evaluate_checkpoint(&a.arm_planner, &*env, &config, device, &eval)
+        .with_context(|| format!("the demo's arm part ({})", a.arm_planner.display()))?;
+    let files = ViewerFiles::from_venv()?;
+    let mut pages = Vec::new();
+    for query in 0..a.arm_queries {
+        let request = ViewRequest {
+            scene: None,
+            source: PlanSource::Eval(eval.clone()),
+            query,
+            candidates: false,
+        };
+        let (scene, plans) = resolve(&request)?;
+        let commands = build_view(&scene, plans.as_ref(), &Style::default())?;
+        let page = out.join(format!("query-{query}.html"));
+        let title = format!("ambient demo: arm query {query}");
+        write_html(&commands, &files, &title, &page)?;
+        pages.push(page);
+    }
+    println!(
+        "\narm: {} held-out shelf queries, best of {} ({}):\n  {}\n  report: {}\n  in meshcat: {} … (open in a browser)",
+        a.arm_queries,
+        a.arm_best_of,
+        a.arm_planner.display(),
+        one_line(&report),
+        eval.join("eval.json").display(),
+        pages[0].display()
     );
     Ok(())
 }

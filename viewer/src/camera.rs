@@ -124,8 +124,9 @@ impl Default for ArmFraming {
 }
 
 /// The points an arm view frames (world, m): the end-effector at the query's ends and
-/// along each plan (at most `max_points` per plan, evenly spaced), else the centres of
-/// the scene's target volumes, else a point ahead of the base.
+/// along each highlighted plan, else the first (at most `max_points` per plan, evenly
+/// spaced); without a query, the centres of the scene's target volumes, else a point
+/// ahead of the base.
 pub fn arm_focus(scene: &ArmScene, query: Option<&ViewQuery>, max_points: usize) -> Vec<[f64; 3]> {
     let robot = scene.robot();
     let ee = |c: &[f64]| -> [f64; 3] {
@@ -134,7 +135,14 @@ pub fn arm_focus(scene: &ArmScene, query: Option<&ViewQuery>, max_points: usize)
     };
     if let Some(q) = query {
         let mut out = vec![ee(&q.start), ee(&q.goal)];
-        for p in &q.plans {
+        // The highlighted plans (else the first): a best-of-100 view frames its pick,
+        // not all 100 candidates (which would also cost 100× the sight lines).
+        let shown: Vec<_> = if q.plans.iter().any(|p| p.highlight) {
+            q.plans.iter().filter(|p| p.highlight).collect()
+        } else {
+            q.plans.iter().take(1).collect()
+        };
+        for p in shown {
             let n = p.waypoints.len();
             let k = n.min(max_points.max(2));
             for i in 0..k {
