@@ -182,7 +182,8 @@ pub fn sight_line_is_clear(
     clear(scene, &spheres, eye, p, framing)
 }
 
-fn robot_spheres(scene: &ArmScene, q: &[f64]) -> Vec<(Vector3<f64>, f64)> {
+/// The robot's collision spheres at configuration `q`: world centres (m) and radii (m).
+pub fn robot_spheres(scene: &ArmScene, q: &[f64]) -> Vec<(Vector3<f64>, f64)> {
     let robot = scene.robot();
     robot
         .sphere_centers(scene.base(), q)

@@ -11,7 +11,7 @@ use ambient_scenes::arm::queries::{sample_query, ArmQueryConfig};
 use ambient_scenes::arm::{ArmScene, TargetClass, PANDA_HOME};
 use ambient_scenes::Maze;
 use ambient_viewer::assets::ViewerFiles;
-use ambient_viewer::camera::{arm_camera, maze_camera, MESHCAT_VERTICAL_FOV_DEG};
+use ambient_viewer::camera::{arm_camera, maze_camera, robot_spheres, MESHCAT_VERTICAL_FOV_DEG};
 use ambient_viewer::html::write_html;
 use ambient_viewer::view::{build_view, ViewPlan, ViewQuery, ViewScene};
 use ambient_viewer::Style;
@@ -151,16 +151,6 @@ enum Hit {
     /// Inside or within 3 cm of a robot collision sphere (the meshes lie inside them).
     Robot,
     Nothing,
-}
-
-fn robot_spheres(scene: &ArmScene, q: &[f64]) -> Vec<(Vector3<f64>, f64)> {
-    let robot = scene.robot();
-    robot
-        .sphere_centers(scene.base(), q)
-        .into_iter()
-        .zip(robot.spheres())
-        .map(|(c, s)| (c, s.radius))
-        .collect()
 }
 
 /// What a ray from `eye` along `dir` meets first, marched in 2 mm steps up to 5 m.
