@@ -25,6 +25,9 @@ use ambient_viewer::Style;
 
 /// The paper's sweep file: the demo's data, evaluation and recipes.
 const SWEEP_CONFIG: &str = include_str!("../../configs/maze_sweep.toml");
+/// The held-out query stream of the arm part: the seed of the tables in
+/// `models/README.md` and docs/RESULTS.md, so its queries are their first ones.
+const ARM_EVAL_SEED: u64 = 1;
 /// The shipped maze planner: the demo's network, optimiser and sampler.
 const PLANNER_CONFIG: &str = include_str!("../../configs/maze_ambient.toml");
 
@@ -159,7 +162,7 @@ fn arm_part(a: &DemoArgs, device: tch::Device) -> Result<()> {
         &*env,
         a.arm_queries,
         a.arm_best_of,
-        1,
+        ARM_EVAL_SEED,
         env.default_criteria(),
     );
     let out = a.out.join("arm");
