@@ -78,8 +78,8 @@ pub fn maze_camera(maze: &Maze) -> ([f64; 3], [f64; 3]) {
 
 /// How [`arm_camera`] searches for a viewpoint. Every candidate looks at the centre of
 /// the framed points from the distance that fits them in the field of view; it costs
-/// about `azimuths × elevations × points × (sight line / step) × obstacles` signed
-/// distances (a few milliseconds for a plan in the shelf scene).
+/// about `azimuths × elevations × points × (sight line / step) × (obstacles + robot
+/// spheres)` distance evaluations.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ArmFraming {
@@ -166,20 +166,6 @@ pub fn arm_focus(scene: &ArmScene, query: Option<&ViewQuery>, max_points: usize)
     }
     let b = scene.base().translation.vector;
     vec![[b.x + 0.5, b.y, b.z + 0.4]]
-}
-
-/// Whether the straight line from `eye` to `p` clears every obstacle of `scene` and the
-/// robot's collision spheres at configuration `robot_at`, up to `near_point` before `p`
-/// (sampled every `sight_step`).
-pub fn sight_line_is_clear(
-    scene: &ArmScene,
-    robot_at: &[f64],
-    eye: [f64; 3],
-    p: [f64; 3],
-    framing: &ArmFraming,
-) -> bool {
-    let spheres = robot_spheres(scene, robot_at);
-    clear(scene, &spheres, eye, p, framing)
 }
 
 /// The robot's collision spheres at configuration `q`: world centres (m) and radii (m).
