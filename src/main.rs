@@ -38,6 +38,8 @@ enum Command {
     Bench(cmd::bench::BenchCommand),
     /// Train a diffusion planner (filtering, co-training or Ambient).
     Train(cmd::train::TrainArgs),
+    /// Distil a trained planner into a student that plans in 1 or 2 network calls.
+    Distill(cmd::distill::DistillArgs),
     /// Train the t_min classifier and annotate a D_q dataset with sigma_tmin.
     Annotate(cmd::annotate::AnnotateArgs),
     /// Sample plans from a trained checkpoint.
@@ -92,6 +94,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Bench(c) => cmd::bench::run(c),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Train(a) => cmd::train::run(a),
+        Command::Distill(a) => cmd::distill::run(a),
         Command::Plan(a) => cmd::plan::run(a),
         Command::PlanClassical(a) => cmd::plan_classical::run(a),
         Command::Trajopt(a) => cmd::trajopt::run(a),

@@ -241,6 +241,53 @@ fn mbm_benchmark_and_classical_planning() {
         assert!(row["simplify_us"].as_f64().unwrap() > 0.0);
     }
     assert!(r["vamp"]["plan_median_ratio"].as_f64().unwrap() > 0.0);
+    // Per scenario: every scenario of the problems, its count, and our median recomputed
+    // here from the rows (VAMP's times are the truth file's).
+    let scenarios = r["vamp"]["scenarios"].as_object().unwrap();
+    let mut names: Vec<&str> = rows
+        .iter()
+        .map(|r| r["scenario"].as_str().unwrap())
+        .collect();
+    names.dedup();
+    names.sort();
+    names.dedup();
+    assert_eq!(
+        scenarios.keys().map(String::as_str).collect::<Vec<_>>(),
+        names
+    );
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    };
+    let mut counted = 0;
+    for (name, sc) in scenarios {
+        let ours: Vec<f64> = rows
+            .iter()
+            .filter(|r| r["scenario"] == name.as_str())
+            .map(|r| r["plan_us"].as_f64().unwrap())
+            .collect();
+        counted += ours.len();
+        assert_eq!(sc["problems"].as_u64(), Some(ours.len() as u64), "{name}");
+        let m = median(ours);
+        assert!(
+            (sc["plan_us"]["median"].as_f64().unwrap() - m).abs() <= 1e-9 * m,
+            "{name}"
+        );
+        let ratio = m / sc["vamp_plan_us"]["median"].as_f64().unwrap();
+        assert!((sc["plan_median_ratio"].as_f64().unwrap() - ratio).abs() <= 1e-9 * ratio);
+        assert!(
+            stdout.contains(&format!("| {name} | {} |", sc["problems"])),
+            "{stdout}"
+        );
+    }
+    assert_eq!(counted as u64, r["vamp"]["problems"].as_u64().unwrap());
+    assert!(["avx512", "avx2", "baseline"].contains(&r["cpu"]["simd"].as_str().unwrap()));
+    assert!(stdout.contains("CPU: "), "{stdout}");
 
     // OMPL's RRTConnect on a subset: the same problems solved.
     let subset = mbm_subset(dir.path(), 3);

@@ -154,6 +154,11 @@ pub fn check_maze_plan<T: Copy + Into<f64>>(
 /// (docs/BENCHMARKS.md, "Best-of-100 latency").
 pub const ARM_BOUND_SEGMENT_SAMPLES: usize = 3;
 
+/// How far (m) below the threshold the deepest penetration an interior sample could
+/// have must stay for [`bound_arm_plan`] to skip it: rounding in the rate bound is far
+/// smaller, so a skipped sample is one the signed distance would not have found deep.
+const BOUND_SKIP_SLACK: f64 = 1e-9;
+
 /// A lower bound of [`check_arm_plan`]'s figures from a few configurations per segment
 /// instead of the certified walk along it: each waypoint deeper than the threshold is one
 /// colliding check, and a segment is one when either end or any of its
@@ -194,8 +199,14 @@ pub fn bound_arm_plan<T: Copy + Into<f64>>(
             -d
         }
     };
+    // No sphere point moves faster than Σ_j R_j |Δq_j| per unit of a segment's
+    // parameter, so the signed distance changes by at most twice that (two spheres of a
+    // self-collision pair may approach each other): an interior sample whose distance
+    // that rate already keeps above −threshold from both ends cannot be deep, and is
+    // skipped without changing the bound.
+    let speed = checker.robot().sphere_speed_bounds();
     let (mut colliding, mut max_pen) = (0usize, 0.0f64);
-    let (mut previous, mut previous_deep) = (Vec::new(), false);
+    let (mut previous, mut previous_pen) = (Vec::new(), f64::INFINITY);
     let mut between = vec![0.0; dof];
     for waypoint in plan.chunks_exact(dof) {
         let q: Vec<f64> = waypoint.iter().map(|&v| v.into()).collect();
@@ -204,11 +215,21 @@ pub fn bound_arm_plan<T: Copy + Into<f64>>(
         colliding += deep as usize;
         max_pen = max_pen.max(pen);
         if !previous.is_empty() {
+            let rate: f64 = 2.0
+                * speed
+                    .iter()
+                    .zip(previous.iter().zip(&q))
+                    .map(|(r, (a, b)): (&f64, (&f64, &f64))| r * (b - a).abs())
+                    .sum::<f64>();
             // Interior samples only matter when neither end already marks the segment.
             let segment_deep = deep
-                || previous_deep
+                || previous_pen > threshold
                 || (1..=segment_samples).any(|j| {
                     let t = j as f64 / (segment_samples + 1) as f64;
+                    let deepest_possible = (previous_pen + rate * t).min(pen + rate * (1.0 - t));
+                    if deepest_possible <= threshold - BOUND_SKIP_SLACK {
+                        return false;
+                    }
                     for ((x, a), b) in between.iter_mut().zip(&previous).zip(&q) {
                         *x = a + t * (b - a);
                     }
@@ -216,7 +237,7 @@ pub fn bound_arm_plan<T: Copy + Into<f64>>(
                 });
             colliding += segment_deep as usize;
         }
-        (previous, previous_deep) = (q, deep);
+        (previous, previous_pen) = (q, pen);
     }
     CheckBound {
         colliding_checks: colliding,

@@ -150,3 +150,92 @@ fn bounded_picks_equal_full_picks_on_random_checks_with_ties() {
     }
     assert!(saved > 0);
 }
+
+/// [`bound_arm_plan`] as it was before it skipped interior samples: every interior sample
+/// of every segment whose ends are not deep is evaluated.
+fn bound_sampling_everything(
+    checker: &ambient_scenes::arm::ArmChecker,
+    plan: &[f64],
+    dof: usize,
+    threshold: f64,
+    samples: usize,
+) -> (usize, f64, usize) {
+    let depth = |q: &[f64]| {
+        let d = checker.signed_distance(q);
+        if d.is_nan() {
+            f64::INFINITY
+        } else {
+            -d
+        }
+    };
+    let (mut colliding, mut max_pen, mut evaluated) = (0, 0.0f64, 0);
+    let rows: Vec<&[f64]> = plan.chunks_exact(dof).collect();
+    for (k, q) in rows.iter().enumerate() {
+        let pen = depth(q);
+        colliding += (pen > threshold) as usize;
+        max_pen = max_pen.max(pen);
+        if k == 0 {
+            continue;
+        }
+        let a = rows[k - 1];
+        let deep = pen > threshold || depth(a) > threshold || {
+            (1..=samples).any(|j| {
+                let t = j as f64 / (samples + 1) as f64;
+                let x: Vec<f64> = a
+                    .iter()
+                    .zip(q.iter())
+                    .map(|(a, b)| a + t * (b - a))
+                    .collect();
+                evaluated += 1;
+                depth(&x) > threshold
+            })
+        };
+        colliding += deep as usize;
+    }
+    (colliding, max_pen, evaluated)
+}
+
+#[test]
+fn skipping_interior_samples_the_distance_rate_rules_out_leaves_the_bound_unchanged() {
+    use ambient_eval::{bound_arm_plan, SuccessCriteria};
+    let scene = ArmScene::default_shelf();
+    let env = ArmEnvironment::new(scene.clone());
+    let criteria = SuccessCriteria::arm();
+    let dof = env.dof();
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let h = 40;
+    let mut evaluated = 0;
+    for query in env.held_out_queries(6, 3).unwrap() {
+        for amplitude in [0.0, 0.01, 0.05, 0.2, 0.6] {
+            let plan: Vec<f64> = (0..h)
+                .flat_map(|k| {
+                    let s = k as f64 / (h - 1) as f64;
+                    (0..dof)
+                        .map(|j| {
+                            query.start[j]
+                                + s * (query.goal[j] - query.start[j])
+                                + amplitude * rng.gen_range(-1.0..1.0)
+                        })
+                        .collect::<Vec<f64>>()
+                })
+                .collect();
+            for samples in [1, 3] {
+                let b = bound_arm_plan(scene.checker(), &plan, dof, &criteria, samples);
+                let (colliding, max_pen, n) = bound_sampling_everything(
+                    scene.checker(),
+                    &plan,
+                    dof,
+                    criteria.penetration_threshold,
+                    samples,
+                );
+                assert_eq!(b.colliding_checks, colliding, "amplitude {amplitude}");
+                assert_eq!(b.max_penetration, max_pen);
+                evaluated += n;
+            }
+        }
+    }
+    assert!(
+        evaluated > 100,
+        "the plans must exercise the interior samples"
+    );
+}

@@ -137,6 +137,20 @@ impl Diffusion {
         known: Known,
     ) -> Tensor {
         let _guard = tch::no_grad_guard();
+        self.sample_pinned_differentiable(denoiser, x_t, sampler, known)
+    }
+
+    /// [`Diffusion::sample_pinned`] with autograd left as the caller has it: the
+    /// returned samples are differentiable in whatever the denoiser's output depends on
+    /// (a distilled student is trained through its few calls this way). A stochastic
+    /// sampler's fresh noise is a constant to autograd.
+    pub fn sample_pinned_differentiable(
+        &self,
+        denoiser: &dyn Denoiser,
+        x_t: Tensor,
+        sampler: Sampler,
+        known: Known,
+    ) -> Tensor {
         let pin = |x0: Tensor| -> Tensor {
             if known.head.is_none() && known.tail.is_none() {
                 return x0;

@@ -10,10 +10,12 @@
 //! - [`sampler`]: the reverse process — DDIM (with a stochastic tail), DPM-Solver++ (2M)
 //!   and DDPM — on leading, trailing, linspace or Karras timestep grids.
 //! - [`policy`]: full plans (open-loop) or the paper's maze action chunks (closed-loop).
+//! - [`distill`]: one- and two-call students trained to reproduce a planner's plans.
 
 pub mod classifier;
 pub mod cuda;
 pub mod diffusion;
+pub mod distill;
 pub mod loss;
 pub mod member_unet;
 pub mod members;

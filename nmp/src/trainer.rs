@@ -9,6 +9,7 @@ use std::path::Path;
 use tch::{nn, Device, Kind, Tensor};
 
 use crate::diffusion::{Diffusion, Known, Prediction, Sampler};
+use crate::distill::Distillation;
 use crate::loss::{buffered_t_min, LossKind};
 use crate::policy::{resample, ChunkBank, Policy};
 use crate::recipe::{BatchSampler, Recipe, RecipeError, Source, StepAnnotation};
@@ -117,6 +118,10 @@ pub struct CheckpointMeta {
     pub train_time_s: Option<f64>,
     /// Free-form provenance (dataset manifests, hashes) from the caller.
     pub provenance: serde_json::Value,
+    /// For a distilled student: its teacher and the distillation's settings
+    /// ([`crate::distill`]); absent for a planner trained on data.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distillation: Option<Distillation>,
 }
 
 /// A training run.
@@ -132,13 +137,15 @@ pub struct Trainer {
     /// building, forward, backward, optimiser and EMA update count; data loading and
     /// checkpoint writing do not.
     pub train_time_s: Option<f64>,
+    /// Set for a distilled student ([`crate::distill`]); recorded in its checkpoint.
+    pub distillation: Option<Distillation>,
     device: Device,
-    vs: nn::VarStore,
-    ema_vs: nn::VarStore,
+    pub(crate) vs: nn::VarStore,
+    pub(crate) ema_vs: nn::VarStore,
     net: ConditionalUnet1D,
     ema_net: ConditionalUnet1D,
-    params: Vec<Tensor>,
-    opt: AdamW,
+    pub(crate) params: Vec<Tensor>,
+    pub(crate) opt: AdamW,
     diffusion: Diffusion,
     sampler: Option<BatchSampler>,
     data: Option<Bank>,
@@ -306,6 +313,7 @@ impl Trainer {
             dof,
             step: 0,
             train_time_s: Some(0.0),
+            distillation: None,
             device,
             vs,
             ema_vs,
@@ -438,6 +446,7 @@ impl Trainer {
             step: self.step,
             train_time_s: self.train_time_s,
             provenance,
+            distillation: self.distillation.clone(),
         };
         std::fs::write(
             tmp.join("checkpoint.json"),
@@ -494,17 +503,34 @@ impl Trainer {
             meta.normalizer.clone(),
             device,
         )?;
-        t.load_weights(dir)?;
-        let opt = Tensor::read_safetensors(dir.join("optimizer.safetensors"))?;
-        t.opt
-            .load_named(&opt)
-            .map_err(|message| TrainError::Checkpoint {
-                path: dir.join("optimizer.safetensors"),
-                message,
-            })?;
-        t.step = meta.step;
-        t.train_time_s = meta.train_time_s;
+        t.load_training_state(dir, &meta)?;
         Ok(t)
+    }
+
+    /// The training weights, their EMA, the optimiser's moments, the step count and the
+    /// training time of the checkpoint in `dir` (whose metadata is `meta`): what a
+    /// resumed run needs beyond its data.
+    pub(crate) fn load_training_state(
+        &mut self,
+        dir: &Path,
+        meta: &CheckpointMeta,
+    ) -> Result<(), TrainError> {
+        self.load_weights(dir)?;
+        let path = dir.join("optimizer.safetensors");
+        if !path.exists() {
+            return Err(TrainError::Checkpoint {
+                path,
+                message: "missing: a checkpoint resumes only with its optimizer state".into(),
+            });
+        }
+        let opt = Tensor::read_safetensors(&path)?;
+        self.opt
+            .load_named(&opt)
+            .map_err(|message| TrainError::Checkpoint { path, message })?;
+        self.step = meta.step;
+        self.train_time_s = meta.train_time_s;
+        self.distillation = meta.distillation.clone();
+        Ok(())
     }
 
     /// A sampling-only planner from a checkpoint (EMA weights).
@@ -551,6 +577,7 @@ impl Trainer {
             dof: meta.dof,
             step: meta.step,
             train_time_s: meta.train_time_s,
+            distillation: meta.distillation,
             device,
             opt: AdamW::new(&params),
             params,
@@ -563,6 +590,28 @@ impl Trainer {
         };
         t.load_ema_weights(dir)?;
         Ok(t)
+    }
+
+    /// This planner with a fresh network of shape `model` (seeded by `seed`; weights
+    /// and their EMA equal, optimiser reset), keeping its normaliser, horizon, policy and
+    /// sampler: a distilled student narrower than its teacher starts so.
+    pub(crate) fn with_fresh_network(
+        mut self,
+        model: UnetConfig,
+        seed: u64,
+    ) -> Result<Self, TrainError> {
+        self.config.model = model;
+        check_config(&self.config)?;
+        tch::manual_seed(seed as i64);
+        let vs = nn::VarStore::new(self.device);
+        let net = build_net(&vs, &self.config, self.dof);
+        let mut ema_vs = nn::VarStore::new(self.device);
+        let ema_net = build_net(&ema_vs, &self.config, self.dof);
+        ema_vs.copy(&vs)?;
+        self.params = vs.trainable_variables();
+        self.opt = AdamW::new(&self.params);
+        (self.vs, self.ema_vs, self.net, self.ema_net) = (vs, ema_vs, net, ema_net);
+        Ok(self)
     }
 
     /// The training weights and their EMA, as [`Trainer::resume`] needs them.
@@ -637,7 +686,6 @@ impl Trainer {
             .collect();
         let (obs_steps, actions, first) = (spec.obs_steps, spec.action_steps, spec.first_future());
         let filter = spec.low_pass();
-        let net = &self.ema_net;
         tch::manual_seed(seed as i64);
         let mut elapsed = 0;
         while !active.is_empty() && elapsed < spec.max_steps() {
@@ -660,18 +708,7 @@ impl Trainer {
             let cond = Tensor::cat(&[norm(&obs, obs_steps as i64), norm(&goal_rows, 1)], 1)
                 .to_device(self.device);
             let x_t = Tensor::randn([b, d, actions as i64], (Kind::Float, self.device));
-            let denoiser = |x: &Tensor, t: &Tensor| net.forward(x, t, &cond);
-            let observed = cond
-                .narrow(1, 0, obs_steps as i64 * d)
-                .reshape([b, obs_steps as i64, d])
-                .permute([0, 2, 1]);
-            let known = Known {
-                head: spec.include_observed.then_some(&observed),
-                tail: None,
-            };
-            let x0 = self
-                .diffusion
-                .sample_pinned(&denoiser, x_t, self.config.sampler, known);
+            let x0 = self.sample_conditioned(&cond, x_t, self.config.sampler, Weights::Ema);
             let chunk = Vec::<f32>::try_from(
                 self.normalizer
                     .denormalize(&x0.permute([0, 2, 1]))
@@ -772,19 +809,7 @@ impl Trainer {
             [q * n as i64, d, self.horizon as i64],
             (Kind::Float, self.device),
         );
-        let net = &self.ema_net;
-        let denoiser = |x: &Tensor, t: &Tensor| net.forward(x, t, &cond);
-        let (head, tail) = (first.unsqueeze(2), last.unsqueeze(2));
-        let known = match self.config.inpaint_endpoints {
-            true => Known {
-                head: Some(&head),
-                tail: Some(&tail),
-            },
-            false => Known::default(),
-        };
-        let x0 = self
-            .diffusion
-            .sample_pinned(&denoiser, x_t, self.config.sampler, known);
+        let x0 = self.sample_conditioned(&cond, x_t, self.config.sampler, Weights::Ema);
         let plans = x0.permute([0, 2, 1]);
         Ok(self
             .normalizer
@@ -792,6 +817,137 @@ impl Trainer {
             .reshape([q, n as i64, self.horizon as i64, d])
             .contiguous())
     }
+
+    /// The normalised conditions `[Q, 2 dof]` of full-plan queries (`starts`/`goals`
+    /// `[Q, dof]` in data units), on the planner's device: what
+    /// [`Trainer::sample_conditioned`] takes.
+    pub fn query_conditions(&self, starts: &[f32], goals: &[f32]) -> Result<Tensor, TrainError> {
+        if !matches!(self.config.policy, Policy::FullPlan) {
+            return Err(TrainError::Data(
+                "a chunk policy is conditioned on observations; use `rollout_conditions`".into(),
+            ));
+        }
+        let q = self.check_queries(starts, goals, 1)? as i64;
+        let d = self.dof as i64;
+        let norm = |v: &[f32]| {
+            self.normalizer
+                .normalize(&Tensor::from_slice(v).reshape([q, d]))
+        };
+        Ok(Tensor::cat(&[norm(starts), norm(goals)], 1).to_device(self.device))
+    }
+
+    /// The normalised conditions `[N, (obs_steps + 1) dof]` a chunk policy met along
+    /// `rollouts` (as [`Trainer::rollout`] returns them, `n` per goal of `goals`
+    /// `[Q, dof]` in data units): one at each re-planning point (every `execute_steps`
+    /// from the start, before the rollout's last position), exactly as the rollout
+    /// formed it.
+    pub fn rollout_conditions(
+        &self,
+        rollouts: &[Vec<f32>],
+        goals: &[f32],
+        n: usize,
+    ) -> Result<Tensor, TrainError> {
+        let Policy::Chunk(spec) = self.config.policy else {
+            return Err(TrainError::Data(
+                "a full-plan planner has no rollouts; use `query_conditions`".into(),
+            ));
+        };
+        let (dof, obs) = (self.dof, spec.obs_steps);
+        if n == 0 || rollouts.len() != goals.len() / dof * n {
+            return Err(TrainError::Data(format!(
+                "{} rollouts for {} goals at {n} each",
+                rollouts.len(),
+                goals.len() / dof
+            )));
+        }
+        let mut rows: Vec<f32> = Vec::new();
+        for (i, path) in rollouts.iter().enumerate() {
+            let len = path.len() / dof;
+            let goal = &goals[i / n * dof..(i / n + 1) * dof];
+            let mut k = 0;
+            while k + 1 < len {
+                for j in 0..obs {
+                    let p = (k + 1 + j).saturating_sub(obs);
+                    rows.extend_from_slice(&path[p * dof..(p + 1) * dof]);
+                }
+                rows.extend_from_slice(goal);
+                k += spec.execute_steps;
+            }
+        }
+        let b = (rows.len() / ((obs + 1) * dof)) as i64;
+        let d = dof as i64;
+        let normalised = self
+            .normalizer
+            .normalize(&Tensor::from_slice(&rows).reshape([b, obs as i64 + 1, d]))
+            .reshape([b, (obs as i64 + 1) * d]);
+        Ok(normalised.to_device(self.device))
+    }
+
+    /// Samples from noise `x_t [B, dof, H]` under normalised conditions `cond [B, C]`
+    /// (the policy's: (start, goal), or the observed positions and the goal) with
+    /// `sampler`, pinning what the policy pins (the plan's endpoints when
+    /// `inpaint_endpoints`, a chunk's observed positions when it includes them); returns
+    /// normalised x₀ `[B, dof, H]`. With [`Weights::Training`] the call is
+    /// differentiable in the training weights (distillation backpropagates through it);
+    /// with [`Weights::Ema`] it runs without gradients, as planning does.
+    pub fn sample_conditioned(
+        &self,
+        cond: &Tensor,
+        x_t: Tensor,
+        sampler: Sampler,
+        weights: Weights,
+    ) -> Tensor {
+        let d = self.dof as i64;
+        let b = cond.size()[0];
+        let (head, tail) = match self.config.policy {
+            Policy::FullPlan => (
+                cond.narrow(1, 0, d).unsqueeze(2),
+                cond.narrow(1, d, d).unsqueeze(2),
+            ),
+            Policy::Chunk(spec) => {
+                let obs = spec.obs_steps as i64;
+                (
+                    cond.narrow(1, 0, obs * d)
+                        .reshape([b, obs, d])
+                        .permute([0, 2, 1]),
+                    Tensor::new(),
+                )
+            }
+        };
+        let known = match self.config.policy {
+            Policy::FullPlan if self.config.inpaint_endpoints => Known {
+                head: Some(&head),
+                tail: Some(&tail),
+            },
+            Policy::Chunk(spec) if spec.include_observed => Known {
+                head: Some(&head),
+                tail: None,
+            },
+            _ => Known::default(),
+        };
+        match weights {
+            Weights::Ema => {
+                let net = &self.ema_net;
+                let denoiser = |x: &Tensor, t: &Tensor| net.forward(x, t, cond);
+                self.diffusion.sample_pinned(&denoiser, x_t, sampler, known)
+            }
+            Weights::Training => {
+                let net = &self.net;
+                let denoiser = |x: &Tensor, t: &Tensor| net.forward(x, t, cond);
+                self.diffusion
+                    .sample_pinned_differentiable(&denoiser, x_t, sampler, known)
+            }
+        }
+    }
+}
+
+/// Which of a run's two sets of weights [`Trainer::sample_conditioned`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Weights {
+    /// The exponential moving average, without gradients: what planning uses.
+    Ema,
+    /// The weights the optimiser moves, differentiably.
+    Training,
 }
 
 fn ck(path: &Path, e: std::io::Error) -> TrainError {

@@ -253,6 +253,22 @@ pub struct VampComparison {
     pub plan_median_ratio: f64,
     /// Our median plan + simplification time / VAMP's median plan time.
     pub total_median_ratio: f64,
+    /// The same per MotionBenchMaker scenario, by name: an overall median can hide one
+    /// scenario far slower than VAMP.
+    #[serde(default)]
+    pub scenarios: std::collections::BTreeMap<String, ScenarioComparison>,
+}
+
+/// One scenario's plan times, ours and VAMP's, on the problems both have.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioComparison {
+    pub problems: usize,
+    /// Our plan times (µs).
+    pub plan_us: TimeStats,
+    /// VAMP's recorded plan times (µs).
+    pub vamp_plan_us: TimeStats,
+    /// Our median / VAMP's median.
+    pub plan_median_ratio: f64,
 }
 
 #[derive(Deserialize)]
@@ -277,6 +293,9 @@ pub fn compare_with_vamp(
         .map_err(|e| format!("{}: not a VAMP truth file: {e}", path.display()))?;
     let mut vamp = Vec::new();
     let mut vamp_solved = 0;
+    // Per scenario: (ours, VAMP's) plan times.
+    let mut by_scenario: std::collections::BTreeMap<String, (Vec<f64>, Vec<f64>)> =
+        Default::default();
     for r in &report.problems {
         if let Some(t) = truth
             .problems
@@ -285,8 +304,24 @@ pub fn compare_with_vamp(
         {
             vamp.push(t.rrtc_us);
             vamp_solved += usize::from(t.solved);
+            let entry = by_scenario.entry(r.scenario.clone()).or_default();
+            entry.0.push(r.plan_us);
+            entry.1.push(t.rrtc_us);
         }
     }
+    let scenarios = by_scenario
+        .into_iter()
+        .map(|(name, (ours, theirs))| {
+            let (plan_us, vamp_plan_us) = (TimeStats::of(&ours), TimeStats::of(&theirs));
+            let c = ScenarioComparison {
+                problems: ours.len(),
+                plan_us,
+                vamp_plan_us,
+                plan_median_ratio: plan_us.median / vamp_plan_us.median,
+            };
+            (name, c)
+        })
+        .collect();
     if vamp.is_empty() {
         return Err(format!(
             "{}: none of the report's problems has a VAMP time",
@@ -300,5 +335,6 @@ pub fn compare_with_vamp(
         vamp_plan_us,
         plan_median_ratio: report.summary.plan_us.median / vamp_plan_us.median,
         total_median_ratio: report.summary.total_us.median / vamp_plan_us.median,
+        scenarios,
     })
 }

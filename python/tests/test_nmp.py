@@ -1,6 +1,7 @@
 """A checkpoint trained by the CLI, sampled from Python: the plans equal `ambient
 plan`'s for the same seed, and best-of-N keeps the candidate the metrics choose."""
 
+import json
 import numpy as np
 import pytest
 from safetensors.numpy import load_file
@@ -62,3 +63,20 @@ def test_planner_errors(checkpoint, tmp_path):
         for name in ("cuda", "cuda:1"):
             with pytest.raises(ValueError, match=f'device = "{name}": no CUDA device'):
                 ambient.DiffusionPlanner(checkpoint, device=name)
+
+
+def test_a_distilled_student_plans_from_python_as_the_cli(cli, checkpoint, tmp_path):
+    out = tmp_path / "student"
+    cli("distill", "--teacher", checkpoint, "--out", out, "--pairs", 16, "--steps", 2,
+        "--batch-size", 4)
+    student = ambient.DiffusionPlanner(out / "checkpoint")
+    assert student.sampler == "DDIM-1 trailing" and student.step == 2
+    start, goal = [0.5, 0.5], [4.5, 4.5]
+    ours = student.plan(start, goal, n=3, seed=4)
+    plans = tmp_path / "plans.safetensors"
+    cli("plan", "--checkpoint", out / "checkpoint", "--start", "0.5,0.5", "--goal", "4.5,4.5",
+        "--n", 3, "--seed", 4, "--out", plans)
+    np.testing.assert_array_equal(ours, load_file(plans)["plans"][0])
+    # Its teacher is named in its checkpoint.
+    meta = json.loads((out / "checkpoint" / "checkpoint.json").read_text())
+    assert meta["distillation"]["teacher"] == str(checkpoint)

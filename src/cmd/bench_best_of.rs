@@ -6,10 +6,11 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use ambient_eval::best_of_n::{best_of_groups, pick_best};
+use ambient_eval::environment::{EnvQuery, Environment};
 use ambient_eval::harness::checked_meta;
 use ambient_eval::Smoothness;
 use ambient_nmp::policy::Policy;
@@ -17,18 +18,19 @@ use ambient_nmp::trainer::Trainer;
 
 #[derive(Args)]
 pub struct BestOfBenchArgs {
-    /// Checkpoint of a full-plan planner.
-    #[arg(long)]
-    checkpoint: PathBuf,
-    /// Scene (default: the built-in scene for the checkpoint's dof).
+    /// Checkpoint of a full-plan planner; repeat it to time several (a teacher and its
+    /// distilled students, say) on the same queries in one run, query by query.
+    #[arg(long, required = true)]
+    checkpoint: Vec<PathBuf>,
+    /// Scene (default: the built-in scene for the first checkpoint's dof).
     #[arg(long)]
     scene: Option<PathBuf>,
     /// Held-out queries timed one after another (after one untimed warm-up query).
     #[arg(long, default_value_t = 20)]
     queries: usize,
-    /// Plans per query.
-    #[arg(long, default_value_t = 100)]
-    n: usize,
+    /// Plans per query; repeat it to time several N (for example 1, 10 and 100).
+    #[arg(long, default_values_t = [100])]
+    n: Vec<usize>,
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Write the figures as JSON here.
@@ -56,102 +58,152 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-pub fn run(a: BestOfBenchArgs) -> Result<()> {
-    if a.queries == 0 || a.n == 0 {
-        bail!("--queries and --n must be at least 1");
-    }
-    let env = super::eval::environment(a.scene.as_deref(), &a.checkpoint)?;
-    checked_meta(&a.checkpoint, env.as_ref())?;
-    let planner = Trainer::load_for_sampling(&a.checkpoint, tch::Device::Cpu)?;
-    if !matches!(planner.config.policy, Policy::FullPlan) {
-        bail!(
-            "{}: best-of-N latency is for full-plan planners; this one is a chunk policy",
-            a.checkpoint.display()
-        );
-    }
+/// Samples `n` plans for `q` with `planner`, then picks the best twice (checking every
+/// candidate, and by the bound first); errors when the two picks differ.
+fn time_query(
+    planner: &Trainer,
+    env: &dyn Environment,
+    q: &EnvQuery,
+    n: usize,
+    seed: u64,
+) -> Result<Row> {
     let criteria = env.default_criteria();
-    let queries = env.held_out_queries(a.queries + 1, a.seed)?;
     let (dof, h) = (env.dof(), planner.horizon);
     let smooth = Smoothness::new(h);
-    let mut rows = Vec::new();
-    for (k, q) in queries.iter().enumerate() {
-        let f = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
-        let t0 = Instant::now();
-        let plans = Vec::<f32>::try_from(
-            planner
-                .sample(&f(&q.start), &f(&q.goal), a.n, a.seed + k as u64)?
-                .flatten(0, -1),
-        )?;
-        let t1 = Instant::now();
-        let candidates: Vec<&[f32]> = plans.chunks_exact(h * dof).collect();
-        let all = best_of_groups(
-            &candidates,
-            a.n,
-            |_, p| env.check_plan(p, q, &criteria),
-            |p| smooth.of_plan(p, dof),
+    let f = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+    let t0 = Instant::now();
+    let plans = Vec::<f32>::try_from(
+        planner
+            .sample(&f(&q.start), &f(&q.goal), n, seed)?
+            .flatten(0, -1),
+    )?;
+    let t1 = Instant::now();
+    let candidates: Vec<&[f32]> = plans.chunks_exact(h * dof).collect();
+    let all = best_of_groups(
+        &candidates,
+        n,
+        |_, p| env.check_plan(p, q, &criteria),
+        |p| smooth.of_plan(p, dof),
+    );
+    let t2 = Instant::now();
+    let pick = pick_best(
+        &candidates,
+        |p| env.check_bound(p, q, &criteria),
+        |p| env.check_plan(p, q, &criteria),
+        |p| smooth.of_plan(p, dof),
+        rayon::current_num_threads(),
+    );
+    let t3 = Instant::now();
+    if pick.index != all.selected[0] || pick.check != all.checks[pick.index] {
+        bail!(
+            "the bounded pick (candidate {}) differs from checking all (candidate {})",
+            pick.index,
+            all.selected[0]
         );
-        let t2 = Instant::now();
-        let pick = pick_best(
-            &candidates,
-            |p| env.check_bound(p, q, &criteria),
-            |p| env.check_plan(p, q, &criteria),
-            |p| smooth.of_plan(p, dof),
-            rayon::current_num_threads(),
-        );
-        let t3 = Instant::now();
-        if pick.index != all.selected[0] || pick.check != all.checks[pick.index] {
-            bail!(
-                "query {k}: the bounded pick (candidate {}) differs from checking all (candidate {})",
-                pick.index,
-                all.selected[0]
-            );
-        }
-        if k > 0 {
-            rows.push(Row {
-                sample: (t1 - t0).as_secs_f64(),
-                check_all: (t2 - t1).as_secs_f64(),
-                pick: (t3 - t2).as_secs_f64(),
-                checked: pick.checked,
-                success: pick.check.success,
-            });
-        }
     }
+    Ok(Row {
+        sample: (t1 - t0).as_secs_f64(),
+        check_all: (t2 - t1).as_secs_f64(),
+        pick: (t3 - t2).as_secs_f64(),
+        checked: pick.checked,
+        success: pick.check.success,
+    })
+}
+
+/// The figures of one planner at one N over its timed rows.
+fn figures(ckpt: &Path, planner: &Trainer, n: usize, rows: &[Row]) -> serde_json::Value {
     let ms = |f: fn(&Row) -> f64| -> Vec<f64> { rows.iter().map(|r| f(r) * 1e3).collect() };
     let mut sample = ms(|r| r.sample);
     let mut check_all = ms(|r| r.check_all);
     let mut pick = ms(|r| r.pick);
     let mut total: Vec<f64> = sample.iter().zip(&pick).map(|(s, p)| s + p).collect();
     let mut checked: Vec<f64> = rows.iter().map(|r| r.checked as f64).collect();
-    let solved = rows.iter().filter(|r| r.success).count();
-    let figures = serde_json::json!({
-        "checkpoint": a.checkpoint,
-        "scene": env.name(),
+    let mut sorted = total.clone();
+    sorted.sort_by(f64::total_cmp);
+    let p95 = sorted[((sorted.len() as f64 * 0.95).ceil() as usize).clamp(1, sorted.len()) - 1];
+    serde_json::json!({
+        "checkpoint": ckpt,
+        "sampler": planner.config.sampler.label(planner.config.diffusion_steps),
+        "calls": planner.config.sampler.calls(planner.config.diffusion_steps),
+        "n": n,
         "queries": rows.len(),
-        "n": a.n,
-        "threads": rayon::current_num_threads(),
         "median_total_ms": median(&mut total),
+        "p95_total_ms": p95,
         "median_sample_ms": median(&mut sample),
         "median_pick_ms": median(&mut pick),
         "median_check_all_ms": median(&mut check_all),
         "median_certified": median(&mut checked),
-        "max_total_ms": total.iter().copied().fold(0.0, f64::max),
-        "selected_successes": solved,
+        "max_total_ms": sorted.last().copied().unwrap_or(0.0),
+        "selected_successes": rows.iter().filter(|r| r.success).count(),
+    })
+}
+
+pub fn run(a: BestOfBenchArgs) -> Result<()> {
+    if a.queries == 0 || a.n.contains(&0) {
+        bail!("--queries and --n must be at least 1");
+    }
+    let env = super::eval::environment(a.scene.as_deref(), &a.checkpoint[0])?;
+    let mut planners = Vec::new();
+    for ckpt in &a.checkpoint {
+        checked_meta(ckpt, env.as_ref())?;
+        let planner = Trainer::load_for_sampling(ckpt, tch::Device::Cpu)?;
+        if !matches!(planner.config.policy, Policy::FullPlan) {
+            bail!(
+                "{}: best-of-N latency is for full-plan planners; this one is a chunk policy",
+                ckpt.display()
+            );
+        }
+        planners.push(planner);
+    }
+    let queries = env.held_out_queries(a.queries + 1, a.seed)?;
+    // rows[planner][n]: every planner and N on each query before the next query, so a
+    // drift of the machine's speed falls on all of them alike.
+    let mut rows: Vec<Vec<Vec<Row>>> = planners
+        .iter()
+        .map(|_| a.n.iter().map(|_| Vec::new()).collect())
+        .collect();
+    for (k, q) in queries.iter().enumerate() {
+        for (i, planner) in planners.iter().enumerate() {
+            for (j, &n) in a.n.iter().enumerate() {
+                let row = time_query(planner, env.as_ref(), q, n, a.seed + k as u64)
+                    .with_context(|| format!("{}, query {k}", a.checkpoint[i].display()))?;
+                // The first query warms caches and libtorch's kernels up, untimed.
+                if k > 0 {
+                    rows[i][j].push(row);
+                }
+            }
+        }
+    }
+    let mut results = Vec::new();
+    for (i, planner) in planners.iter().enumerate() {
+        for (j, &n) in a.n.iter().enumerate() {
+            let f = figures(&a.checkpoint[i], planner, n, &rows[i][j]);
+            let fig = |k: &str| f[k].as_f64().unwrap_or(f64::NAN);
+            println!(
+                "{} ({}), best of {n} on {} queries: median {:.1} ms per query, p95 {:.1} ms \
+                 (sampling {:.1} ms, picking {:.1} ms with {} of {n} candidates certified; \
+                 checking all {:.1} ms); {} selected plans succeed",
+                a.checkpoint[i].display(),
+                f["sampler"].as_str().unwrap_or(""),
+                f["queries"],
+                fig("median_total_ms"),
+                fig("p95_total_ms"),
+                fig("median_sample_ms"),
+                fig("median_pick_ms"),
+                fig("median_certified"),
+                fig("median_check_all_ms"),
+                f["selected_successes"],
+            );
+            results.push(f);
+        }
+    }
+    let figures = serde_json::json!({
+        "scene": env.name(),
+        "seed": a.seed,
+        "threads": rayon::current_num_threads(),
+        "cpu": super::bench::cpu_model(),
+        "planners": results,
     });
-    let fig = |k: &str| figures[k].as_f64().unwrap_or(f64::NAN);
-    println!(
-        "best of {} on {} queries ({} threads): median {:.1} ms per query (sampling {:.1} ms, \
-         picking {:.1} ms with {} of {} candidates certified; checking all {:.1} ms); \
-         {solved} selected plans succeed",
-        a.n,
-        rows.len(),
-        figures["threads"],
-        fig("median_total_ms"),
-        fig("median_sample_ms"),
-        fig("median_pick_ms"),
-        fig("median_certified"),
-        a.n,
-        fig("median_check_all_ms"),
-    );
     if let Some(out) = &a.out {
         super::ensure_parent(out)?;
         ambient_datasets::atomic::write_atomic(

@@ -6,7 +6,7 @@ use clap::Args;
 use std::path::{Path, PathBuf};
 
 use ambient_datasets::arm::ArmDatasetsConfig;
-use ambient_eval::environment::{load_environment, ArmEnvironment, Environment};
+use ambient_eval::environment::{ArmEnvironment, Environment};
 use ambient_eval::harness::{
     evaluate_checkpoint, evaluate_classical, evaluate_dataset, one_line, write_report,
     ClassicalPlanner, DefaultScene, EvalConfig,
@@ -99,10 +99,7 @@ pub fn parse_sampler(text: &str) -> std::result::Result<Sampler, String> {
 
 /// The evaluation scene: `--scene`, else the default scene for the checkpoint's dof.
 pub fn environment(scene: Option<&Path>, ckpt: &Path) -> Result<Box<dyn Environment>> {
-    if let Some(path) = scene {
-        return Ok(load_environment(path)?);
-    }
-    Ok(DefaultScene::for_checkpoint(ckpt)?.environment())
+    Ok(DefaultScene::environment_for(scene, ckpt)?)
 }
 
 /// The environment's criteria with the flags applied.

@@ -136,8 +136,32 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
             c.plan_median_ratio,
             c.total_median_ratio
         );
+        println!(
+            "| scenario | problems | ours median (µs) | mean | p95 | VAMP median | mean | p95 | ours / VAMP (median) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+        );
+        for (name, sc) in &c.scenarios {
+            println!(
+                "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2}× |",
+                sc.problems,
+                sc.plan_us.median,
+                sc.plan_us.mean,
+                sc.plan_us.p95,
+                sc.vamp_plan_us.median,
+                sc.vamp_plan_us.mean,
+                sc.vamp_plan_us.p95,
+                sc.plan_median_ratio
+            );
+        }
         json["vamp"] = serde_json::to_value(&c)?;
     }
+    let cpu = super::bench::cpu_model();
+    println!(
+        "CPU: {} ({}); VAMP's times were recorded on another machine, so compare ratios \
+         taken in one run",
+        cpu["model"].as_str().unwrap_or("unknown"),
+        cpu["simd"].as_str().unwrap_or("unknown")
+    );
+    json["cpu"] = cpu;
     ambient_scenes::arm::files::write_json_atomic(&a.out, &json)?;
     Ok(())
 }

@@ -10,6 +10,7 @@ pub mod bench_trajopt;
 pub mod collide;
 pub mod dataset;
 pub mod demo;
+pub mod distill;
 pub mod eval;
 pub mod generate;
 pub mod info;

@@ -224,6 +224,16 @@ impl DefaultScene {
         })
     }
 
+    /// The environment of the scene file `scene`, or else the built-in scene of the
+    /// checkpoint in `ckpt` ([`DefaultScene::for_checkpoint`]).
+    pub fn environment_for(scene: Option<&Path>, ckpt: &Path) -> Result<Box<dyn Environment>> {
+        match scene {
+            Some(path) => Ok(crate::environment::load_environment(path)
+                .map_err(|e| HarnessError::Invalid(e.to_string()))?),
+            None => Ok(Self::for_checkpoint(ckpt)?.environment()),
+        }
+    }
+
     /// The scene as an evaluation environment.
     pub fn environment(self) -> Box<dyn Environment> {
         match self {

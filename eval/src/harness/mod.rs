@@ -50,6 +50,7 @@ pub mod annotate;
 pub mod classical;
 pub mod config;
 pub mod dataset_rows;
+pub mod distill;
 pub mod error;
 pub mod evaluate;
 mod report;
@@ -59,6 +60,7 @@ pub mod sweep;
 pub use annotate::{annotate_dq, read_annotation, AnnotationSummary, SIGMA_FILE, SUMMARY_FILE};
 pub use classical::{evaluate_classical, ClassicalPlanner, PlanningTime};
 pub use config::read_config;
+pub use distill::{distill_run, DistillRun};
 pub use error::{HarnessError, Result};
 pub use evaluate::{
     checked_meta, eval_queries, evaluate_checkpoint, evaluate_dataset, one_line, write_report,

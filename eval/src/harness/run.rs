@@ -454,7 +454,7 @@ fn snapshot(ckpt: &Path, to: &Path) -> Result<()> {
 }
 
 /// Drops loss rows at or after `step` (a resumed run rewrites them identically).
-fn keep_rows_before(csv: &Path, step: usize) -> Result<()> {
+pub(crate) fn keep_rows_before(csv: &Path, step: usize) -> Result<()> {
     let Ok(text) = std::fs::read_to_string(csv) else {
         return Ok(());
     };

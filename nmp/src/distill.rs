@@ -1,0 +1,488 @@
+//! Distillation: a student planner that samples in one or two network calls, trained to
+//! reproduce its teacher's plans.
+//!
+//! The teacher's default sampler is deterministic (DDIM, η = 0, then passes at t = 0),
+//! so it is a fixed map from starting noise and condition to a plan. The student is the
+//! teacher's network, initialised from the teacher's EMA weights, with a sampler of
+//! `calls` network calls (1: at t = T − 1; 2: then one pass at t = 0), trained so that
+//! its sampler maps the same noise under the same condition
+//! to the teacher's plan: knowledge distillation of a deterministic sampler (Luhman &
+//! Luhman 2021), with the loss taken through the student's unrolled calls so a two-call
+//! student learns what its second call must fix. The teacher's (noise, condition, plan)
+//! triples are drawn once, before training ([`TeacherPairs`]), so every step is only the
+//! student's `calls` forward and backward passes.
+//!
+//! The student keeps the teacher's conditioning, endpoint or observation inpainting,
+//! normaliser and (unless told otherwise) network shape: its checkpoint is an ordinary one (every entry point
+//! plans with it), whose `distillation` field names the teacher and these settings.
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use tch::{Device, Kind, Tensor};
+
+use crate::diffusion::Sampler;
+use crate::sampler::Grid;
+use crate::train::{ema_update, AdamW, OptimConfig};
+use crate::trainer::{TrainError, Trainer, Weights};
+use crate::unet::UnetConfig;
+
+/// A distillation's settings; defaults measured on the shipped planners
+/// (docs/RESULTS.md, "Distilled planners").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DistillConfig {
+    /// The student's network calls per plan: 1 or 2. Planning time is about
+    /// proportional to it; the teacher's default makes 10.
+    pub calls: usize,
+    /// Optimiser steps. Each costs `calls` forward and backward passes at
+    /// `batch_size`.
+    pub steps: usize,
+    pub batch_size: usize,
+    /// Teacher plans drawn before training, one per condition (each costs the
+    /// teacher's calls once; more pairs, less over-fitting to them).
+    pub pairs: usize,
+    /// Peak learning rate (linear warm-up, then half-cosine to 0 over `steps`); the
+    /// other optimiser settings are the teacher's.
+    pub lr: f64,
+    pub warmup_steps: usize,
+    /// Weight λ of the second-difference term of the loss: the loss is the mean
+    /// squared error between student and teacher plans plus λ times that between their
+    /// second differences along the horizon (the discrete acceleration the smoothness
+    /// metric integrates). Plain MSE leaves an error that is white along the plan, which
+    /// the squared-acceleration metric weighs by frequency⁴: with λ = 0 one-call arm
+    /// students were 19× rougher than their teacher at 24 % against its 29 % success
+    /// (docs/RESULTS.md, "Distilled planners").
+    #[serde(default)]
+    pub acceleration_weight: f64,
+    /// Seeds the teacher's starting noise and the batches (and a fresh student
+    /// network's weights).
+    pub seed: u64,
+    /// The student's network: absent, the teacher's, starting from its EMA weights;
+    /// given (say a narrower U-Net, for speed), a fresh network of that shape. Its
+    /// `dof` must be the teacher's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<UnetConfig>,
+}
+
+impl Default for DistillConfig {
+    fn default() -> Self {
+        Self {
+            calls: 1,
+            steps: 2000,
+            batch_size: 64,
+            pairs: 16_384,
+            lr: 3e-4,
+            warmup_steps: 100,
+            acceleration_weight: 0.0,
+            seed: 0,
+            model: None,
+        }
+    }
+}
+
+impl DistillConfig {
+    /// Why these settings cannot distil, naming the field.
+    pub fn check(&self) -> Result<(), String> {
+        if !(1..=2).contains(&self.calls) {
+            return Err(format!("calls = {}: must be 1 or 2", self.calls));
+        }
+        for (name, v) in [
+            ("steps", self.steps),
+            ("batch_size", self.batch_size),
+            ("pairs", self.pairs),
+        ] {
+            if v == 0 {
+                return Err(format!("{name} = 0: must be at least 1"));
+            }
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return Err(format!("lr = {}: must be > 0", self.lr));
+        }
+        if !(self.acceleration_weight.is_finite() && self.acceleration_weight >= 0.0) {
+            return Err(format!(
+                "acceleration_weight = {}: must be finite and >= 0",
+                self.acceleration_weight
+            ));
+        }
+        Ok(())
+    }
+
+    /// The student's sampler: one DDIM call at t = T − 1 (the trailing grid's first
+    /// point, where the starting noise is all the input holds), and for two calls one
+    /// pass at t = 0 after it — the teacher's own way of removing what a call leaves
+    /// behind (its passes at t = 0), here trained jointly with the first call.
+    ///
+    /// ```
+    /// use ambient_nmp::distill::DistillConfig;
+    /// let one = DistillConfig::default().student_sampler();
+    /// assert_eq!((one.calls(100), one.label(100).as_str()), (1, "DDIM-1 trailing"));
+    /// let two = DistillConfig { calls: 2, ..DistillConfig::default() }.student_sampler();
+    /// assert_eq!((two.calls(100), two.label(100).as_str()), (2, "DDIM-1 trailing +1 at t=0"));
+    /// ```
+    pub fn student_sampler(&self) -> Sampler {
+        Sampler::Ddim {
+            steps: 1,
+            grid: Grid::Trailing,
+            eta: 0.0,
+            eta_tail: None,
+            final_passes: self.calls - 1,
+        }
+    }
+
+    /// The optimiser settings: the teacher's, with this distillation's rate and
+    /// warm-up.
+    fn optim(&self, teacher: &OptimConfig) -> OptimConfig {
+        OptimConfig {
+            lr: self.lr,
+            warmup_steps: self.warmup_steps,
+            ..teacher.clone()
+        }
+    }
+}
+
+/// What a student's checkpoint records about how it was made.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Distillation {
+    /// The teacher's checkpoint folder, as given.
+    pub teacher: String,
+    /// The teacher's optimiser steps.
+    pub teacher_step: usize,
+    /// The sampler whose plans the student learnt.
+    pub teacher_sampler: Sampler,
+    pub config: DistillConfig,
+    /// Where the conditions came from (the caller's description: held-out query
+    /// stream and seed, or teacher rollouts).
+    pub conditions: serde_json::Value,
+}
+
+/// The teacher's plans the student learns: for each condition, the starting noise and
+/// the teacher's plan from it, all normalised.
+pub struct TeacherPairs {
+    /// `[N, C]`: the policy's condition.
+    pub cond: Tensor,
+    /// `[N, dof, H]`: the starting noise.
+    pub noise: Tensor,
+    /// `[N, dof, H]`: the teacher's plan from that noise.
+    pub plans: Tensor,
+}
+
+impl TeacherPairs {
+    /// Samples the teacher (its EMA weights, `sampler`) once per condition of `cond
+    /// [N, C]` from noise seeded by `seed`, `chunk` conditions per batch; `progress` is
+    /// told how many are done after each batch.
+    pub fn generate(
+        teacher: &Trainer,
+        cond: &Tensor,
+        sampler: Sampler,
+        seed: u64,
+        chunk: usize,
+        progress: &mut dyn FnMut(usize),
+    ) -> Result<Self, TrainError> {
+        if sampler.is_stochastic() {
+            return Err(TrainError::Data(format!(
+                "the teacher's sampler {} draws noise after the start, so it is no fixed map \
+                 from noise to plan: distil a deterministic one (eta = 0 or no stochastic tail)",
+                sampler.label(teacher.config.diffusion_steps)
+            )));
+        }
+        let n = cond.size()[0];
+        let device = teacher.device();
+        tch::manual_seed(seed as i64);
+        let noise = Tensor::randn(
+            [n, teacher.dof as i64, teacher.horizon as i64],
+            (Kind::Float, device),
+        );
+        let cond = cond.to_device(device);
+        let mut parts = Vec::new();
+        let step = chunk.max(1) as i64;
+        let mut done = 0;
+        while done < n {
+            let b = step.min(n - done);
+            parts.push(teacher.sample_conditioned(
+                &cond.narrow(0, done, b),
+                noise.narrow(0, done, b),
+                sampler,
+                Weights::Ema,
+            ));
+            done += b;
+            progress(done as usize);
+        }
+        Ok(Self {
+            cond,
+            noise,
+            plans: Tensor::cat(&parts, 0),
+        })
+    }
+
+    /// Number of pairs.
+    pub fn len(&self) -> usize {
+        self.cond.size()[0] as usize
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Writes the pairs as one safetensors file (to `path.tmp`, then renamed).
+    pub fn save(&self, path: &Path) -> Result<(), TrainError> {
+        let tmp = path.with_extension("tmp");
+        Tensor::write_safetensors(
+            &[
+                ("cond", self.cond.to_device(Device::Cpu)),
+                ("noise", self.noise.to_device(Device::Cpu)),
+                ("plans", self.plans.to_device(Device::Cpu)),
+            ],
+            &tmp,
+        )?;
+        std::fs::rename(&tmp, path).map_err(|e| TrainError::Checkpoint {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Reads pairs written by [`TeacherPairs::save`] onto `device`.
+    pub fn load(path: &Path, device: Device) -> Result<Self, TrainError> {
+        let named = Tensor::read_safetensors(path)?;
+        let get = |k: &str| {
+            named
+                .iter()
+                .find(|(n, _)| n == k)
+                .map(|(_, t)| t.to_device(device))
+                .ok_or_else(|| TrainError::Checkpoint {
+                    path: path.to_path_buf(),
+                    message: format!("no tensor `{k}` (not a teacher-pairs file)"),
+                })
+        };
+        let pairs = Self {
+            cond: get("cond")?,
+            noise: get("noise")?,
+            plans: get("plans")?,
+        };
+        let n = pairs.cond.size()[0];
+        if pairs.noise.size()[0] != n || pairs.plans.size() != pairs.noise.size() {
+            return Err(TrainError::Checkpoint {
+                path: path.to_path_buf(),
+                message: format!(
+                    "cond {:?}, noise {:?} and plans {:?} do not match",
+                    pairs.cond.size(),
+                    pairs.noise.size(),
+                    pairs.plans.size()
+                ),
+            });
+        }
+        Ok(pairs)
+    }
+}
+
+/// A distillation run: the student, its settings and the teacher's pairs.
+///
+/// ```
+/// use ambient_nmp::distill::{DistillConfig, Distiller, TeacherPairs};
+/// use ambient_nmp::recipe::{Quality, Source};
+/// use ambient_nmp::trainer::{TrainConfig, TrainSource, Trainer};
+/// use ambient_nmp::unet::UnetConfig;
+/// use tch::{Device, Kind, Tensor};
+/// let source = TrainSource {
+///     source: Source { name: "lines".into(), len: 4, quality: Quality::P, weight: 1.0, annotation: None },
+///     plans: (0..4 * 8 * 2).map(|i| (i % 16) as f32 / 16.0).collect(),
+///     durations: vec![1.0; 4],
+///     horizon: 8,
+///     dof: 2,
+/// };
+/// let config = TrainConfig {
+///     model: UnetConfig { down_dims: vec![8, 16], step_embed_dim: 8, n_groups: 4, ..UnetConfig::default() },
+///     ..TrainConfig::default()
+/// };
+/// let teacher = Trainer::new(config, vec![source], Device::Cpu).unwrap();
+/// let cond = Tensor::zeros([16, 4], (Kind::Float, Device::Cpu));
+/// let pairs = TeacherPairs::generate(&teacher, &cond, teacher.config.sampler, 0, 8, &mut |_| {}).unwrap();
+/// let settings = DistillConfig { steps: 2, batch_size: 4, pairs: 16, ..DistillConfig::default() };
+/// let mut d = Distiller::new(teacher, settings, pairs, None).unwrap();
+/// let loss = d.step();
+/// assert!(loss.is_finite() && d.student().step == 1);
+/// assert_eq!(d.student().config.sampler.calls(100), 1);
+/// ```
+pub struct Distiller {
+    student: Trainer,
+    config: DistillConfig,
+    optim: OptimConfig,
+    pairs: TeacherPairs,
+}
+
+impl Distiller {
+    /// A fresh distillation of `teacher` (its EMA weights become the student's starting
+    /// weights, its sampler the student's `calls`-call one) on `pairs`; `record` goes
+    /// into the student's checkpoint.
+    pub fn new(
+        mut teacher: Trainer,
+        config: DistillConfig,
+        pairs: TeacherPairs,
+        record: Option<Distillation>,
+    ) -> Result<Self, TrainError> {
+        config.check().map_err(TrainError::Data)?;
+        check_pairs(&teacher, &pairs)?;
+        if config.acceleration_weight > 0.0 && teacher.horizon < 3 {
+            return Err(TrainError::Data(format!(
+                "acceleration_weight = {}: a horizon of {} has no second differences",
+                config.acceleration_weight, teacher.horizon
+            )));
+        }
+        teacher = match &config.model {
+            None => {
+                teacher.vs.copy(&teacher.ema_vs)?;
+                teacher
+            }
+            Some(model) => {
+                if model.dof != teacher.dof as i64 {
+                    return Err(TrainError::Data(format!(
+                        "model.dof = {}: the teacher plans for dof {}",
+                        model.dof, teacher.dof
+                    )));
+                }
+                teacher.with_fresh_network(model.clone(), config.seed)?
+            }
+        };
+        teacher.opt = AdamW::new(&teacher.params);
+        teacher.step = 0;
+        teacher.train_time_s = Some(0.0);
+        teacher.config.sampler = config.student_sampler();
+        teacher.distillation = record;
+        let optim = config.optim(&teacher.config.optim);
+        Ok(Self {
+            student: teacher,
+            config,
+            optim,
+            pairs,
+        })
+    }
+
+    /// Continues the distillation checkpointed in `dir` on the same `pairs`.
+    pub fn resume(dir: &Path, pairs: TeacherPairs, device: Device) -> Result<Self, TrainError> {
+        let dir = &Trainer::locate(dir);
+        let meta = Trainer::read_meta(dir)?;
+        let Some(record) = meta.distillation.clone() else {
+            return Err(TrainError::Checkpoint {
+                path: dir.join("checkpoint.json"),
+                message: "not a distillation checkpoint (no `distillation` field)".into(),
+            });
+        };
+        let mut student = Trainer::load_for_sampling(dir, device)?;
+        student.load_training_state(dir, &meta)?;
+        check_pairs(&student, &pairs)?;
+        let optim = record.config.optim(&student.config.optim);
+        Ok(Self {
+            student,
+            config: record.config,
+            optim,
+            pairs,
+        })
+    }
+
+    /// The student as it stands.
+    pub fn student(&self) -> &Trainer {
+        &self.student
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &DistillConfig {
+        &self.config
+    }
+
+    /// Whether every step has been taken.
+    pub fn finished(&self) -> bool {
+        self.student.step >= self.config.steps
+    }
+
+    /// The learning rate of the next step.
+    pub fn lr(&self) -> f64 {
+        self.optim.lr_at(self.student.step, self.config.steps)
+    }
+
+    /// One optimiser step on a batch of pairs drawn by (seed, step); returns the batch's
+    /// loss (the mean squared error between the student's and the teacher's normalised
+    /// plans, plus the acceleration term).
+    pub fn step(&mut self) -> f64 {
+        use rand::SeedableRng;
+        let started = std::time::Instant::now();
+        let step = self.student.step;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+            self.config.seed ^ 0x4449_5354 ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        );
+        let n = self.pairs.len();
+        let rows: Vec<i64> = (0..self.config.batch_size)
+            .map(|_| rng.gen_range(0..n) as i64)
+            .collect();
+        let rows = Tensor::from_slice(&rows).to_device(self.pairs.cond.device());
+        let cond = self.pairs.cond.index_select(0, &rows);
+        let noise = self.pairs.noise.index_select(0, &rows);
+        let target = self.pairs.plans.index_select(0, &rows);
+        for p in &self.student.params {
+            let mut g = p.grad();
+            if g.defined() {
+                let _ = g.zero_();
+            }
+        }
+        let sampler = self.student.config.sampler;
+        let out = self
+            .student
+            .sample_conditioned(&cond, noise, sampler, Weights::Training);
+        let mut loss = out.mse_loss(&target, tch::Reduction::Mean);
+        if self.config.acceleration_weight > 0.0 {
+            loss += second_difference(&out)
+                .mse_loss(&second_difference(&target), tch::Reduction::Mean)
+                * self.config.acceleration_weight;
+        }
+        loss.backward();
+        let lr = self.lr();
+        self.student.opt.step(&self.student.params, lr, &self.optim);
+        self.student.step += 1;
+        ema_update(
+            &self.student.ema_vs,
+            &self.student.vs,
+            self.optim.ema_decay(self.student.step),
+        );
+        let loss = loss.double_value(&[]);
+        self.student.add_train_time(started.elapsed().as_secs_f64());
+        loss
+    }
+
+    /// Writes the student's checkpoint (atomically, as [`Trainer::save`]).
+    pub fn save(&self, dir: &Path, provenance: serde_json::Value) -> Result<(), TrainError> {
+        self.student.save(dir, provenance)
+    }
+
+    /// The student, for planning.
+    pub fn into_student(self) -> Trainer {
+        self.student
+    }
+}
+
+/// `x[..., k + 2] − 2 x[..., k + 1] + x[..., k]` along the last axis (the horizon).
+fn second_difference(x: &Tensor) -> Tensor {
+    let h = x.size()[2];
+    x.narrow(2, 2, h - 2) - x.narrow(2, 1, h - 2) * 2.0 + x.narrow(2, 0, h - 2)
+}
+
+/// Whether `pairs` fit `planner`'s condition and sample shapes.
+fn check_pairs(planner: &Trainer, pairs: &TeacherPairs) -> Result<(), TrainError> {
+    let cond_dim = planner.config.policy.cond_dim(planner.dof) as i64;
+    let shape = [
+        pairs.len() as i64,
+        planner.dof as i64,
+        planner.horizon as i64,
+    ];
+    if pairs.is_empty() || pairs.cond.size() != [shape[0], cond_dim] || pairs.noise.size() != shape
+    {
+        return Err(TrainError::Data(format!(
+            "teacher pairs: cond {:?} and plans {:?}, but the planner takes conditions of {cond_dim} \
+             and plans of [dof {}, H {}]",
+            pairs.cond.size(),
+            pairs.noise.size(),
+            planner.dof,
+            planner.horizon
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,204 @@
+//! Distillation against a closed form and across a kill: a one-call student of an exact
+//! teacher (Gaussian data, whose probability-flow map from noise to sample is known)
+//! reproduces the teacher's samples, and a distillation stopped at a checkpoint and
+//! resumed ends at the very weights of an uninterrupted one.
+
+use ambient_nmp::diffusion::Prediction;
+use ambient_nmp::diffusion::Sampler;
+use ambient_nmp::distill::{DistillConfig, Distillation, Distiller, TeacherPairs};
+use ambient_nmp::recipe::{Quality, Source};
+use ambient_nmp::trainer::{TrainConfig, TrainSource, Trainer, Weights};
+use ambient_nmp::unet::UnetConfig;
+use tch::{Device, Kind, Tensor};
+
+mod common;
+use common::Gaussian;
+
+/// libtorch's generator is process-wide and tests run on parallel threads.
+static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn rng_lock() -> std::sync::MutexGuard<'static, ()> {
+    TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+const DOF: usize = 3;
+const HORIZON: usize = 4;
+
+/// A small v-prediction planner on dof 3, horizon 4, whose data span [−1, 1] in every
+/// coordinate (so the normaliser is the identity).
+fn planner(seed: u64) -> Trainer {
+    let plans: Vec<f32> = (0..2 * HORIZON * DOF)
+        .map(|i| if i % 2 == 0 { -1.0 } else { 1.0 })
+        .collect();
+    let source = TrainSource {
+        source: Source {
+            name: "corners".into(),
+            len: 2,
+            quality: Quality::P,
+            weight: 1.0,
+            annotation: None,
+        },
+        plans,
+        durations: vec![1.0; 2],
+        horizon: HORIZON,
+        dof: DOF,
+    };
+    let config = TrainConfig {
+        prediction: Prediction::V,
+        clip_sample: false,
+        model: UnetConfig {
+            dof: DOF as i64,
+            down_dims: vec![32, 64],
+            step_embed_dim: 16,
+            n_groups: 8,
+            ..UnetConfig::default()
+        },
+        seed,
+        ..TrainConfig::default()
+    };
+    Trainer::new(config, vec![source], Device::Cpu).expect("a valid planner")
+}
+
+/// `n` pairs of the exact teacher: every waypoint of a plan an independent draw of the
+/// 3-D Gaussian, the teacher's plan the probability-flow ODE's endpoint from the noise
+/// (in the Gaussian's eigenbasis, the monotone map between N(a m, a² S + σ² I) and
+/// N(m, S)), under zero conditions.
+fn exact_pairs(n: i64, seed: i64) -> (TeacherPairs, f64) {
+    let g = Gaussian::new();
+    let abar = ambient_nmp::schedule::NoiseSchedule::squaredcos_cap_v2(100).alpha_bar(99);
+    tch::manual_seed(seed);
+    let noise = Tensor::randn([n, DOF as i64, HORIZON as i64], (Kind::Double, Device::Cpu));
+    let (values, vectors) = g.s.linalg_eigh("L");
+    let scale = (&values / (&values * abar + (1.0 - abar))).sqrt();
+    let map = vectors.matmul(&scale.diag(0)).matmul(&vectors.tr());
+    // [N, H, dof] rows through the map, back to [N, dof, H].
+    let rows = noise.permute([0, 2, 1]);
+    let plans = (&g.m + (rows - &g.m * abar.sqrt()).matmul(&map.tr())).permute([0, 2, 1]);
+    let spread = (&plans - plans.mean_dim(0, true, Kind::Double))
+        .square()
+        .mean(Kind::Double)
+        .sqrt()
+        .double_value(&[]);
+    let pairs = TeacherPairs {
+        cond: Tensor::zeros([n, 2 * DOF as i64], (Kind::Float, Device::Cpu)),
+        noise: noise.to_kind(Kind::Float),
+        plans: plans.to_kind(Kind::Float),
+    };
+    (pairs, spread)
+}
+
+/// RMS distance of the student's one-call plans from the exact teacher's on `pairs`.
+fn student_error(student: &Trainer, pairs: &TeacherPairs) -> f64 {
+    let got = student.sample_conditioned(
+        &pairs.cond,
+        pairs.noise.copy(),
+        student.config.sampler,
+        Weights::Ema,
+    );
+    (got - &pairs.plans)
+        .square()
+        .mean(Kind::Double)
+        .sqrt()
+        .double_value(&[])
+}
+
+#[test]
+fn a_one_call_student_of_an_exact_teacher_reproduces_its_samples() {
+    let _rng = rng_lock();
+    let (train, _) = exact_pairs(4096, 1);
+    let (held_out, spread) = exact_pairs(1024, 2);
+    let settings = DistillConfig {
+        calls: 1,
+        steps: 600,
+        batch_size: 128,
+        pairs: 4096,
+        lr: 3e-3,
+        warmup_steps: 50,
+        seed: 0,
+        acceleration_weight: 0.0,
+        model: None,
+    };
+    let mut d = Distiller::new(planner(0), settings, train, None).expect("distiller");
+    let before = student_error(d.student(), &held_out);
+    while !d.finished() {
+        d.step();
+    }
+    let after = student_error(d.student(), &held_out);
+    eprintln!("student error {after:.4} (before {before:.4}), spread {spread:.4}");
+    assert_eq!(d.student().config.sampler.calls(100), 1);
+    // The exact map is affine in the noise; the U-Net learns it to a tenth of the
+    // samples' spread (~0.35 per coordinate) on noise it never saw. The untrained
+    // network, like any one-call estimate at t = T − 1 of a plain denoiser, misses by
+    // about the spread itself.
+    assert!(
+        after < 0.1 * spread,
+        "student error {after:.4} against spread {spread:.4} (before: {before:.4})"
+    );
+    assert!(
+        before > 0.5 * spread,
+        "before {before:.4}, spread {spread:.4}"
+    );
+}
+
+#[test]
+fn a_distillation_resumed_after_a_stop_ends_at_the_uninterrupted_weights() {
+    let _rng = rng_lock();
+    let settings = DistillConfig {
+        steps: 6,
+        batch_size: 8,
+        pairs: 64,
+        warmup_steps: 2,
+        ..DistillConfig::default()
+    };
+    let dir = tempfile::tempdir().expect("temp dir");
+    let run = |stop_at: Option<usize>| -> Trainer {
+        let (pairs, _) = exact_pairs(64, 3);
+        let record = Distillation {
+            teacher: "exact Gaussian".into(),
+            teacher_step: 0,
+            teacher_sampler: Sampler::default(),
+            config: settings.clone(),
+            conditions: serde_json::json!({ "kind": "zeros" }),
+        };
+        let mut d =
+            Distiller::new(planner(7), settings.clone(), pairs, Some(record)).expect("distiller");
+        if let Some(stop) = stop_at {
+            while d.student().step < stop {
+                d.step();
+            }
+            d.save(&dir.path().join("ckpt"), serde_json::json!({}))
+                .expect("save");
+            drop(d);
+            let (pairs, _) = exact_pairs(64, 3);
+            d = Distiller::resume(&dir.path().join("ckpt"), pairs, Device::Cpu).expect("resume");
+        }
+        while !d.finished() {
+            d.step();
+        }
+        d.into_student()
+    };
+    let whole = run(None);
+    let resumed = run(Some(3));
+    assert_eq!(resumed.step, 6);
+    let weights = |t: &Trainer| {
+        let probe = exact_pairs(16, 9).0;
+        (
+            t.sample_conditioned(
+                &probe.cond,
+                probe.noise.copy(),
+                t.config.sampler,
+                Weights::Ema,
+            ),
+            t.sample_conditioned(
+                &probe.cond,
+                probe.noise.copy(),
+                t.config.sampler,
+                Weights::Training,
+            )
+            .detach(),
+        )
+    };
+    let (a, b) = (weights(&whole), weights(&resumed));
+    assert!(a.0.equal(&b.0), "EMA weights differ after resuming");
+    assert!(a.1.equal(&b.1), "training weights differ after resuming");
+}
