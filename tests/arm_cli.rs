@@ -1263,9 +1263,22 @@ fn a_tiny_shelf_sweep_trains_evaluates_and_its_files_recheck_in_python() {
         "--queries",
         "1",
     ];
-    run_ok(&[&args[..], &["--n", "4", "--out", s(&bench)]].concat());
-    let b = read(&bench);
+    run_ok(&[&args[..], &["--n", "4", "--n", "2", "--out", s(&bench)]].concat());
+    let all = read(&bench);
+    // One entry per (planner, N), in the order given; the CPU it ran on.
+    let planners = all["planners"].as_array().unwrap();
+    assert_eq!(planners.len(), 2, "{all}");
+    assert_eq!(planners[1]["n"], 2);
+    assert!(all["cpu"]["model"].is_string(), "{all}");
+    let b = &planners[0];
     assert_eq!((b["queries"].as_u64(), b["n"].as_u64()), (Some(1), Some(4)));
+    let sampler = &read(&ckpt.join("checkpoint.json"))["config"]["sampler"];
+    let calls = sampler["steps"].as_u64().unwrap() + sampler["final_passes"].as_u64().unwrap();
+    assert_eq!(
+        b["calls"].as_u64(),
+        Some(calls),
+        "the checkpoint's sampler's calls"
+    );
     let (total, sample) = (
         b["median_total_ms"].as_f64().unwrap(),
         b["median_sample_ms"].as_f64().unwrap(),

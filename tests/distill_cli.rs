@@ -52,13 +52,16 @@ fn an_arm_student_records_its_teacher_and_plans_through_eval_and_view() {
         meta["distillation"]["teacher_sampler"],
         teacher_meta["config"]["sampler"]
     );
-    assert_eq!(meta["distillation"]["config"]["calls"], 1);
+    assert_eq!(meta["distillation"]["config"]["calls"], 2, "the default");
+    assert_eq!(meta["distillation"]["config"]["acceleration_weight"], 100.0);
     assert_eq!(
         meta["distillation"]["conditions"]["kind"],
         "held_out_queries"
     );
-    // One call on the trailing grid; the teacher's network, normaliser and inpainting.
+    // One call at t = 99 and one pass at t = 0; the teacher's network, normaliser and
+    // inpainting.
     assert_eq!(meta["config"]["sampler"]["steps"], 1);
+    assert_eq!(meta["config"]["sampler"]["final_passes"], 1);
     assert_eq!(meta["config"]["sampler"]["grid"], "trailing");
     for field in ["model", "inpaint_endpoints", "prediction", "policy"] {
         assert_eq!(
@@ -198,39 +201,18 @@ fn a_closed_loop_student_killed_mid_way_resumes_to_the_uninterrupted_weights() {
 fn bad_distillation_settings_are_one_clear_error() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("x");
-    let teacher = model("shelf-ambient");
-    run_err(
-        &[
-            "distill",
-            "--teacher",
-            s(&teacher),
-            "--out",
-            s(&out),
-            "--calls",
-            "3",
-        ],
-        &["calls = 3", "1 or 2"],
-    );
-    run_err(
-        &[
-            "distill",
-            "--teacher",
-            s(&teacher),
-            "--out",
-            s(&out),
-            "--pairs",
-            "0",
-        ],
-        &["pairs = 0"],
-    );
-    run_err(
-        &[
-            "distill",
-            "--teacher",
-            s(&tmp.path().join("none")),
-            "--out",
-            s(&out),
-        ],
-        &["checkpoint.json is missing"],
-    );
+    let (teacher, missing) = (model("shelf-ambient"), tmp.path().join("none"));
+    for (teacher, extra, needles) in [
+        (&teacher, ["--calls", "3"], ["calls = 3", "1 or 2"]),
+        (&teacher, ["--pairs", "0"], ["pairs = 0", "at least 1"]),
+        (
+            &missing,
+            ["--steps", "1"],
+            ["checkpoint.json is missing", "none"],
+        ),
+    ] {
+        let mut args = vec!["distill", "--teacher", s(teacher), "--out", s(&out)];
+        args.extend(extra);
+        run_err(&args, &needles);
+    }
 }

@@ -33,7 +33,8 @@ use crate::unet::UnetConfig;
 #[serde(deny_unknown_fields, default)]
 pub struct DistillConfig {
     /// The student's network calls per plan: 1 or 2. Planning time is about
-    /// proportional to it; the teacher's default makes 10.
+    /// proportional to it; the teacher's default makes 10. Two: on the arm one call
+    /// left plans 8–19× rougher than the teacher's, two kept its figures.
     pub calls: usize,
     /// Optimiser steps. Each costs `calls` forward and backward passes at
     /// `batch_size`.
@@ -52,7 +53,8 @@ pub struct DistillConfig {
     /// metric integrates). Plain MSE leaves an error that is white along the plan, which
     /// the squared-acceleration metric weighs by frequency⁴: with λ = 0 one-call arm
     /// students were 19× rougher than their teacher at 24 % against its 29 % success
-    /// (docs/RESULTS.md, "Distilled planners").
+    /// (docs/RESULTS.md, "Distilled planners"). 100 kept the arm teachers' figures with
+    /// two calls; on the maze's chunk policies 10 lost fewer points.
     #[serde(default)]
     pub acceleration_weight: f64,
     /// Seeds the teacher's starting noise and the batches (and a fresh student
@@ -68,13 +70,13 @@ pub struct DistillConfig {
 impl Default for DistillConfig {
     fn default() -> Self {
         Self {
-            calls: 1,
-            steps: 2000,
+            calls: 2,
+            steps: 3000,
             batch_size: 64,
             pairs: 16_384,
             lr: 3e-4,
             warmup_steps: 100,
-            acceleration_weight: 0.0,
+            acceleration_weight: 100.0,
             seed: 0,
             model: None,
         }
@@ -115,7 +117,7 @@ impl DistillConfig {
     ///
     /// ```
     /// use ambient_nmp::distill::DistillConfig;
-    /// let one = DistillConfig::default().student_sampler();
+    /// let one = DistillConfig { calls: 1, ..DistillConfig::default() }.student_sampler();
     /// assert_eq!((one.calls(100), one.label(100).as_str()), (1, "DDIM-1 trailing"));
     /// let two = DistillConfig { calls: 2, ..DistillConfig::default() }.student_sampler();
     /// assert_eq!((two.calls(100), two.label(100).as_str()), (2, "DDIM-1 trailing +1 at t=0"));
@@ -302,7 +304,7 @@ impl TeacherPairs {
 /// let mut d = Distiller::new(teacher, settings, pairs, None).unwrap();
 /// let loss = d.step();
 /// assert!(loss.is_finite() && d.student().step == 1);
-/// assert_eq!(d.student().config.sampler.calls(100), 1);
+/// assert_eq!(d.student().config.sampler.calls(100), 2);
 /// ```
 pub struct Distiller {
     student: Trainer,

@@ -61,6 +61,11 @@ def figures(name, folder):
     }
 
 
+def number(x):
+    """Thousands grouped for large figures (the arm's rad²/s⁴), three digits for small."""
+    return f"{x:,.0f}" if abs(x) >= 1000 else f"{x:.3g}"
+
+
 def markdown(table):
     ref = table["reference"]
     lines = [
@@ -71,7 +76,7 @@ def markdown(table):
     for r in [ref] + table["rows"]:
         lo, hi = r["success_ci"]
         cell = f"{100 * r['success_rate']:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]"
-        smooth = f"{r['smoothness']:,.0f} ± {r['smoothness_se']:,.0f}"
+        smooth = f"{number(r['smoothness'])} ± {number(r['smoothness_se'])}"
         paired = r.get("paired")
         if paired is None:
             a, b = "(reference)", ""
@@ -94,7 +99,7 @@ def main(argv):
     out, pairs = argv[0], argv[1:]
     reference, rows = None, []
     for flag, value in zip(pairs[::2], pairs[1::2]):
-        name, _, folder = value.partition("=")
+        name, _, folder = value.rpartition("=")
         if not folder or flag not in ("--reference", "--row"):
             sys.exit(f"{flag} {value}: expected --reference NAME=DIR or --row NAME=DIR")
         if flag == "--reference":

@@ -67,8 +67,8 @@ def test_planner_errors(checkpoint, tmp_path):
 
 def test_a_distilled_student_plans_from_python_as_the_cli(cli, checkpoint, tmp_path):
     out = tmp_path / "student"
-    cli("distill", "--teacher", checkpoint, "--out", out, "--pairs", 16, "--steps", 2,
-        "--batch-size", 4)
+    cli("distill", "--teacher", checkpoint, "--out", out, "--calls", 1, "--pairs", 16,
+        "--steps", 2, "--batch-size", 4)
     student = ambient.DiffusionPlanner(out / "checkpoint")
     assert student.sampler == "DDIM-1 trailing" and student.step == 2
     start, goal = [0.5, 0.5], [4.5, 4.5]
