@@ -159,9 +159,6 @@ pub fn distill_run(
             progress.checkpoint("distill", step, loss);
         }
     }
-    if !ckpt.join("checkpoint.json").exists() {
-        distiller.save(&ckpt, provenance)?;
-    }
     bar.finish_and_clear();
     Ok(ckpt)
 }
@@ -238,13 +235,18 @@ fn conditions(teacher: &Trainer, run: &DistillRun, env: &dyn Environment) -> Res
             let mut have = 0i64;
             let mut asked = 0;
             let per_round = ROLLOUT_BATCH.min(wanted);
+            // The stream's prefix, regenerated only when a round runs past it, at twice
+            // the length each time (a stream is drawn whole from its first query).
+            let mut queries = Vec::new();
             for round in 0..MAX_ROLLOUT_ROUNDS {
                 if have as usize >= wanted {
                     break;
                 }
                 asked += per_round;
-                let queries = env.held_out_queries(asked, run.query_seed)?;
-                let block = &queries[asked - per_round..];
+                if queries.len() < asked {
+                    queries = env.held_out_queries(asked.max(2 * queries.len()), run.query_seed)?;
+                }
+                let block = &queries[asked - per_round..asked];
                 let (starts, goals) = flat(block);
                 let rollouts = teacher.rollout(
                     &starts,
