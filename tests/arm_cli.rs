@@ -13,8 +13,9 @@ fn mbm_problems() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/mbm/panda_mbm.json")
 }
 
+/// A JSON file, plain or gzipped (VAMP's shipped labels).
 fn read(p: &std::path::Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    serde_json::from_str(&ambient_scenes::io::read_text(p).unwrap()).unwrap()
 }
 
 #[test]
@@ -138,7 +139,7 @@ fn motionbenchmaker_import_reproduces_vamp_labels() {
     // VAMP's labels for one problem of each scenario, through `ambient collide`.
     let truth = read(
         &PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("scenes/assets/mbm/panda_mbm_vamp_truth.json"),
+            .join("scenes/assets/mbm/panda_mbm_vamp_truth.json.gz"),
     );
     for scenario in ["bookshelf_small", "bookshelf_tall", "table_pick", "cage"] {
         let entry = set
@@ -203,7 +204,7 @@ fn mbm_subset(dir: &std::path::Path, per: usize) -> PathBuf {
 fn mbm_benchmark_and_classical_planning() {
     let dir = tempfile::tempdir().unwrap();
     let truth = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes/assets/mbm/panda_mbm_vamp_truth.json");
+        .join("scenes/assets/mbm/panda_mbm_vamp_truth.json.gz");
     // Native RRTConnect with simplification on every valid problem.
     let report = dir.path().join("native.json");
     let out = run_ok(&[

@@ -789,3 +789,51 @@ fn an_annotated_ambient_run_trains_on_the_classifiers_per_sample_sigmas() {
     );
     assert!(!tmp.path().join("bad-annotation").exists());
 }
+
+/// `--snapshot-every` and `--select-queries` replace the config's cadence and validation
+/// queries (the device kit's run.sh sets both from its deadline); `--select-queries` on a
+/// config that selects no snapshots is an error naming the config.
+#[test]
+fn sweep_flags_replace_the_snapshot_cadence_and_the_validation_queries() {
+    let _torch = common::torch_lock();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("sweep");
+    let plain = tmp.path().join("plain.toml");
+    std::fs::write(&plain, tiny_sweep(&out, 4, true)).unwrap();
+    run_err(
+        &["sweep", "--config", s(&plain), "--select-queries", "3"],
+        &["--select-queries 3", "plain.toml", "select_snapshot"],
+    );
+    let cfg = tmp.path().join("select.toml");
+    std::fs::write(
+        &cfg,
+        tiny_sweep(&out, 4, true) + "[eval.select_snapshot]\nqueries = 20\nseed = 2\n",
+    )
+    .unwrap();
+    // Without snapshots there is nothing to select: the config alone is refused …
+    run_err(&["sweep", "--config", s(&cfg)], &["snapshot_every"]);
+    // … and the flag supplies them.
+    run_ok(&[
+        "sweep",
+        "--config",
+        s(&cfg),
+        "--only",
+        "filter",
+        "--snapshot-every",
+        "2",
+        "--select-queries",
+        "3",
+    ]);
+    let res = json(&out.join("results.json"));
+    assert_eq!(res["config"]["snapshot_every"], 2, "{}", res["config"]);
+    assert_eq!(res["config"]["eval"]["select_snapshot"]["queries"], 3);
+    let snaps = res["runs"][0]["snapshots"].as_array().unwrap();
+    let steps: Vec<u64> = snaps.iter().map(|x| x["step"].as_u64().unwrap()).collect();
+    assert_eq!(steps, [2, 4], "{snaps:?}");
+    let csv = std::fs::read_to_string(out.join("runs/filter/snapshots.csv")).unwrap();
+    assert_eq!(
+        csv.lines().count(),
+        3,
+        "a header and one row per snapshot: {csv}"
+    );
+}

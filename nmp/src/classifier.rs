@@ -222,7 +222,7 @@ pub fn annotate(
         let iq = Tensor::randint(nq, [half], (Kind::Int64, dev));
         let x0 = Tensor::cat(&[dp.index_select(0, &ip), dq.index_select(0, &iq)], 0);
         let t = Tensor::randint(steps_t, [2 * half], (Kind::Int64, dev));
-        let x_t = diffusion.add_noise(&x0, &x0.randn_like(), &t);
+        let x_t = diffusion.add_noise(&x0, &crate::noise::randn_like(&x0), &t);
         let loss = net
             .logits(&x_t, &t)
             .binary_cross_entropy_with_logits::<Tensor>(&labels, None, None, tch::Reduction::Mean);
@@ -249,7 +249,8 @@ pub fn annotate(
                     let tt = Tensor::full([n], t, (Kind::Int64, dev));
                     let mut acc = Tensor::zeros([n], (Kind::Float, dev));
                     for _ in 0..draws {
-                        let x_t = diffusion.add_noise(&chunk, &chunk.randn_like(), &tt);
+                        let x_t =
+                            diffusion.add_noise(&chunk, &crate::noise::randn_like(&chunk), &tt);
                         acc += net.logits(&x_t, &tt).sigmoid();
                     }
                     let mean = (acc / draws as f64).to_kind(Kind::Double);

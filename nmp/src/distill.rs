@@ -191,9 +191,10 @@ impl TeacherPairs {
         let n = cond.size()[0];
         let device = teacher.device();
         tch::manual_seed(seed as i64);
-        let noise = Tensor::randn(
-            [n, teacher.dof as i64, teacher.horizon as i64],
-            (Kind::Float, device),
+        let noise = crate::noise::randn(
+            &[n, teacher.dof as i64, teacher.horizon as i64],
+            Kind::Float,
+            device,
         );
         let cond = cond.to_device(device);
         let mut parts = Vec::new();

@@ -19,6 +19,7 @@ pub mod distill;
 pub mod loss;
 pub mod member_unet;
 pub mod members;
+pub mod noise;
 pub mod policy;
 pub mod recipe;
 pub mod sampler;

@@ -386,7 +386,7 @@ impl<'a> MemberSampler<'a> {
             heads.push(start.unsqueeze(2));
             tails.push(goal.unsqueeze(2));
             tch::manual_seed(seed as i64);
-            x_t.push(Tensor::randn([b, d, h], (Kind::Float, device)));
+            x_t.push(crate::noise::randn(&[b, d, h], Kind::Float, device));
         }
         let cond = Tensor::stack(&conds, 0);
         let (head, tail) = (Tensor::cat(&heads, 0), Tensor::cat(&tails, 0));

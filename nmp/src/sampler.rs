@@ -399,7 +399,7 @@ pub(crate) fn run(
                     let abar = schedule.alpha_bar(t);
                     let var =
                         eta * eta * (1.0 - abar_prev) / (1.0 - abar) * (1.0 - abar / abar_prev);
-                    let z = x.randn_like();
+                    let z = crate::noise::randn_like(&x);
                     x0 * abar_prev.sqrt()
                         + eps * (1.0 - abar_prev - var).max(0.0).sqrt()
                         + z * var.sqrt()
@@ -456,7 +456,7 @@ pub(crate) fn run(
                 let mean = x0 * c0 + &x * ct;
                 x = if t > 0 {
                     let var = ((1.0 - abar_prev) / (1.0 - abar) * beta).max(1e-20);
-                    mean + x.randn_like() * var.sqrt()
+                    mean + crate::noise::randn_like(&x) * var.sqrt()
                 } else {
                     mean
                 };

@@ -254,7 +254,7 @@ pub fn noised_batch(
 ) -> (Tensor, Tensor, Tensor, Tensor) {
     let t =
         Tensor::from_slice(&draws.iter().map(|d| d.t as i64).collect::<Vec<_>>()).to_device(device);
-    let z = x0.randn_like();
+    let z = crate::noise::randn_like(&x0);
     let x_t = diffusion.add_noise(&x0, &z, &t);
     let target = diffusion.target(&x0, &z, &t);
     if !matches!(loss, LossKind::Ambient { .. }) || draws.iter().all(|d| d.t_min.is_none()) {
@@ -276,13 +276,13 @@ pub fn noised_batch(
     let st = col(draws.iter().map(|d| s.sigma(d.t)).collect());
     let one_minus_sm2: Tensor = 1.0f64 - &sm * &sm;
     let a_m = one_minus_sm2.sqrt();
-    let x_m = &x0 * &a_m + x0.randn_like() * &sm;
+    let x_m = &x0 * &a_m + crate::noise::randn_like(&x0) * &sm;
     let one_minus_st2: Tensor = 1.0f64 - &st * &st;
     let a_t = (one_minus_st2 / &one_minus_sm2).sqrt();
     let b_t = ((&st * &st - &sm * &sm) / &one_minus_sm2)
         .clamp_min(0.0)
         .sqrt();
-    let xt_amb = &x_m * a_t + x0.randn_like() * b_t;
+    let xt_amb = &x_m * a_t + crate::noise::randn_like(&x0) * b_t;
     let (ct, cm): (Vec<f64>, Vec<f64>) = draws
         .iter()
         .map(|d| match d.t_min {

@@ -165,6 +165,26 @@ fn build_net(vs: &nn::VarStore, config: &TrainConfig, dof: usize) -> Conditional
     )
 }
 
+/// A freshly initialised network on `device` and its store, the weights drawn from
+/// libtorch's CPU generator (seeded by the caller) whatever the device, so one seed
+/// starts a run from the same weights on the CPU and on a GPU (see [`crate::noise`]).
+fn initial_net(
+    config: &TrainConfig,
+    dof: usize,
+    device: Device,
+) -> Result<(nn::VarStore, ConditionalUnet1D), TrainError> {
+    let cpu = nn::VarStore::new(Device::Cpu);
+    let net = build_net(&cpu, config, dof);
+    if device == Device::Cpu {
+        return Ok((cpu, net));
+    }
+    let mut vs = nn::VarStore::new(device);
+    // Built with the device's own generator, then overwritten with the CPU draws.
+    let net = build_net(&vs, config, dof);
+    vs.copy(&cpu)?;
+    Ok((vs, net))
+}
+
 /// Why `config` cannot train or sample, if it cannot.
 /// The most diffusion steps a config may ask for (the paper uses 100).
 const MAX_DIFFUSION_STEPS: usize = 100_000;
@@ -293,8 +313,7 @@ impl Trainer {
             ),
         };
         tch::manual_seed(config.seed as i64);
-        let vs = nn::VarStore::new(device);
-        let net = build_net(&vs, &config, dof);
+        let (vs, net) = initial_net(&config, dof, device)?;
         let mut ema_vs = nn::VarStore::new(device);
         let ema_net = build_net(&ema_vs, &config, dof);
         ema_vs.copy(&vs)?;
@@ -603,8 +622,7 @@ impl Trainer {
         self.config.model = model;
         check_config(&self.config)?;
         tch::manual_seed(seed as i64);
-        let vs = nn::VarStore::new(self.device);
-        let net = build_net(&vs, &self.config, self.dof);
+        let (vs, net) = initial_net(&self.config, self.dof, self.device)?;
         let mut ema_vs = nn::VarStore::new(self.device);
         let ema_net = build_net(&ema_vs, &self.config, self.dof);
         ema_vs.copy(&vs)?;
@@ -707,7 +725,7 @@ impl Trainer {
             };
             let cond = Tensor::cat(&[norm(&obs, obs_steps as i64), norm(&goal_rows, 1)], 1)
                 .to_device(self.device);
-            let x_t = Tensor::randn([b, d, actions as i64], (Kind::Float, self.device));
+            let x_t = crate::noise::randn(&[b, d, actions as i64], Kind::Float, self.device);
             let x0 = self.sample_conditioned(&cond, x_t, self.config.sampler, Weights::Ema);
             let chunk = Vec::<f32>::try_from(
                 self.normalizer
@@ -805,9 +823,10 @@ impl Trainer {
         let (first, last) = (rep(norm(starts)), rep(norm(goals)));
         let cond = Tensor::cat(&[&first, &last], 1);
         tch::manual_seed(seed as i64);
-        let x_t = Tensor::randn(
-            [q * n as i64, d, self.horizon as i64],
-            (Kind::Float, self.device),
+        let x_t = crate::noise::randn(
+            &[q * n as i64, d, self.horizon as i64],
+            Kind::Float,
+            self.device,
         );
         let x0 = self.sample_conditioned(&cond, x_t, self.config.sampler, Weights::Ema);
         let plans = x0.permute([0, 2, 1]);

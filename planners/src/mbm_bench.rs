@@ -242,7 +242,7 @@ fn run_one(
 }
 
 /// VAMP's own RRTConnect times for the same problems (`rrtc_us` of
-/// `panda_mbm_vamp_truth.json`, measured on this machine kind), and ours against them.
+/// `panda_mbm_vamp_truth.json.gz`, measured on this machine kind), and ours against them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VampComparison {
     /// Problems in both the report and the truth file.

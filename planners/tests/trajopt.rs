@@ -178,10 +178,17 @@ fn mbm_trajectories_pass_an_independent_dense_recheck() {
         problems.len(),
         cpu[cpu.len() / 2]
     );
-    assert!(
-        solved * 10 >= problems.len() * 8,
-        "{solved} of {}",
+    // docs/RESULTS.md ("Native trajectory optimisation against known optima") states
+    // both: every problem certified, and every optimum's energy below the length² of
+    // the shortcut path it started from (the energy of that path at constant speed).
+    assert_eq!(
+        solved,
+        problems.len(),
+        "{solved} of {} solved",
         problems.len()
     );
-    eprintln!("{shorter} of {solved} below their shortcut path's length squared");
+    assert_eq!(
+        shorter, solved,
+        "{shorter} of {solved} below their shortcut path's length squared"
+    );
 }

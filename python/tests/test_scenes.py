@@ -1,6 +1,7 @@
 """Scenes, kinematics and collision checks: against the CLI, closed forms and
 numpy, and the errors bad arrays raise."""
 
+import gzip
 import json
 
 import numpy as np
@@ -198,7 +199,8 @@ def test_mbm_scenes_agree_with_vamps_labels(cli, tmp_path):
 
     assets = REPO / "scenes" / "assets" / "mbm"
     cli("scene", "mbm", "--problems", assets / "panda_mbm.json", "--cylinders", "vamp", "--out", tmp_path)
-    truth = read_json(assets / "panda_mbm_vamp_truth.json")["problems"]
+    with gzip.open(assets / "panda_mbm_vamp_truth.json.gz", "rt") as f:
+        truth = json.load(f)["problems"]
     checked = 0
     for scenario in ("bookshelf_small", "cage", "table_pick"):
         for problem in truth[scenario][:3]:

@@ -74,9 +74,32 @@ pub fn one_line(text: &str) -> String {
         .collect()
 }
 
-/// The text of `path`, or a [`SceneError::Read`] naming it.
+/// The text of `path` — gunzipped when its name ends in `.gz` (the shipped VAMP labels,
+/// `scenes/assets/mbm/panda_mbm_vamp_truth.json.gz`) — or a [`SceneError::Read`] naming it.
+///
+/// ```
+/// let dir = tempfile::tempdir()?;
+/// let p = dir.path().join("a.json.gz");
+/// let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+/// std::io::Write::write_all(&mut gz, b"[1, 2]")?;
+/// std::fs::write(&p, gz.finish()?)?;
+/// assert_eq!(ambient_scenes::io::read_text(&p)?, "[1, 2]");
+/// std::fs::write(&p, b"not gzip")?;
+/// assert!(ambient_scenes::io::read_text(&p).unwrap_err().to_string().contains("a.json.gz"));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn read_text(path: &Path) -> Result<String, SceneError> {
-    std::fs::read_to_string(path).map_err(|error| SceneError::Read {
+    let read = || -> std::io::Result<String> {
+        if path.extension().is_some_and(|e| e == "gz") {
+            let mut text = String::new();
+            let file = std::fs::File::open(path)?;
+            std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(file), &mut text)?;
+            Ok(text)
+        } else {
+            std::fs::read_to_string(path)
+        }
+    };
+    read().map_err(|error| SceneError::Read {
         path: path.to_path_buf(),
         error,
     })

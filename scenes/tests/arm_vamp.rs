@@ -1,6 +1,6 @@
 //! The arm collision model against an oracle nobody here wrote: VAMP's `validate()`
 //! labels for 399 MotionBenchMaker problems × 200 configurations
-//! (`scenes/assets/mbm/panda_mbm_vamp_truth.json`, made with vamp-planner 0.6.4).
+//! (`scenes/assets/mbm/panda_mbm_vamp_truth.json.gz`, made with vamp-planner 0.6.4).
 
 use ambient_scenes::arm::mbm::{load_problems, CylinderModel};
 use ambient_scenes::arm::{ArmChecker, BatchChecker, Robot};
@@ -28,7 +28,7 @@ struct TruthProblem {
 #[test]
 fn labels_agree_with_vamp_on_motionbenchmaker() {
     let truth: Truth = serde_json::from_str(
-        &std::fs::read_to_string(assets().join("panda_mbm_vamp_truth.json")).unwrap(),
+        &ambient_scenes::io::read_text(&assets().join("panda_mbm_vamp_truth.json.gz")).unwrap(),
     )
     .unwrap();
     let problems = load_problems(&assets().join("panda_mbm.json"), CylinderModel::Vamp).unwrap();

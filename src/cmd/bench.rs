@@ -109,6 +109,9 @@ pub struct NmpBenchArgs {
     /// With `--members`: libtorch's intra-op threads (the machine's 2 cores by default).
     #[arg(long, default_value_t = 2)]
     threads: i32,
+    /// With `--members`: where to train and sample (`cpu`, `cuda`, `cuda:N`).
+    #[arg(long, default_value = "cpu")]
+    device: String,
 }
 
 #[derive(Args)]
@@ -434,18 +437,17 @@ fn nmp(a: NmpBenchArgs) -> Result<()> {
     };
     if let Some(members) = a.members {
         let command = std::env::args().collect::<Vec<_>>().join(" ");
-        let r = super::bench_members::run(
-            &train,
-            a.horizon as usize,
+        let settings = super::bench_members::MembersSettings {
             members,
-            a.repeats,
-            a.samples as usize,
-            a.threads,
-            command,
-        )?;
+            repeats: a.repeats,
+            samples: a.samples as usize,
+            threads: a.threads,
+            device: super::train::device(&a.device)?,
+        };
+        let r = super::bench_members::run(&train, a.horizon as usize, &settings, command)?;
         println!(
-            "{} members, batch {} each, {} parameters each, {} threads: together {:.4} s/step (mean {:.4}), one alone {:.4} s/step (mean {:.4}): {:.2}x the throughput of separate runs",
-            r.members, r.batch_size, r.parameters_per_member, r.threads, r.together_s_per_step, r.together_mean_s_per_step, r.separate_s_per_step, r.separate_mean_s_per_step, r.speedup
+            "{} members, batch {} each, {} parameters each, {} threads, {}: together {:.4} s/step (mean {:.4}), one alone {:.4} s/step (mean {:.4}): {:.2}x the throughput of separate runs",
+            r.members, r.batch_size, r.parameters_per_member, r.threads, r.device, r.together_s_per_step, r.together_mean_s_per_step, r.separate_s_per_step, r.separate_mean_s_per_step, r.speedup
         );
         if r.sampling_together_s.is_finite() {
             println!(

@@ -53,7 +53,7 @@ fn lines(
     }
 }
 
-fn trainer(train: &TrainConfig, horizon: usize, seed: u64) -> Result<Trainer> {
+fn trainer(train: &TrainConfig, horizon: usize, seed: u64, device: tch::Device) -> Result<Trainer> {
     let dof = train.model.dof as usize;
     let config = TrainConfig {
         recipe: Recipe::Cotrain { alpha: 0.5 },
@@ -64,7 +64,7 @@ fn trainer(train: &TrainConfig, horizon: usize, seed: u64) -> Result<Trainer> {
         lines("dp", Quality::P, 50, horizon, dof, 1),
         lines("dq", Quality::Q, 5000, horizon, dof, 2),
     ];
-    Ok(Trainer::new(config, sources, tch::Device::Cpu)?)
+    Ok(Trainer::new(config, sources, device)?)
 }
 
 /// Median and mean seconds of a set of timed calls.
@@ -129,6 +129,8 @@ pub struct MembersReport {
     pub horizon: usize,
     pub parameters_per_member: i64,
     pub threads: i32,
+    /// Where the networks trained and sampled (`cpu`, `cuda:0`).
+    pub device: String,
     pub repeats: usize,
     /// Plans each member samples (DDIM, its config's steps) in the sampling figures.
     pub sampling_plans: usize,
@@ -140,24 +142,42 @@ pub struct MembersReport {
     pub sampling_speedup: f64,
 }
 
+/// What `bench nmp --members` times, and where.
+#[derive(Clone, Copy)]
+pub struct MembersSettings {
+    /// Runs trained together.
+    pub members: usize,
+    /// Timed steps of each side (median reported).
+    pub repeats: usize,
+    /// Plans each member samples in the sampling figures (0: none).
+    pub samples: usize,
+    /// libtorch's intra-op threads.
+    pub threads: i32,
+    pub device: tch::Device,
+}
+
 /// Times `members` runs of `train` together and one alone.
 pub fn run(
     train: &TrainConfig,
     horizon: usize,
-    members: usize,
-    repeats: usize,
-    samples: usize,
-    threads: i32,
+    settings: &MembersSettings,
     command: String,
 ) -> Result<MembersReport> {
+    let MembersSettings {
+        members,
+        repeats,
+        samples,
+        threads,
+        device,
+    } = *settings;
     anyhow::ensure!(members >= 1, "--members: 0 (need at least 1)");
     anyhow::ensure!(repeats >= 1, "--repeats: 0 (need at least 1)");
     anyhow::ensure!(threads >= 1, "--threads: {threads} (need at least 1)");
     tch::set_num_threads(threads);
-    let mut solo = trainer(train, horizon, 0)?;
+    let mut solo = trainer(train, horizon, 0, device)?;
     let parameters_per_member = solo.parameter_count();
     let runs = (0..members as u64)
-        .map(|k| trainer(train, horizon, k))
+        .map(|k| trainer(train, horizon, k, device))
         .collect::<Result<Vec<_>>>()?;
     let mut together = MemberTrainer::new(runs)?;
     let (train_together, train_separate) = alternating(
@@ -211,6 +231,10 @@ pub fn run(
         horizon,
         parameters_per_member,
         threads,
+        device: match device {
+            tch::Device::Cuda(i) => format!("cuda:{i}"),
+            _ => "cpu".into(),
+        },
         repeats,
         sampling_plans: samples,
         sampling_together_s,

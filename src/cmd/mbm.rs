@@ -1,6 +1,6 @@
 //! `ambient bench mbm`: an arm planner on every valid MotionBenchMaker problem.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -117,13 +117,15 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
     let truth = match &a.vamp_truth {
         Some(p) if p.as_os_str() == "none" => None,
         Some(p) => Some(p.clone()),
-        None => Some(PathBuf::from("scenes/assets/mbm/panda_mbm_vamp_truth.json"))
-            .filter(|p| p.exists()),
+        None => Some(PathBuf::from(
+            "scenes/assets/mbm/panda_mbm_vamp_truth.json.gz",
+        ))
+        .filter(|p| p.exists()),
     };
     let mut json = serde_json::to_value(&report)?;
     if let Some(path) = truth {
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
+        // Plain or gzipped JSON (the shipped file is gzipped).
+        let text = ambient_scenes::io::read_text(&path)?;
         let c = compare_with_vamp(&report, &text, &path).map_err(anyhow::Error::msg)?;
         println!(
             "VAMP on the same {} problems: {} solved, median {:.1} µs, mean {:.1}, p95 {:.1}; \

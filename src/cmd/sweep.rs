@@ -26,6 +26,13 @@ pub struct SweepArgs {
     /// Replace the number of evaluation queries.
     #[arg(long)]
     queries: Option<usize>,
+    /// Replace `snapshot_every` (a snapshot every N training steps; 0: none).
+    #[arg(long)]
+    snapshot_every: Option<usize>,
+    /// Replace the number of validation queries each snapshot is scored on
+    /// (`eval.select_snapshot.queries`; the config must select snapshots).
+    #[arg(long)]
+    select_queries: Option<usize>,
     /// Only these runs (comma-separated names such as `filter,cotrain-alpha-0.019,
     /// ambient-sigma-0.074`); the reports then cover just them.
     #[arg(long, value_delimiter = ',')]
@@ -47,6 +54,18 @@ pub fn run(a: SweepArgs) -> Result<()> {
     }
     if let Some(q) = a.queries {
         cfg.eval.queries = q;
+    }
+    if let Some(n) = a.snapshot_every {
+        cfg.snapshot_every = n;
+    }
+    if let Some(q) = a.select_queries {
+        match cfg.eval.select_snapshot.as_mut() {
+            Some(sel) => sel.queries = q,
+            None => anyhow::bail!(
+                "--select-queries {q}: {} selects no snapshots (it has no eval.select_snapshot)",
+                a.config.display()
+            ),
+        }
     }
     if let Some(d) = &a.data {
         cfg.data.dir = Some(d.clone());

@@ -6,62 +6,76 @@ use std::path::{Path, PathBuf};
 use crate::error::{Result, ViewerError};
 
 /// The Panda's visual meshes, keyed by the file names `panda_spherized.urdf` uses
-/// (Franka Emika's `franka_description`, Apache-2.0: `viewer/assets/panda/`).
-const PANDA_MESHES: &[(&str, &str)] = &[
+/// (Franka Emika's `franka_description`, Apache-2.0: `viewer/assets/panda/`), gzipped:
+/// the OBJ text is 9.5 MB and 2.6 MB compressed, and the repository travels to the lent
+/// GPU machines under a size limit (`cargo xtask device-kit`).
+const PANDA_MESHES: &[(&str, &[u8])] = &[
     (
         "meshes/collision/link0.obj",
-        include_str!("../assets/panda/meshes/collision/link0.obj"),
+        include_bytes!("../assets/panda/meshes/collision/link0.obj.gz"),
     ),
     (
         "meshes/visual/link1.obj",
-        include_str!("../assets/panda/meshes/visual/link1.obj"),
+        include_bytes!("../assets/panda/meshes/visual/link1.obj.gz"),
     ),
     (
         "meshes/visual/link2.obj",
-        include_str!("../assets/panda/meshes/visual/link2.obj"),
+        include_bytes!("../assets/panda/meshes/visual/link2.obj.gz"),
     ),
     (
         "meshes/visual/link3.obj",
-        include_str!("../assets/panda/meshes/visual/link3.obj"),
+        include_bytes!("../assets/panda/meshes/visual/link3.obj.gz"),
     ),
     (
         "meshes/visual/link4.obj",
-        include_str!("../assets/panda/meshes/visual/link4.obj"),
+        include_bytes!("../assets/panda/meshes/visual/link4.obj.gz"),
     ),
     (
         "meshes/visual/link5.obj",
-        include_str!("../assets/panda/meshes/visual/link5.obj"),
+        include_bytes!("../assets/panda/meshes/visual/link5.obj.gz"),
     ),
     (
         "meshes/visual/link6.obj",
-        include_str!("../assets/panda/meshes/visual/link6.obj"),
+        include_bytes!("../assets/panda/meshes/visual/link6.obj.gz"),
     ),
     (
         "meshes/collision/link7.obj",
-        include_str!("../assets/panda/meshes/collision/link7.obj"),
+        include_bytes!("../assets/panda/meshes/collision/link7.obj.gz"),
     ),
     (
         "meshes/visual/hand.obj",
-        include_str!("../assets/panda/meshes/visual/hand.obj"),
+        include_bytes!("../assets/panda/meshes/visual/hand.obj.gz"),
     ),
     (
         "meshes/visual/finger.obj",
-        include_str!("../assets/panda/meshes/visual/finger.obj"),
+        include_bytes!("../assets/panda/meshes/visual/finger.obj.gz"),
     ),
 ];
 
-/// The embedded OBJ text of a URDF mesh `filename`, if this build ships it.
+/// The embedded OBJ text of a URDF mesh `filename`, if this build ships it (unpacked
+/// once, at the first call).
 ///
 /// ```
 /// assert!(ambient_viewer::assets::mesh("meshes/visual/hand.obj").unwrap().contains("\nv "));
 /// assert!(ambient_viewer::assets::mesh("meshes/visual/nope.obj").is_none());
 /// ```
 pub fn mesh(filename: &str) -> Option<&'static str> {
+    static TEXT: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
     let name = filename.strip_prefix("package://").unwrap_or(filename);
-    PANDA_MESHES
-        .iter()
-        .find(|(n, _)| name.ends_with(n))
-        .map(|(_, text)| *text)
+    let k = PANDA_MESHES.iter().position(|(n, _)| name.ends_with(n))?;
+    let text = TEXT.get_or_init(|| {
+        PANDA_MESHES
+            .iter()
+            .map(|(n, gz)| {
+                let mut out = String::new();
+                std::io::Read::read_to_string(&mut flate2::read::GzDecoder::new(*gz), &mut out)
+                    // Built into the binary and unpacked by a test: not user input.
+                    .unwrap_or_else(|e| panic!("the embedded {n} does not unpack: {e}"));
+                out
+            })
+            .collect()
+    });
+    Some(text[k].as_str())
 }
 
 /// The files of meshcat's browser viewer the server serves and the HTML inlines:

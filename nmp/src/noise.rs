@@ -1,0 +1,37 @@
+//! Gaussian noise that is the same on every device.
+//!
+//! libtorch keeps one random generator per device, so `Tensor::randn(…, Cuda)` and the
+//! same call on the CPU give different numbers from the same seed: a run trained on a
+//! GPU would start from other weights and see other noise than the same run on the CPU,
+//! and nothing could compare the two. Every random draw of the diffusion planner
+//! (initial weights, training noise, sampling noise) therefore comes from libtorch's CPU
+//! generator and is moved to the device afterwards. On the CPU this is exactly the draw
+//! it replaces (`x.randn_like()` and `Tensor::randn(shape, Cpu)` read the same
+//! generator the same way), so CPU results are unchanged bit for bit. The cost is one
+//! host-to-device copy of the noise per call, small beside a U-Net pass.
+//!
+//! ```
+//! use tch::{Device, Kind, Tensor};
+//! tch::manual_seed(7);
+//! let a = ambient_nmp::noise::randn(&[2, 3], Kind::Float, Device::Cpu);
+//! tch::manual_seed(7);
+//! let b = Tensor::randn([2, 3], (Kind::Float, Device::Cpu));
+//! assert_eq!(a, b);
+//! ```
+
+use tch::{Device, Kind, Tensor};
+
+/// Standard normal noise of `shape`, drawn from libtorch's CPU generator, on `device`.
+pub fn randn(shape: &[i64], kind: Kind, device: Device) -> Tensor {
+    let z = Tensor::randn(shape, (kind, Device::Cpu));
+    if device == Device::Cpu {
+        z
+    } else {
+        z.to_device(device)
+    }
+}
+
+/// [`randn`] of `like`'s shape, kind and device (the device-independent `randn_like`).
+pub fn randn_like(like: &Tensor) -> Tensor {
+    randn(&like.size(), like.kind(), like.device())
+}
