@@ -1128,6 +1128,15 @@ fn a_tiny_shelf_sweep_trains_evaluates_and_its_files_recheck_in_python() {
     assert_eq!(re["successes"], report["metrics"]["successes"]);
     assert_eq!(re["success_flags_agree"], true, "{re}");
     assert_eq!(re["selection_follows_rule"], true, "{re}");
+    // Collisions decided by Drake's signed distance along every plan, not by our
+    // checker: every candidate not within 5 mm of the 2 cm threshold agrees.
+    assert_eq!(re["independent_success_agree"], true, "{re}");
+    assert_eq!(
+        re["independent_compared"].as_u64().unwrap()
+            + re["independent_edge_cases"].as_u64().unwrap(),
+        12,
+        "{re}"
+    );
     assert!(
         re["max_rel_diff_stored_smoothness"].as_f64().unwrap() < 1e-6,
         "{re}"

@@ -144,6 +144,12 @@ fn sweep_writes_the_reports_never_retrains_and_its_files_recheck_in_scipy() {
     let re = python_json(&[script.as_os_str(), eval_dir.as_os_str()]);
     assert_eq!(re["queries"], 12);
     assert_eq!(re["candidates"], 3);
+    // Collisions decided by the script itself (exact segment–box depths against the
+    // scene file's walls): every candidate's count of colliding checks is ours.
+    assert_eq!(re["independent_colliding_checks_agree"], true, "{re}");
+    assert_eq!(re["independent_success_agree"], true, "{re}");
+    assert_eq!(re["independent_compared"], 36, "{re}");
+    assert_eq!(re["independent_successes"], report["metrics"]["successes"]);
     assert_eq!(re["selected_in_range"], true);
     assert_eq!(re["successes"], report["metrics"]["successes"]);
     assert!(re["max_rel_diff_stored_smoothness"].as_f64().unwrap() < 1e-6);
@@ -222,6 +228,8 @@ fn a_closed_loop_sweep_rolls_out_chunk_policies_and_its_files_recheck_in_scipy()
     let re = python_json(&[script_recheck.as_os_str(), eval_dir.as_os_str()]);
     assert_eq!(re["queries"], 6);
     assert_eq!(re["candidates"], 2);
+    assert_eq!(re["independent_colliding_checks_agree"], true, "{re}");
+    assert_eq!(re["independent_success_agree"], true, "{re}");
     assert_eq!(re["successes"], report["metrics"]["successes"]);
     assert!(re["max_start_error"].as_f64().unwrap() < 1e-6);
     assert!(re["max_length"].as_i64().unwrap() <= 21, "{re}");
