@@ -89,8 +89,16 @@ pub struct ArmPlanConfig {
     /// its simplified form kept when it certifies, else the raw path), then reported as
     /// [`PlanError::Uncertified`]. `None` (the default, VAMP's behaviour)
     /// skips it: certification costs milliseconds per path against tens of
-    /// microseconds for planning (docs/BENCHMARKS.md).
+    /// microseconds for planning (docs/BENCHMARKS.md). The re-plans certify inside the
+    /// motion validator (`certify_motions`), so none offers a rejected motion again.
     pub certify_clearance: Option<f64>,
+    /// Certify every motion the planner and the simplifier accept, inside the motion
+    /// validator ([`ArmValidity::certifying`], at this minimum clearance, m): the path
+    /// is certified as it is built. Slower per accepted motion than `certify_clearance`
+    /// on the finished path, but a graze the discrete check passes is refused where it
+    /// is proposed. `None` (the default): discrete checks only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certify_motions: Option<f64>,
 }
 
 impl Default for ArmPlanConfig {
@@ -105,6 +113,7 @@ impl Default for ArmPlanConfig {
             max_iterations: ARM_MAX_ITERATIONS,
             time_limit_s: 10.0,
             certify_clearance: None,
+            certify_motions: None,
         }
     }
 }
@@ -176,13 +185,16 @@ pub fn plan_arm(
     seed: u64,
 ) -> Result<ArmPlanOutcome, ArmPlanError> {
     let (start, goal) = (array7(start, "start")?, array7(goal, "goal")?);
-    if let Some(c) = config.certify_clearance {
+    for c in [config.certify_clearance, config.certify_motions]
+        .into_iter()
+        .flatten()
+    {
         if !(c.is_finite() && c > 0.0) {
             return Err(ArmPlanError::CertifyClearance(c));
         }
     }
     let t_setup = Instant::now();
-    let arm = ArmValidity::new(checker, config.spacing)?;
+    let arm = validity(checker, config.spacing, config.certify_motions)?;
     let si = SpaceInformation::new(arm.space::<7>()?, &arm, &arm);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut callbacks = 0;
@@ -255,15 +267,19 @@ pub fn plan_arm(
         if let Err(e) = first {
             outcome.path = Err(e);
             outcome.replanned = true;
-            // Plan again checking motions four times finer, from fresh seeds; keep the
-            // simplified path when it certifies, else the raw one when it does.
+            // Plan again checking motions four times finer and certifying each inside
+            // the motion validator, from fresh seeds: a motion that grazes between the
+            // checks (a direct first try, say) is refused where it is proposed rather
+            // than returned again. Keep the simplified path when it certifies (it is
+            // built from certified motions too), else the raw one.
             let finer = ArmPlanConfig {
                 spacing: config.spacing / 4.0,
                 certify_clearance: None,
+                certify_motions: Some(clearance),
                 simplify: None,
                 ..config.clone()
             };
-            let arm_finer = ArmValidity::new(checker, finer.spacing)?;
+            let arm_finer = validity(checker, finer.spacing, finer.certify_motions)?;
             let si_finer = SpaceInformation::new(arm_finer.space::<7>()?, &arm_finer, &arm_finer);
             for attempt in 1..=CERTIFY_REPLANS {
                 let again = plan_arm(checker, &start, &goal, &finer, seed.wrapping_add(attempt))?;
@@ -299,6 +315,20 @@ pub fn plan_arm(
         }
     }
     Ok(outcome)
+}
+
+/// The validity checker and motion validator at `spacing`, certifying every motion at
+/// `certify` m of clearance when given.
+fn validity(
+    checker: &ArmChecker,
+    spacing: f64,
+    certify: Option<f64>,
+) -> Result<ArmValidity, ArmPlanError> {
+    let arm = ArmValidity::new(checker, spacing)?;
+    Ok(match certify {
+        Some(c) => arm.certifying(checker, c),
+        None => arm,
+    })
 }
 
 /// Certifies every motion of `path` ([`ArmChecker::certify_segment`]).

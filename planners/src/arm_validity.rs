@@ -51,6 +51,9 @@ pub struct ArmValidity {
     lower: Vec<f64>,
     upper: Vec<f64>,
     spacing: f64,
+    /// With [`ArmValidity::certifying`]: the f64 checker and the minimum clearance (m)
+    /// every motion is also certified at.
+    certify: Option<(ArmChecker, f64)>,
 }
 
 impl ArmValidity {
@@ -65,7 +68,31 @@ impl ArmValidity {
             lower: robot.lower().to_vec(),
             upper: robot.upper().to_vec(),
             spacing,
+            certify: None,
         })
+    }
+
+    /// This validator, also certifying every motion that passes the discrete check
+    /// ([`ArmChecker::certify_segment`]: conservative advancement, clearance at least
+    /// `min_clearance` m all along it). A planner or simplifier over it then accepts only
+    /// certified motions, so a motion that grazes between the spacing's configurations
+    /// is rejected where it is proposed instead of failing the finished path. Costs one
+    /// certification (hundreds of f64 distance queries for a long motion) per motion the
+    /// discrete check passes.
+    ///
+    /// ```
+    /// use ambient_planners::arm_validity::{ArmValidity, ARM_MOTION_SPACING};
+    /// use ambient_scenes::arm::{ArmScene, PANDA_HOME};
+    /// let scene = ArmScene::default_shelf();
+    /// let arm = ArmValidity::new(scene.checker(), ARM_MOTION_SPACING)?.certifying(scene.checker(), 1e-4);
+    /// let mut b = PANDA_HOME;
+    /// b[0] += 0.2;
+    /// assert!(arm.check_motion_slice(&PANDA_HOME, &b));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn certifying(mut self, checker: &ArmChecker, min_clearance: f64) -> Self {
+        self.certify = Some((checker.clone(), min_clearance));
+        self
     }
 
     /// The joint-limit box as a planner state space (rad).
@@ -101,7 +128,12 @@ impl ArmValidity {
     /// [`MotionValidator::check_motion`] for configurations of any length (false when
     /// a length is not the robot's).
     pub fn check_motion_slice(&self, a: &[f64], b: &[f64]) -> bool {
-        a.len() == b.len() && self.in_limits(b) && self.batch.motion_is_free(a, b, self.spacing)
+        a.len() == b.len()
+            && self.in_limits(b)
+            && self.batch.motion_is_free(a, b, self.spacing)
+            && self.certify.as_ref().is_none_or(|(checker, clearance)| {
+                checker.certify_segment(a, b, *clearance).is_ok()
+            })
     }
 
     /// Whether `q` has the robot's length and lies within its joint limits.

@@ -295,3 +295,103 @@ fn arm_validity_rejects_bad_settings_and_lengths() {
     assert!(!arm.is_valid_slice(&q));
     assert!(!arm.check_motion_slice(&p.start, &q));
 }
+
+/// A scene holding only `obstacles` (scene-file JSON).
+fn scene_with(obstacles: serde_json::Value) -> ambient_scenes::arm::ArmScene {
+    let spec = serde_json::json!({
+        "format": "ambient-scene/arm", "version": 1, "name": "graze", "generator": null,
+        "robot": {"model": "panda", "base": {"position": [0.0, 0.0, 0.0], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]}},
+        "clearance": 0.0, "obstacles": obstacles, "points_of_interest": []
+    });
+    ambient_scenes::arm::ArmScene::from_json(&spec.to_string(), "graze.json".as_ref()).unwrap()
+}
+
+/// A motion that grazes an obstacle — closer than the certification's 0.1 mm, never
+/// touching it — passes every discrete check, at the motion validator's spacing and at a
+/// quarter of it; the direct first try of RRTConnect returns it. Certified planning must
+/// still find a certified path: the re-plans certify inside the motion validator, so the
+/// grazing motion is refused where it is proposed (before, each re-plan returned the
+/// same direct motion and the query ended uncertified).
+#[test]
+fn a_grazing_direct_motion_is_refused_and_planned_around() {
+    use ambient_planners::arm_plan::{plan_arm, CERTIFY_CLEARANCE};
+    use ambient_scenes::arm::PANDA_HOME;
+    let start = PANDA_HOME;
+    let mut goal = PANDA_HOME;
+    goal[0] += 0.6;
+    let mid: Vec<f64> = start
+        .iter()
+        .zip(&goal)
+        .map(|(a, b)| 0.5 * (a + b))
+        .collect();
+    // The sphere farthest from the base joint's axis at the motion's midpoint: it sweeps
+    // an arc, and an obstacle just outside the arc's middle is passed at a hair's
+    // distance there and farther everywhere else.
+    let empty = scene_with(serde_json::json!([]));
+    let robot = empty.robot();
+    let centers = robot.sphere_centers(empty.base(), &mid);
+    let (k, c) = centers
+        .iter()
+        .enumerate()
+        .max_by(|a, b| {
+            let reach = |(i, v): &(usize, &nalgebra::Vector3<f64>)| {
+                v.x.hypot(v.y) + robot.spheres()[*i].radius
+            };
+            reach(a).total_cmp(&reach(b))
+        })
+        .unwrap();
+    let radial = nalgebra::Vector3::new(c.x, c.y, 0.0).normalize();
+    let (r_obstacle, gap) = (0.01, 0.5 * CERTIFY_CLEARANCE);
+    let mut offset = robot.spheres()[k].radius + r_obstacle + 0.01;
+    let mut scene = empty;
+    for _ in 0..6 {
+        let p = c + radial * offset;
+        scene = scene_with(serde_json::json!([{
+            "name": "graze", "shape": {"kind": "sphere", "radius": r_obstacle},
+            "pose": {"position": [p.x, p.y, p.z], "quat_xyzw": [0.0, 0.0, 0.0, 1.0]}
+        }]));
+        offset += gap - scene.checker().signed_distance(&mid);
+    }
+    let checker = scene.checker();
+    let d_mid = checker.signed_distance(&mid);
+    assert!(
+        (d_mid - gap).abs() < 1e-7,
+        "clearance at the midpoint {d_mid} m"
+    );
+    for spacing in [ARM_MOTION_SPACING, ARM_MOTION_SPACING / 4.0] {
+        let arm = ArmValidity::new(checker, spacing).unwrap();
+        assert!(
+            arm.check_motion_slice(&start, &goal),
+            "the graze is missed at {spacing} rad"
+        );
+        let certifying = ArmValidity::new(checker, spacing)
+            .unwrap()
+            .certifying(checker, CERTIFY_CLEARANCE);
+        assert!(!certifying.check_motion_slice(&start, &goal));
+    }
+    assert!(checker
+        .certify_segment(&start, &goal, CERTIFY_CLEARANCE)
+        .is_err());
+    // Discrete planning returns the grazing direct motion …
+    let plain = plan_arm(checker, &start, &goal, &ArmPlanConfig::default(), 0).unwrap();
+    assert_eq!(plain.path.unwrap().states, vec![start, goal]);
+    // … certified planning refuses it, with or without simplification.
+    for simplify in [None, Some(SimplifyConfig::default())] {
+        let config = ArmPlanConfig {
+            simplify,
+            certify_clearance: Some(CERTIFY_CLEARANCE),
+            ..ArmPlanConfig::default()
+        };
+        let out = plan_arm(checker, &start, &goal, &config, 0).unwrap();
+        assert!(out.replanned);
+        let path = out
+            .path
+            .unwrap_or_else(|e| panic!("no certified path: {e}"));
+        assert!(path.states.len() > 2, "{:?}", path.states);
+        for w in path.states.windows(2) {
+            assert!(checker
+                .certify_segment(&w[0], &w[1], CERTIFY_CLEARANCE)
+                .is_ok());
+        }
+    }
+}
