@@ -1,0 +1,115 @@
+"""Renders the tables of the results documents from the JSON they were measured into,
+or checks that they still match it.
+
+usage: python render_docs.py [--check] [DOC.md ...]
+       (default documents: docs/RESULTS.md and docs/BENCHMARKS.md)
+
+A table is tied to its JSON by a marker line just above it,
+
+    <!-- table: results/distill/shelf-ambient-best-of-1.json -->
+
+the path relative to the document's folder; the table is the run of lines starting
+with `|` that follows. The JSON's shape picks the renderer (RENDERERS). Without
+--check every tied table, and the `.md` twin beside each JSON (the same table, written
+when it was measured), is rewritten from its JSON. With --check nothing is written: the
+exit status is 1 when any of them differs from its JSON's rendering, and each difference
+is printed with the document, the line and the JSON, so a table can never drift from
+its data unseen (`cargo xtask docs --check`; `python/tests/test_docs.py` runs it).
+"""
+
+import difflib
+import json
+import os
+import re
+import sys
+from pathlib import Path
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import eval_table  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_DOCS = [REPO / "docs" / "RESULTS.md", REPO / "docs" / "BENCHMARKS.md"]
+MARKER = re.compile(r"^<!-- table: (\S+) -->\s*$")
+
+
+def eval_table_shape(d):
+    """eval_table.py's output: a reference evaluation and rows paired against it."""
+    return (isinstance(d, dict) and isinstance(d.get("reference"), dict)
+            and "success_ci" in d["reference"] and isinstance(d.get("rows"), list))
+
+
+# (does this JSON have the shape, its Markdown table): the first match renders.
+RENDERERS = [
+    (eval_table_shape, eval_table.markdown),
+]
+
+
+def render(path):
+    """The Markdown table of the JSON file at `path`."""
+    with open(path) as f:
+        data = json.load(f)
+    for fits, markdown in RENDERERS:
+        if fits(data):
+            return markdown(data)
+    raise SystemExit(f"{path}: no renderer knows this JSON's shape (render_docs.RENDERERS)")
+
+
+def process(doc, check):
+    """Renders (or checks) every tied table of `doc`; returns the differences found."""
+    lines = doc.read_text().split("\n")
+    out, problems, twins = [], [], set()
+    i = 0
+    while i < len(lines):
+        out.append(lines[i])
+        m = MARKER.match(lines[i])
+        i += 1
+        if not m:
+            continue
+        source = (doc.parent / m.group(1)).resolve()
+        if not source.exists():
+            problems.append(f"{doc}:{i}: {m.group(1)}: no such file")
+            continue
+        j = i
+        while j < len(lines) and lines[j].startswith("|"):
+            j += 1
+        have = lines[i:j]
+        want = render(source).rstrip("\n").split("\n")
+        if have != want:
+            diff = "\n".join(difflib.unified_diff(have, want, f"{doc}:{i + 1}", str(source), lineterm=""))
+            problems.append(diff if have else f"{doc}:{i}: no table after the marker for {m.group(1)}")
+        out.extend(want)
+        i = j
+        twins.add(source)
+    for source in sorted(twins):
+        twin = source.with_suffix(".md")
+        want = render(source)
+        if twin.exists() and twin.read_text() != want:
+            problems.append(f"{twin}: differs from {source.name}'s rendering")
+            if not check:
+                twin.write_text(want)
+    if not check:
+        text = "\n".join(out)
+        if text != doc.read_text():
+            tmp = doc.with_suffix(doc.suffix + ".tmp")
+            tmp.write_text(text)
+            os.replace(tmp, doc)
+    return problems, len(twins)
+
+
+def main(argv):
+    check = "--check" in argv
+    docs = [Path(a) for a in argv if a != "--check"] or DEFAULT_DOCS
+    total, problems = 0, []
+    for doc in docs:
+        p, n = process(doc, check)
+        problems += p
+        total += n
+    for p in problems:
+        print(p)
+    verb = "checked" if check else "rendered"
+    print(f"{total} tables {verb} from their JSON; {len(problems)} differ{'' if check else ' (rewritten)'}")
+    return 1 if (check and problems) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,47 @@
+"""The results documents' tables are renderings of the JSON beside them
+(python/ambient_ref/render_docs.py): the check passes on the repository as it is, and
+catches a figure typed by hand into a copy."""
+
+import shutil
+import subprocess
+import sys
+
+from conftest import REPO
+
+SCRIPT = REPO / "python" / "ambient_ref" / "render_docs.py"
+
+
+def run(*args):
+    return subprocess.run([sys.executable, str(SCRIPT), *map(str, args)], capture_output=True, text=True)
+
+
+def test_every_tied_table_equals_its_json_rendering():
+    r = run("--check")
+    assert r.returncode == 0, r.stdout + r.stderr
+    tied = int(r.stdout.strip().splitlines()[-1].split()[0])
+    assert tied >= 8, r.stdout
+
+
+def test_a_hand_edited_figure_is_caught_and_rendered_back(tmp_path):
+    docs = tmp_path / "docs"
+    shutil.copytree(REPO / "docs" / "results" / "distill", docs / "results" / "distill")
+    doc = docs / "RESULTS.md"
+    text = (REPO / "docs" / "RESULTS.md").read_text()
+    marker = "<!-- table: results/distill/shelf-ambient-best-of-1.json -->\n"
+    assert marker in text
+    head, tail = text.split(marker, 1)
+    table, rest = tail.split("\n\n", 1)
+    assert "28.8 % [26.0, 31.7]" in table
+    doc.write_text(head + marker + table.replace("28.8 % [26.0, 31.7]", "38.8 % [26.0, 31.7]", 1) + "\n\n" + rest)
+    r = run("--check", doc)
+    assert r.returncode == 1, r.stdout
+    assert "RESULTS.md" in r.stdout and "shelf-ambient-best-of-1.json" in r.stdout and "38.8 %" in r.stdout
+    # A twin .md edited by hand is caught too.
+    twin = docs / "results" / "distill" / "shelf-cotrain-best-of-1.md"
+    twin.write_text(twin.read_text().replace("|", "| ", 1))
+    r = run("--check", doc)
+    assert "shelf-cotrain-best-of-1.md" in r.stdout, r.stdout
+    # Rendering writes both back from the JSON; the check then passes.
+    assert run(doc).returncode == 0
+    assert run("--check", doc).returncode == 0
+    assert "38.8 %" not in doc.read_text()
