@@ -279,11 +279,11 @@ smoke() {
   # loss differs only by the kernels' rounding (cuDNN's convolutions may use TF32, a
   # 10-bit mantissa: relative 1e-3 per product) — 1 %. Later steps follow weights that
   # drift apart by that rounding under Adam, so only the level is compared: the mean
-  # loss of the last quarter of the steps within 10 % (seed-to-seed spread of that
-  # mean on the CPU is a few %).
-  "$PY" - "$WORK" "$SMOKE_DATA_S" <<'PYEOF'
+  # loss of the last quarter of the steps within 10 %. (Two runs on one device from one
+  # seed agree exactly — the rehearsal checks that — so any gap is the devices'.)
+  "$PY" - "$WORK" "$SMOKE_DATA_S" "$REHEARSE" <<'PYEOF'
 import csv, json, sys
-work, data_s = sys.argv[1], float(sys.argv[2])
+work, data_s, rehearse = sys.argv[1], float(sys.argv[2]), sys.argv[3] == "1"
 def losses(side):
     return [float(r["loss"]) for r in csv.DictReader(open("%s/smoke-%s/loss.csv" % (work, side)))]
 g, c = losses("gpu"), losses("cpu")
@@ -295,9 +295,13 @@ ev = json.load(open(work + "/smoke-eval/eval.json"))
 met = ev.get("metrics", {})
 s = {"steps": len(g), "first_gpu": g[0], "first_cpu": c[0], "first_rel": first_rel, "first_tol": 1e-2,
      "tail_gpu": tg, "tail_cpu": tc, "tail_rel": tail_rel, "tail_tol": 0.1,
-     "eval_queries": met.get("queries"), "eval_success_rate": met.get("success_rate"),
+     "eval_queries": met.get("count"), "eval_success_rate": met.get("success_rate"),
      "smoke_data_s": data_s}
+s["identical"] = g == c
 s["ok"] = first_rel <= s["first_tol"] and tail_rel <= s["tail_tol"]
+if rehearse:
+    # Both sides ran on the CPU from one seed: every loss must be the same number.
+    s["ok"] = s["ok"] and s["identical"]
 json.dump(s, open(work + "/smoke.json", "w"), indent=1)
 print("smoke: first loss %.6f vs %.6f (rel %.2e), last-quarter mean %.6f vs %.6f (rel %.2e): %s"
       % (g[0], c[0], first_rel, tg, tc, tail_rel, "ok" if s["ok"] else "OUTSIDE TOLERANCE"))

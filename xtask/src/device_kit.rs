@@ -105,7 +105,11 @@ pub fn device_kit(
         })
     });
     assemble(root, venv, &binary, &kit, profile_dir)?;
-    let archive = kit.with_extension("tar.xz");
+    // Beside the folder, named for it (a dot in `--out`'s name is kept).
+    let archive = kit.with_file_name(format!(
+        "{}.tar.xz",
+        kit.file_name().unwrap_or_default().to_string_lossy()
+    ));
     pack(&kit, &archive)?;
     let tree = travelling_bytes(root)?;
     let packed = std::fs::metadata(&archive)

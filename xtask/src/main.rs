@@ -1,9 +1,11 @@
 //! `cargo xtask`: set-up and entry points for a fresh machine.
 //!
 //! ```text
-//! cargo xtask demo            the main job: a small maze dataset, summarised and plotted
+//! cargo xtask demo            the main job: maze planners trained and evaluated, the shipped
+//!                             arm planner in meshcat (runs/demo/)
 //! cargo xtask test [ARGS]     the test suite: cargo test --workspace ARGS, then pytest
-//!                             python/tests (skipped when ARGS hold a test filter)
+//!                             python/tests and the device kit's CPU rehearsal (both
+//!                             skipped when ARGS hold a test filter)
 //! cargo xtask bench [ARGS]    the benchmarks recorded in docs/BENCHMARKS.md
 //! cargo xtask run [ARGS]      cargo run --release -- ARGS (the ambient CLI)
 //! cargo xtask cargo ARGS      any cargo command, with the venv's environment
