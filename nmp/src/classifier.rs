@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module};
-use tch::{Kind, Tensor};
+use tch::{Device, Kind, Tensor};
 
 use crate::diffusion::Diffusion;
 use crate::train::{AdamW, OptimConfig};
@@ -197,8 +197,17 @@ pub fn annotate(
     let dev = dp.device();
     let dof = dp.size()[1];
     tch::manual_seed(cfg.seed as i64);
-    let vs = nn::VarStore::new(dev);
-    let net = NoisyClassifier::new(&vs.root(), dof, cfg);
+    // Initial weights from the CPU generator whatever the device (crate::noise).
+    let cpu = nn::VarStore::new(Device::Cpu);
+    let cpu_net = NoisyClassifier::new(&cpu.root(), dof, cfg);
+    let (vs, net) = if dev == Device::Cpu {
+        (cpu, cpu_net)
+    } else {
+        let mut vs = nn::VarStore::new(dev);
+        let net = NoisyClassifier::new(&vs.root(), dof, cfg);
+        vs.copy(&cpu).expect("the same network on both stores");
+        (vs, net)
+    };
     let params = vs.trainable_variables();
     let mut opt = AdamW::new(&params);
     let oc = OptimConfig {
@@ -218,10 +227,10 @@ pub fn annotate(
     );
     let mut last = f64::NAN;
     for step in 0..cfg.steps {
-        let ip = Tensor::randint(np, [half], (Kind::Int64, dev));
-        let iq = Tensor::randint(nq, [half], (Kind::Int64, dev));
+        let ip = crate::noise::randint(np, &[half], dev);
+        let iq = crate::noise::randint(nq, &[half], dev);
         let x0 = Tensor::cat(&[dp.index_select(0, &ip), dq.index_select(0, &iq)], 0);
-        let t = Tensor::randint(steps_t, [2 * half], (Kind::Int64, dev));
+        let t = crate::noise::randint(steps_t, &[2 * half], dev);
         let x_t = diffusion.add_noise(&x0, &crate::noise::randn_like(&x0), &t);
         let loss = net
             .logits(&x_t, &t)

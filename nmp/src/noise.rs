@@ -31,6 +31,17 @@ pub fn randn(shape: &[i64], kind: Kind, device: Device) -> Tensor {
     }
 }
 
+/// Integers uniform in `[0, high)` of `shape` (Int64), drawn from libtorch's CPU
+/// generator, on `device`.
+pub fn randint(high: i64, shape: &[i64], device: Device) -> Tensor {
+    let z = Tensor::randint(high, shape, (Kind::Int64, Device::Cpu));
+    if device == Device::Cpu {
+        z
+    } else {
+        z.to_device(device)
+    }
+}
+
 /// [`randn`] of `like`'s shape, kind and device (the device-independent `randn_like`).
 pub fn randn_like(like: &Tensor) -> Tensor {
     randn(&like.size(), like.kind(), like.device())

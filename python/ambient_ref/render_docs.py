@@ -57,7 +57,7 @@ def render(path):
 def process(doc, check):
     """Renders (or checks) every tied table of `doc`; returns the differences found."""
     lines = doc.read_text().split("\n")
-    out, problems, twins = [], [], set()
+    out, problems, twins, missing = [], [], set(), []
     i = 0
     while i < len(lines):
         out.append(lines[i])
@@ -68,6 +68,7 @@ def process(doc, check):
         source = (doc.parent / m.group(1)).resolve()
         if not source.exists():
             problems.append(f"{doc}:{i}: {m.group(1)}: no such file")
+            missing.append(source)
             continue
         j = i
         while j < len(lines) and lines[j].startswith("|"):
@@ -93,22 +94,24 @@ def process(doc, check):
             tmp = doc.with_suffix(doc.suffix + ".tmp")
             tmp.write_text(text)
             os.replace(tmp, doc)
-    return problems, len(twins)
+    return problems, len(twins), missing
 
 
 def main(argv):
     check = "--check" in argv
     docs = [Path(a) for a in argv if a != "--check"] or DEFAULT_DOCS
-    total, problems = 0, []
+    total, problems, missing = 0, [], []
     for doc in docs:
-        p, n = process(doc, check)
+        p, n, m = process(doc, check)
         problems += p
         total += n
+        missing += m
     for p in problems:
         print(p)
     verb = "checked" if check else "rendered"
     print(f"{total} tables {verb} from their JSON; {len(problems)} differ{'' if check else ' (rewritten)'}")
-    return 1 if (check and problems) else 0
+    # A marker naming no file is an error either way: there is nothing to render.
+    return 1 if (problems and check) or missing else 0
 
 
 if __name__ == "__main__":

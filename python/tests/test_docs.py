@@ -24,7 +24,7 @@ def test_every_tied_table_equals_its_json_rendering():
 
 def test_a_hand_edited_figure_is_caught_and_rendered_back(tmp_path):
     docs = tmp_path / "docs"
-    shutil.copytree(REPO / "docs" / "results" / "distill", docs / "results" / "distill")
+    shutil.copytree(REPO / "docs" / "results", docs / "results")
     doc = docs / "RESULTS.md"
     text = (REPO / "docs" / "RESULTS.md").read_text()
     marker = "<!-- table: results/distill/shelf-ambient-best-of-1.json -->\n"
@@ -45,3 +45,11 @@ def test_a_hand_edited_figure_is_caught_and_rendered_back(tmp_path):
     assert run(doc).returncode == 0
     assert run("--check", doc).returncode == 0
     assert "38.8 %" not in doc.read_text()
+
+
+def test_a_marker_naming_no_file_is_an_error(tmp_path):
+    doc = tmp_path / "DOC.md"
+    doc.write_text("# x\n\n<!-- table: results/nope.json -->\n| a |\n|---|\n")
+    for args in ((doc,), ("--check", doc)):
+        r = run(*args)
+        assert r.returncode == 1 and "results/nope.json: no such file" in r.stdout, r.stdout
