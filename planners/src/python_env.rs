@@ -1,53 +1,21 @@
 //! Finding the project's Python venv and preparing the embedded interpreter.
 //!
-//! The venv lives outside the clone, keyed by a hash of `python/requirements.txt`, so
-//! every clone and CI run with the same pins shares it. `cargo xtask` creates it; this
-//! module finds it by the same rule, so a built `ambient` binary needs no environment
-//! variables:
-//!
-//! 1. `$AMBIENT_VENV` if set;
-//! 2. else `<cache>/venv-<first 16 hex of sha256(requirements.txt)>`, where `<cache>` is
-//!    `$AMBIENT_CACHE_DIR`, else `$XDG_CACHE_HOME/ambient`, else `~/.cache/ambient`.
+//! The venv's location is [`ambient_venv`]'s rule (written once, shared with `cargo
+//! xtask`, which creates it); this module re-exports it and starts the embedded
+//! interpreter in it, so a built `ambient` binary needs no environment variables.
 
 use pyo3::prelude::*;
 use pyo3::types::PyList;
-use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use crate::bridge::BridgeError;
 
-/// The pinned requirements this build was compiled with.
-pub const REQUIREMENTS: &str = include_str!("../../python/requirements.txt");
+pub use ambient_venv::{cache_root, default_venv_dir, venv_dir, REQUIREMENTS};
 
-/// First 16 hex digits of the SHA-256 of the requirements file.
+/// First 16 hex digits of the SHA-256 of this build's requirements file.
 pub fn requirements_hash() -> String {
-    let digest = Sha256::digest(REQUIREMENTS.as_bytes());
-    digest.iter().take(8).map(|b| format!("{b:02x}")).collect()
-}
-
-/// The folder that holds the venvs.
-pub fn cache_root() -> PathBuf {
-    if let Some(p) = std::env::var_os("AMBIENT_CACHE_DIR") {
-        return PathBuf::from(p);
-    }
-    if let Some(p) = std::env::var_os("XDG_CACHE_HOME") {
-        return PathBuf::from(p).join("ambient");
-    }
-    let home = std::env::var_os("HOME").unwrap_or_else(|| "/tmp".into());
-    PathBuf::from(home).join(".cache").join("ambient")
-}
-
-/// The venv path by the rule above, ignoring `$AMBIENT_VENV`.
-pub fn default_venv_dir() -> PathBuf {
-    cache_root().join(format!("venv-{}", requirements_hash()))
-}
-
-/// The venv this process uses.
-pub fn venv_dir() -> PathBuf {
-    std::env::var_os("AMBIENT_VENV")
-        .map(PathBuf::from)
-        .unwrap_or_else(default_venv_dir)
+    ambient_venv::requirements_hash(REQUIREMENTS.as_bytes())
 }
 
 /// The venv's Python executable.
@@ -57,21 +25,9 @@ pub fn venv_python() -> PathBuf {
 
 /// `lib/python3.X/site-packages` inside `venv`.
 pub fn site_packages(venv: &Path) -> Result<PathBuf, BridgeError> {
-    let lib = venv.join("lib");
-    let missing = || BridgeError::VenvMissing {
+    ambient_venv::site_packages(venv).ok_or_else(|| BridgeError::VenvMissing {
         path: venv.to_path_buf(),
-    };
-    let entries = std::fs::read_dir(&lib).map_err(|_| missing())?;
-    for e in entries.flatten() {
-        let name = e.file_name();
-        if name.to_string_lossy().starts_with("python") {
-            let sp = e.path().join("site-packages");
-            if sp.is_dir() {
-                return Ok(sp);
-            }
-        }
-    }
-    Err(missing())
+    })
 }
 
 static INIT: OnceLock<Result<(), String>> = OnceLock::new();

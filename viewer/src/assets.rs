@@ -98,15 +98,13 @@ pub struct ViewerFiles {
 }
 
 impl ViewerFiles {
-    /// The files in the project's venv (`$AMBIENT_VENV`, else the cache rule of
-    /// `ambient_planners::python_env`).
+    /// The files in the project's venv (`$AMBIENT_VENV`, else [`ambient_venv`]'s cache
+    /// rule).
     pub fn from_venv() -> Result<Self> {
-        let venv = ambient_planners::python_env::venv_dir();
-        let site = ambient_planners::python_env::site_packages(&venv).map_err(|e| {
-            ViewerError::ViewerFiles {
-                path: venv.clone(),
-                reason: e.to_string(),
-            }
+        let venv = ambient_venv::venv_dir();
+        let site = ambient_venv::site_packages(&venv).ok_or_else(|| ViewerError::ViewerFiles {
+            path: venv.clone(),
+            reason: "no Python venv with a site-packages folder here (create it with `cargo xtask venv`, or set AMBIENT_VENV)".into(),
         })?;
         Self::from_dir(&site.join("meshcat").join("viewer").join("dist"))
     }

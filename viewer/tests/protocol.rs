@@ -15,9 +15,7 @@ use ambient_viewer::Style;
 use nalgebra::{Isometry3, Vector3};
 
 fn venv_python() -> PathBuf {
-    ambient_planners::python_env::venv_dir()
-        .join("bin")
-        .join("python")
+    ambient_venv::venv_dir().join("bin").join("python")
 }
 
 fn script() -> PathBuf {

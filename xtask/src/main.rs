@@ -29,7 +29,6 @@
 
 mod device_kit;
 
-use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
@@ -42,26 +41,17 @@ fn repo_root() -> PathBuf {
         .to_path_buf()
 }
 
+/// The venvs' folder: `ambient_venv`'s rule, the one the built binaries follow.
 fn cache_root() -> PathBuf {
-    if let Some(p) = std::env::var_os("AMBIENT_CACHE_DIR") {
-        return PathBuf::from(p);
-    }
-    if let Some(p) = std::env::var_os("XDG_CACHE_HOME") {
-        return PathBuf::from(p).join("ambient");
-    }
-    let home = std::env::var_os("HOME").unwrap_or_else(|| "/tmp".into());
-    PathBuf::from(home).join(".cache").join("ambient")
+    ambient_venv::cache_root()
 }
 
 fn requirements() -> Result<(PathBuf, String), String> {
     let path = repo_root().join("python").join("requirements.txt");
     let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let hash: String = Sha256::digest(&bytes)
-        .iter()
-        .take(8)
-        .map(|b| format!("{b:02x}"))
-        .collect();
-    Ok((path, hash))
+    // Read at run time, not the build's embedded copy: an edited requirements file
+    // names its new venv before anything is rebuilt.
+    Ok((path, ambient_venv::requirements_hash(&bytes)))
 }
 
 fn run(cmd: &mut Command) -> Result<(), String> {
