@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 use tch::nn::{self, Module};
-use tch::{Device, Kind, Tensor};
+use tch::{Kind, Tensor};
 
 use crate::diffusion::Diffusion;
 use crate::train::{AdamW, OptimConfig};
@@ -197,17 +197,9 @@ pub fn annotate(
     let dev = dp.device();
     let dof = dp.size()[1];
     tch::manual_seed(cfg.seed as i64);
-    // Initial weights from the CPU generator whatever the device (crate::noise).
-    let cpu = nn::VarStore::new(Device::Cpu);
-    let cpu_net = NoisyClassifier::new(&cpu.root(), dof, cfg);
-    let (vs, net) = if dev == Device::Cpu {
-        (cpu, cpu_net)
-    } else {
-        let mut vs = nn::VarStore::new(dev);
-        let net = NoisyClassifier::new(&vs.root(), dof, cfg);
-        vs.copy(&cpu).expect("the same network on both stores");
-        (vs, net)
-    };
+    let (vs, net) =
+        crate::noise::initialised_on(dev, |vs| NoisyClassifier::new(&vs.root(), dof, cfg))
+            .expect("the same network on both stores");
     let params = vs.trainable_variables();
     let mut opt = AdamW::new(&params);
     let oc = OptimConfig {

@@ -19,27 +19,36 @@
 //! assert_eq!(a, b);
 //! ```
 
-use tch::{Device, Kind, Tensor};
+use tch::{nn, Device, Kind, TchError, Tensor};
 
-/// Standard normal noise of `shape`, drawn from libtorch's CPU generator, on `device`.
+/// Standard normal noise of `shape`, drawn from libtorch's CPU generator, on `device`
+/// (`to_device` returns the tensor itself on the CPU).
 pub fn randn(shape: &[i64], kind: Kind, device: Device) -> Tensor {
-    let z = Tensor::randn(shape, (kind, Device::Cpu));
-    if device == Device::Cpu {
-        z
-    } else {
-        z.to_device(device)
-    }
+    Tensor::randn(shape, (kind, Device::Cpu)).to_device(device)
 }
 
 /// Integers uniform in `[0, high)` of `shape` (Int64), drawn from libtorch's CPU
 /// generator, on `device`.
 pub fn randint(high: i64, shape: &[i64], device: Device) -> Tensor {
-    let z = Tensor::randint(high, shape, (Kind::Int64, Device::Cpu));
+    Tensor::randint(high, shape, (Kind::Int64, Device::Cpu)).to_device(device)
+}
+
+/// A network `build` makes in a fresh store on `device`, its initial weights drawn from
+/// libtorch's CPU generator whatever the device: built on the CPU (the same draws as a
+/// CPU run), then, for another device, built there and overwritten with them.
+pub fn initialised_on<T>(
+    device: Device,
+    build: impl Fn(&nn::VarStore) -> T,
+) -> Result<(nn::VarStore, T), TchError> {
+    let cpu = nn::VarStore::new(Device::Cpu);
+    let net = build(&cpu);
     if device == Device::Cpu {
-        z
-    } else {
-        z.to_device(device)
+        return Ok((cpu, net));
     }
+    let mut vs = nn::VarStore::new(device);
+    let net = build(&vs);
+    vs.copy(&cpu)?;
+    Ok((vs, net))
 }
 
 /// [`randn`] of `like`'s shape, kind and device (the device-independent `randn_like`).

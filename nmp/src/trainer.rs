@@ -165,24 +165,16 @@ fn build_net(vs: &nn::VarStore, config: &TrainConfig, dof: usize) -> Conditional
     )
 }
 
-/// A freshly initialised network on `device` and its store, the weights drawn from
-/// libtorch's CPU generator (seeded by the caller) whatever the device, so one seed
-/// starts a run from the same weights on the CPU and on a GPU (see [`crate::noise`]).
+/// A freshly initialised network on `device` and its store, the same weights on every
+/// device for one seed (seeded by the caller; [`crate::noise::initialised_on`]).
 fn initial_net(
     config: &TrainConfig,
     dof: usize,
     device: Device,
 ) -> Result<(nn::VarStore, ConditionalUnet1D), TrainError> {
-    let cpu = nn::VarStore::new(Device::Cpu);
-    let net = build_net(&cpu, config, dof);
-    if device == Device::Cpu {
-        return Ok((cpu, net));
-    }
-    let mut vs = nn::VarStore::new(device);
-    // Built with the device's own generator, then overwritten with the CPU draws.
-    let net = build_net(&vs, config, dof);
-    vs.copy(&cpu)?;
-    Ok((vs, net))
+    Ok(crate::noise::initialised_on(device, |vs| {
+        build_net(vs, config, dof)
+    })?)
 }
 
 /// Why `config` cannot train or sample, if it cannot.
