@@ -201,6 +201,134 @@ fn mbm_subset(dir: &std::path::Path, per: usize) -> PathBuf {
 }
 
 #[test]
+fn mbm_benchmark_runs_on_procedural_scenes_beside_ompl() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut args: Vec<String> = Vec::new();
+    let mut scenes = Vec::new();
+    for seed in [101, 102] {
+        let scene = dir.path().join(format!("shelf{seed}.json"));
+        let queries = dir.path().join(format!("q{seed}.json"));
+        run_ok(&[
+            "scene",
+            "shelf",
+            "--seed",
+            &seed.to_string(),
+            "--out",
+            s(&scene),
+        ]);
+        run_ok(&[
+            "queries",
+            "--scene",
+            s(&scene),
+            "--n",
+            "4",
+            "--seed",
+            "1",
+            "--out",
+            s(&queries),
+        ]);
+        args.extend([
+            "--scene".into(),
+            s(&scene).into(),
+            "--queries".into(),
+            s(&queries).into(),
+        ]);
+        scenes.push((ArmScene::load(&scene).unwrap(), read(&queries)));
+    }
+    let bench = |planner: &str, out: &Path| {
+        let mut a: Vec<&str> = vec!["bench", "mbm", "--planner", planner, "--seed", "3"];
+        a.extend(args.iter().map(String::as_str));
+        a.extend(["--out", s(out)]);
+        String::from_utf8_lossy(&run_ok(&a).stdout).to_string()
+    };
+    let (native, ompl) = (dir.path().join("native.json"), dir.path().join("ompl.json"));
+    let stdout = bench("native-rrt-connect", &native);
+    assert!(
+        stdout.contains("on 2 scenes (8 problems)") && stdout.contains("8 / 8 solved"),
+        "{stdout}"
+    );
+    assert!(bench("ompl-rrt-connect", &ompl).contains("8 / 8 solved"));
+    for (file, planner) in [(&native, "native-rrt-connect"), (&ompl, "ompl-rrt-connect")] {
+        let r = read(file);
+        assert_eq!(r["planner"], planner);
+        assert!(
+            r.get("vamp").is_none(),
+            "no VAMP times exist for these scenes"
+        );
+        let rows = r["problems"].as_array().unwrap();
+        assert_eq!(rows.len(), 8);
+        // Every problem is its scene's query, in file order, and every returned motion
+        // is free by the scene's own f64 checker at 1/64 rad (half the planner's spacing).
+        for (k, row) in rows.iter().enumerate() {
+            let (scene, queries) = &scenes[k / 4];
+            assert_eq!(row["scenario"], scene.name());
+            let q = &queries["queries"][k % 4];
+            let path: Vec<Vec<f64>> = serde_json::from_value(row["path"].clone()).unwrap();
+            assert_eq!(serde_json::to_value(&path[0]).unwrap(), q["start"]);
+            assert_eq!(
+                serde_json::to_value(path.last().unwrap()).unwrap(),
+                q["goal"]
+            );
+            for w in path.windows(2) {
+                let d = w[0]
+                    .iter()
+                    .zip(&w[1])
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                let n = (d * 64.0).ceil().max(1.0) as usize;
+                for i in 0..=n {
+                    let t = i as f64 / n as f64;
+                    let c: Vec<f64> = w[0]
+                        .iter()
+                        .zip(&w[1])
+                        .map(|(a, b)| a + t * (b - a))
+                        .collect();
+                    assert!(
+                        scene.checker().is_free(&c),
+                        "{planner} {k}: collides at t = {t}"
+                    );
+                }
+            }
+        }
+        let names: Vec<&str> = r["scenarios"]
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        assert_eq!(names, ["shelf-seed101", "shelf-seed102"]);
+        for sc in r["scenarios"].as_object().unwrap().values() {
+            assert_eq!(
+                (sc["problems"].as_u64(), sc["solved"].as_u64()),
+                (Some(4), Some(4))
+            );
+        }
+    }
+    assert!(stdout.contains("| shelf-seed101 | 4 | 4 |"), "{stdout}");
+    // One query file per scene, or a clear error.
+    let (scene, queries) = (
+        dir.path().join("shelf101.json"),
+        dir.path().join("q101.json"),
+    );
+    run_err(
+        &[
+            "bench",
+            "mbm",
+            "--scene",
+            s(&scene),
+            "--scene",
+            s(&scene),
+            "--queries",
+            s(&queries),
+            "--out",
+            s(&dir.path().join("x.json")),
+        ],
+        &["2 --scene files but 1 --queries files"],
+    );
+}
+
+#[test]
 fn mbm_benchmark_and_classical_planning() {
     let dir = tempfile::tempdir().unwrap();
     let truth = PathBuf::from(env!("CARGO_MANIFEST_DIR"))

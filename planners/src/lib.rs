@@ -28,6 +28,7 @@
 pub mod arm_plan;
 pub mod arm_validity;
 pub mod bridge;
+pub mod halton;
 pub mod mbm_bench;
 pub mod nearest;
 pub mod plan;

@@ -113,6 +113,19 @@ pub struct MbmReport {
     pub config: MbmBenchConfig,
     pub problems: Vec<MbmProblemResult>,
     pub summary: MbmSummary,
+    /// Plan times per scenario, by name: an overall median can hide one scenario far
+    /// slower than the rest.
+    #[serde(default)]
+    pub scenarios: std::collections::BTreeMap<String, ScenarioSummary>,
+}
+
+/// One scenario's problems: how many were solved and their plan times.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioSummary {
+    pub problems: usize,
+    pub solved: usize,
+    /// Plan times of the solved problems (µs).
+    pub plan_us: TimeStats,
 }
 
 /// Why the benchmark could not run.
@@ -175,11 +188,31 @@ pub fn run_mbm(
         mean_raw_length: times(|r| r.raw_length).iter().sum::<f64>() / solved.len().max(1) as f64,
         mean_length: times(|r| r.length).iter().sum::<f64>() / solved.len().max(1) as f64,
     };
+    let mut by_scenario: std::collections::BTreeMap<String, (usize, Vec<f64>)> = Default::default();
+    for r in &results {
+        let entry = by_scenario.entry(r.scenario.clone()).or_default();
+        entry.0 += 1;
+        if r.solved {
+            entry.1.push(r.plan_us);
+        }
+    }
+    let scenarios = by_scenario
+        .into_iter()
+        .map(|(name, (problems, times))| {
+            let summary = ScenarioSummary {
+                problems,
+                solved: times.len(),
+                plan_us: TimeStats::of(&times),
+            };
+            (name, summary)
+        })
+        .collect();
     Ok(MbmReport {
         planner: config.plan.planner.name().to_string(),
         config: config.clone(),
         problems: results,
         summary,
+        scenarios,
     })
 }
 

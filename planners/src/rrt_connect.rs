@@ -7,6 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
+use crate::halton::Halton;
 use crate::nearest::Nearest;
 use crate::problem::{check_endpoints, Path, PlanError, Planner, Termination};
 use crate::rrt::trace;
@@ -30,6 +31,23 @@ pub struct RrtConnectConfig {
     pub balance: bool,
     /// Dynamic-domain sampling; `None` samples the whole space for every extension.
     pub dynamic_domain: Option<DynamicDomain>,
+    /// Where the samples the trees grow towards come from.
+    pub sampler: StateSampler,
+}
+
+/// The sequence of states an RRTConnect search grows its trees towards.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StateSampler {
+    /// Independent uniform draws from the seed's generator (OMPL's default).
+    #[default]
+    Uniform,
+    /// The Halton sequence from its first point, the same on every search whatever
+    /// the seed: VAMP's default (`vamp.panda.halton()`, reset per problem).
+    Halton,
+    /// The Halton sequence shifted by a random offset per joint drawn from the seed
+    /// (modulo the box): Halton's even spread, with the seed choosing the sequence.
+    HaltonShifted,
 }
 
 /// Dynamic-domain sampling (Yershova, Jaillet, Siméon & LaValle 2005), as VAMP runs it:
@@ -69,6 +87,7 @@ impl RrtConnectConfig {
             direct_first: true,
             balance: true,
             dynamic_domain: Some(DynamicDomain::default()),
+            sampler: StateSampler::Uniform,
         }
     }
 }
@@ -192,6 +211,10 @@ pub struct Search<const D: usize> {
     /// Samples drawn (iterations of the main loop); 0 when the direct motion was free
     /// or an endpoint was invalid. What [`Termination::max_iterations`] caps.
     pub iterations: usize,
+    /// States in the start tree and the goal tree when the search ended (roots
+    /// included; `[0, 0]` when no tree was grown): what every nearest-neighbour query
+    /// scanned, VAMP's `size`.
+    pub tree_sizes: [usize; 2],
 }
 
 impl RrtConnect {
@@ -235,6 +258,7 @@ impl RrtConnect {
             return Search {
                 path: Err(e),
                 iterations: 0,
+                tree_sizes: [0, 0],
             };
         }
         let range = si.space.range_or_default(self.config.range);
@@ -245,9 +269,15 @@ impl RrtConnect {
                     states: vec![start, goal],
                 }),
                 iterations: 0,
+                tree_sizes: [0, 0],
             };
         }
         let domain = self.config.dynamic_domain.as_ref();
+        let mut halton = match self.config.sampler {
+            StateSampler::Uniform => None,
+            StateSampler::Halton => Some(Halton::<D>::new(None)),
+            StateSampler::HaltonShifted => Some(Halton::<D>::randomised(rng)),
+        };
         let mut trees = [Tree::rooted(start), Tree::rooted(goal)];
         // `a` is the tree that grows towards the sample this iteration.
         let mut a = 0;
@@ -256,12 +286,16 @@ impl RrtConnect {
                 return Search {
                     path: Err(e),
                     iterations: iteration,
+                    tree_sizes: sizes(&trees),
                 };
             }
             if self.config.balance && trees[0].len() != trees[1].len() {
                 a = usize::from(trees[1].len() < trees[0].len());
             }
-            let sample = si.space.sample_uniform(rng);
+            let sample = match halton.as_mut() {
+                Some(h) => h.next(&si.space),
+                None => si.space.sample_uniform(rng),
+            };
             let b = 1 - a;
             let status = trees[a].grow(si, &sample, range, domain);
             if status == Grow::Advanced || status == Grow::Reached {
@@ -275,6 +309,7 @@ impl RrtConnect {
                     return Search {
                         path: Ok(join(&trees)),
                         iterations: iteration + 1,
+                        tree_sizes: sizes(&trees),
                     };
                 }
             }
@@ -283,8 +318,13 @@ impl RrtConnect {
         Search {
             path: Err(termination.exhausted()),
             iterations: termination.max_iterations,
+            tree_sizes: sizes(&trees),
         }
     }
+}
+
+fn sizes<const D: usize>(trees: &[Tree<D>; 2]) -> [usize; 2] {
+    [trees[0].len(), trees[1].len()]
 }
 
 /// Joins the two trees at their last nodes (which coincide) into a start-to-goal path.

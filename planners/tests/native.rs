@@ -59,6 +59,77 @@ fn rrt_connect_paths_are_valid_exact_and_seeded() {
 }
 
 #[test]
+fn rrt_connect_on_halton_samples_is_valid_and_the_plain_sequence_ignores_the_seed() {
+    use ambient_planners::rrt_connect::StateSampler;
+    for sampler in [StateSampler::Halton, StateSampler::HaltonShifted] {
+        check_planner(&RrtConnect::new(RrtConnectConfig {
+            range: 0.3,
+            sampler,
+            ..Default::default()
+        }));
+    }
+    // The plain sequence is the same on every search (VAMP's reset per problem); the
+    // shifted one is chosen by the seed.
+    let maze = Maze::generate(&MazeConfig::default()).unwrap();
+    let (checker, space) = maze_si(&maze);
+    let si = SpaceInformation::new(space, &checker, &checker);
+    let q = QuerySampler::new(&maze, SamplerConfig::default()).query(0, 1);
+    let solve = |sampler, seed| {
+        let planner = RrtConnect::new(RrtConnectConfig {
+            range: 0.3,
+            sampler,
+            ..Default::default()
+        });
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        planner.search(&si, q.start, q.goal, &Termination::default(), &mut rng)
+    };
+    let (a, b) = (
+        solve(StateSampler::Halton, 1),
+        solve(StateSampler::Halton, 2),
+    );
+    assert!(
+        a.iterations > 1,
+        "the query needs a search, not one straight motion"
+    );
+    assert_eq!(a, b);
+    let shifted: Vec<_> = (1..6)
+        .map(|s| solve(StateSampler::HaltonShifted, s))
+        .collect();
+    assert!(shifted.iter().any(|s| s.path != shifted[0].path));
+    // The trees hold every state the path was joined from.
+    let [n0, n1] = a.tree_sizes;
+    assert!(n0 >= 1 && n1 >= 1 && a.path.unwrap().states.len() < n0 + n1);
+}
+
+#[test]
+fn halton_points_are_stratified_in_every_base_plain_or_shifted() {
+    use ambient_planners::halton::Halton;
+    let space = BoxSpace::new([0.0; 3], [1.0; 3]);
+    // Bases 3, 5, 7: points k = 0 … b^k − 1 of coordinate i are b^k evenly spaced
+    // points of the circle [0, 1) (one per cell of width b^-k unshifted, still b^-k
+    // apart after any shift modulo 1). The sequence starts at k = 1, so its first
+    // b^k − 1 points leave exactly one double gap, where point 0 would be.
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    for mut h in [Halton::<3>::new(None), Halton::<3>::randomised(&mut rng)] {
+        let points: Vec<[f64; 3]> = (0..242).map(|_| h.next(&space)).collect();
+        for (i, (base, k)) in [(3usize, 5u32), (5, 3), (7, 2)].into_iter().enumerate() {
+            let n = base.pow(k);
+            let mut x: Vec<f64> = points[..n - 1].iter().map(|p| p[i]).collect();
+            x.sort_by(f64::total_cmp);
+            let mut gaps: Vec<f64> = x.windows(2).map(|w| (w[1] - w[0]) * n as f64).collect();
+            gaps.push((1.0 + x[0] - x[n - 2]) * n as f64);
+            let doubles = gaps.iter().filter(|g| (*g - 2.0).abs() < 1e-6).count();
+            let singles = gaps.iter().filter(|g| (*g - 1.0).abs() < 1e-6).count();
+            assert_eq!(
+                (doubles, singles),
+                (1, n - 2),
+                "base {base}: gaps × n {gaps:?}"
+            );
+        }
+    }
+}
+
+#[test]
 fn invalid_endpoints_and_iteration_limits_are_clear_errors() {
     let maze = Maze::default_maze();
     let (checker, space) = maze_si(&maze);

@@ -1,20 +1,29 @@
 //! `ambient bench mbm`: an arm planner on every valid MotionBenchMaker problem.
 
-use anyhow::Result;
+use anyhow::{bail, Result};
 use clap::Args;
 use std::path::PathBuf;
 
 use ambient_planners::arm_plan::{ArmPlanConfig, ArmPlannerKind, CERTIFY_CLEARANCE};
 use ambient_planners::mbm_bench::{compare_with_vamp, run_mbm, MbmBenchConfig};
-use ambient_planners::rrt_connect::RrtConnectConfig;
+use ambient_planners::rrt_connect::{RrtConnectConfig, StateSampler};
 use ambient_planners::shortcut::SimplifyConfig;
-use ambient_scenes::arm::mbm::{load_problems, CylinderModel};
+use ambient_scenes::arm::files::QueryFile;
+use ambient_scenes::arm::mbm::{load_problems, problems_from_queries, CylinderModel};
+use ambient_scenes::arm::ArmScene;
 
 #[derive(Args)]
 pub struct MbmBenchArgs {
     /// MotionBenchMaker problems file.
     #[arg(long, default_value = "scenes/assets/mbm/panda_mbm.json")]
     problems: PathBuf,
+    /// Instead of `--problems`: an arm scene file (`ambient scene shelf --seed N`), one
+    /// per `--queries` file, in the same order; each scene is one scenario.
+    #[arg(long = "scene", requires = "queries")]
+    scenes: Vec<PathBuf>,
+    /// The query file (`ambient queries`) of each `--scene`.
+    #[arg(long = "queries", requires = "scenes")]
+    queries: Vec<PathBuf>,
     /// Cylinder model of the scenes (`vamp` matches VAMP's figures).
     #[arg(long, default_value = "vamp", value_parser = ["exact", "capsule", "vamp"])]
     cylinders: String,
@@ -25,6 +34,12 @@ pub struct MbmBenchArgs {
     /// domain) or `ompl` (OMPL's algorithm); both at range 1 rad.
     #[arg(long, default_value = "vamp", value_parser = ["vamp", "ompl"])]
     rrt_connect: String,
+    /// Where native RRTConnect's samples come from: `halton` (the Halton sequence from
+    /// its first point on every problem, as VAMP's recorded times were measured),
+    /// `halton-shifted` (the sequence shifted by an offset drawn from the seed) or
+    /// `uniform` (independent draws from the seed).
+    #[arg(long, default_value = "halton", value_parser = ["halton", "halton-shifted", "uniform"])]
+    sampler: String,
     /// Simplify each path (vertex reduction and shortcuts), timed separately.
     #[arg(long)]
     simplify: bool,
@@ -60,7 +75,29 @@ pub struct MbmBenchArgs {
 pub fn run(a: MbmBenchArgs) -> Result<()> {
     let model = CylinderModel::parse(&a.cylinders).expect("clap checks the value");
     let planner = ArmPlannerKind::parse(&a.planner).expect("clap checks the value");
-    let problems = load_problems(&a.problems, model)?;
+    let sampler = match a.sampler.as_str() {
+        "halton" => StateSampler::Halton,
+        "halton-shifted" => StateSampler::HaltonShifted,
+        _ => StateSampler::Uniform,
+    };
+    let problems = if a.scenes.is_empty() {
+        load_problems(&a.problems, model)?
+    } else {
+        if a.scenes.len() != a.queries.len() {
+            bail!(
+                "{} --scene files but {} --queries files: give one query file per scene",
+                a.scenes.len(),
+                a.queries.len()
+            );
+        }
+        let mut problems = Vec::new();
+        for (scene, queries) in a.scenes.iter().zip(&a.queries) {
+            let scene = ArmScene::load(scene)?;
+            let queries = QueryFile::load(queries, &scene)?;
+            problems.extend(problems_from_queries(&scene, &queries));
+        }
+        problems
+    };
     let plan = ArmPlanConfig {
         planner,
         simplify: a.simplify.then_some(SimplifyConfig {
@@ -68,12 +105,15 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
             max_failures_in_row: a.max_failures_in_row,
             ..Default::default()
         }),
-        rrt_connect: if a.rrt_connect == "vamp" {
-            RrtConnectConfig::arm()
-        } else {
-            RrtConnectConfig {
-                range: RrtConnectConfig::arm().range,
-                ..Default::default()
+        rrt_connect: RrtConnectConfig {
+            sampler,
+            ..if a.rrt_connect == "vamp" {
+                RrtConnectConfig::arm()
+            } else {
+                RrtConnectConfig {
+                    range: RrtConnectConfig::arm().range,
+                    ..Default::default()
+                }
             }
         },
         time_limit_s: a.time_limit,
@@ -92,10 +132,19 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
     let report = run_mbm(&problems, &config, |done, _| bar.set_position(done as u64))?;
     bar.finish_and_clear();
     let s = &report.summary;
+    let source = if a.scenes.is_empty() {
+        a.problems.display().to_string()
+    } else {
+        format!(
+            "{} scenes ({} problems)",
+            a.scenes.len(),
+            report.problems.len()
+        )
+    };
     println!(
         "{} on {} ({} cylinders{}): {} / {} solved",
         report.planner,
-        a.problems.display(),
+        source,
         a.cylinders,
         if a.simplify { ", simplified" } else { "" },
         s.solved,
@@ -115,6 +164,8 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
         );
     }
     let truth = match &a.vamp_truth {
+        // VAMP's times exist for the MotionBenchMaker problems only.
+        _ if !a.scenes.is_empty() => None,
         Some(p) if p.as_os_str() == "none" => None,
         Some(p) => Some(p.clone()),
         None => Some(PathBuf::from(
@@ -123,6 +174,15 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
         .filter(|p| p.exists()),
     };
     let mut json = serde_json::to_value(&report)?;
+    if truth.is_none() {
+        println!("| scenario | problems | solved | plan median (µs) | mean | p95 |\n|---|---:|---:|---:|---:|---:|");
+        for (name, sc) in &report.scenarios {
+            println!(
+                "| {name} | {} | {} | {:.1} | {:.1} | {:.1} |",
+                sc.problems, sc.solved, sc.plan_us.median, sc.plan_us.mean, sc.plan_us.p95
+            );
+        }
+    }
     if let Some(path) = truth {
         // Plain or gzipped JSON (the shipped file is gzipped).
         let text = ambient_scenes::io::read_text(&path)?;

@@ -204,8 +204,9 @@ pub fn rrt<'py>(
 }
 
 /// RRTConnect (Kuffner & LaValle 2000); keyword arguments are `RrtConnectConfig`
-/// fields (`range`, `direct_first`, `balance`, `dynamic_domain`). On an arm scene the
-/// defaults are VAMP's (`RrtConnectConfig.arm`) and the planner is the one of `ambient
+/// fields (`range`, `direct_first`, `balance`, `dynamic_domain`, `sampler`: "uniform",
+/// "halton" or "halton_shifted"). On an arm scene the defaults are VAMP's
+/// (`RrtConnectConfig.arm`, uniform samples) and the planner is the one of `ambient
 /// plan-classical`: the same seed gives the same path. `simplify=True` shortcuts it.
 /// `max_iterations` caps the search; `None` is the scene's default: on an arm the cap
 /// of `ambient generate` and `plan-classical` (`ARM_MAX_ITERATIONS`, 10⁷), on a maze
