@@ -36,7 +36,7 @@ use ambient_planners::bridge::protocol::{WorkerInit, WorkerRequest};
 use ambient_planners::plan::Plan;
 use ambient_planners::time_param::time_parameterize;
 use ambient_planners::trajopt::bspline::{Bspline, BsplineBasis};
-use ambient_planners::trajopt::compare::judge_drake;
+use ambient_planners::trajopt::drake_judge::judge_drake;
 use ambient_planners::trajopt::native::initial_control_points;
 use ambient_planners::trajopt::pipeline::{solve_query, DpConfig as PipelineConfig};
 use ambient_scenes::arm::queries::{sample_query, ArmQueryConfig};

@@ -9,6 +9,7 @@
 
 use std::cmp::Ordering;
 
+pub use crate::success::CheckBound;
 use crate::success::PlanCheck;
 
 /// Best-of-N's order: fewer colliding checks, then less maximum penetration, then a lower
@@ -47,30 +48,6 @@ pub fn select_best(checks: &[PlanCheck], smoothness: &[f64]) -> usize {
             best
         }
     })
-}
-
-/// A lower bound of a candidate's [`PlanCheck`] in best-of-N's order, from a test cheaper
-/// than the full check: the candidate has at least `colliding_checks` colliding checks
-/// and a maximum penetration (m) of at least `max_penetration`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CheckBound {
-    pub colliding_checks: usize,
-    pub max_penetration: f64,
-}
-
-impl CheckBound {
-    /// The bound that knows nothing: every check counts at least 0 collisions and a
-    /// maximum penetration of at least 0 m (a check's `max_penetration` is never below 0).
-    pub const NONE: Self = Self {
-        colliding_checks: 0,
-        max_penetration: 0.0,
-    };
-
-    /// Whether `check` satisfies this bound.
-    pub fn holds_for(&self, check: &PlanCheck) -> bool {
-        check.colliding_checks >= self.colliding_checks
-            && check.max_penetration >= self.max_penetration
-    }
 }
 
 /// The candidate [`pick_best`] keeps, how much checking it took, and what it knew of

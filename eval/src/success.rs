@@ -3,7 +3,6 @@
 
 use ambient_scenes::arm::ArmChecker;
 
-use crate::best_of_n::CheckBound;
 use ambient_scenes::Maze;
 use serde::{Deserialize, Serialize};
 
@@ -90,6 +89,30 @@ pub struct PlanCheck {
     pub goal_error: f64,
     /// Collision-free and both ends within tolerance.
     pub success: bool,
+}
+
+/// A lower bound of a candidate's [`PlanCheck`] in best-of-N's order, from a test cheaper
+/// than the full check: the candidate has at least `colliding_checks` colliding checks
+/// and a maximum penetration (m) of at least `max_penetration`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CheckBound {
+    pub colliding_checks: usize,
+    pub max_penetration: f64,
+}
+
+impl CheckBound {
+    /// The bound that knows nothing: every check counts at least 0 collisions and a
+    /// maximum penetration of at least 0 m (a check's `max_penetration` is never below 0).
+    pub const NONE: Self = Self {
+        colliding_checks: 0,
+        max_penetration: 0.0,
+    };
+
+    /// Whether `check` satisfies this bound.
+    pub fn holds_for(&self, check: &PlanCheck) -> bool {
+        check.colliding_checks >= self.colliding_checks
+            && check.max_penetration >= self.max_penetration
+    }
 }
 
 /// Checks a row-major `[H, 2]` maze plan for the query (`start`, `goal`).

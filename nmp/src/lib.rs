@@ -16,6 +16,7 @@ pub mod classifier;
 pub mod cuda;
 pub mod diffusion;
 pub mod distill;
+pub mod distill_config;
 pub mod loss;
 pub mod member_unet;
 pub mod members;

@@ -9,7 +9,7 @@ use std::path::Path;
 use tch::{nn, Device, Kind, Tensor};
 
 use crate::diffusion::{Diffusion, Known, Prediction, Sampler};
-use crate::distill::Distillation;
+use crate::distill_config::Distillation;
 use crate::loss::{buffered_t_min, LossKind};
 use crate::policy::{resample, ChunkBank, Policy};
 use crate::recipe::{BatchSampler, Recipe, RecipeError, Source, StepAnnotation};

@@ -15,7 +15,7 @@ use crate::bridge::ompl::{MotionCheck, OmplConfig, OmplPlanner, OmplPlannerKind}
 use crate::problem::{Path, PlanError, Termination};
 use crate::rrt_connect::{RrtConnect, RrtConnectConfig};
 use crate::shortcut::{simplify, SimplifyConfig};
-use crate::space::SpaceInformation;
+use crate::space_information::SpaceInformation;
 
 /// Default minimum clearance (m) of certified motions: 0.1 mm, so that a walk past an
 /// obstacle at a hair's distance takes at most `2V / 1e-4` steps (about 30,000 for a

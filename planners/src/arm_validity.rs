@@ -20,7 +20,7 @@ pub enum ArmValidityError {
 }
 
 /// The arm's validity checker and motion validator (one value serves as both in a
-/// [`crate::space::SpaceInformation`]).
+/// [`crate::space_information::SpaceInformation`]).
 ///
 /// A state is valid when it lies within the robot's joint limits and the sphere model
 /// is free (environment and SRDF-enabled self pairs); a motion is valid when its end

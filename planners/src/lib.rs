@@ -38,6 +38,7 @@ pub mod rrt;
 pub mod rrt_connect;
 pub mod shortcut;
 pub mod space;
+pub mod space_information;
 pub mod time_param;
 pub mod trajopt;
 pub mod validity;
@@ -48,7 +49,8 @@ pub mod prelude {
     pub use crate::problem::{Path, PlanError, Planner, Termination};
     pub use crate::rrt::{Rrt, RrtConfig};
     pub use crate::rrt_connect::{DynamicDomain, RrtConnect, RrtConnectConfig};
-    pub use crate::space::{BoxSpace, SpaceInformation};
+    pub use crate::space::BoxSpace;
+    pub use crate::space_information::SpaceInformation;
     pub use crate::validity::{
         DiscreteMotionValidator, MazeValidity, MotionValidator, StateValidityChecker,
     };

@@ -2,7 +2,8 @@
 
 use rand_chacha::ChaCha8Rng;
 
-use crate::space::{distance, SpaceInformation};
+use crate::space::distance;
+use crate::space_information::SpaceInformation;
 
 /// A piecewise-linear path through the states, start first.
 #[derive(Debug, Clone, PartialEq)]

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use crate::nearest::Nearest;
 use crate::problem::{check_endpoints, Path, PlanError, Planner, Termination};
-use crate::space::SpaceInformation;
+use crate::space_information::SpaceInformation;
 
 /// RRT parameters, named and defaulted as OMPL's.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -11,7 +11,7 @@ use crate::halton::Halton;
 use crate::nearest::Nearest;
 use crate::problem::{check_endpoints, Path, PlanError, Planner, Termination};
 use crate::rrt::trace;
-use crate::space::SpaceInformation;
+use crate::space_information::SpaceInformation;
 
 /// RRTConnect parameters. The default is OMPL's planner; [`RrtConnectConfig::arm`] is
 /// VAMP's settings for the Panda.
@@ -225,7 +225,8 @@ impl RrtConnect {
     /// ```
     /// use ambient_planners::problem::Termination;
     /// use ambient_planners::rrt_connect::RrtConnect;
-    /// use ambient_planners::space::{BoxSpace, SpaceInformation};
+    /// use ambient_planners::space::BoxSpace;
+    /// use ambient_planners::space_information::SpaceInformation;
     /// use ambient_planners::validity::{DiscreteMotionValidator, StateValidityChecker};
     /// use rand::SeedableRng;
     /// // The unit square without a wall at x = 0.5 below y = 0.8.

@@ -8,7 +8,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::problem::Path;
-use crate::space::{cumulative_lengths, distance, segment_at, SpaceInformation};
+use crate::space::{cumulative_lengths, distance, segment_at};
+use crate::space_information::SpaceInformation;
 
 /// Simplifier parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

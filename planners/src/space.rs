@@ -2,8 +2,6 @@
 
 use rand::Rng;
 
-use crate::validity::{MotionValidator, StateValidityChecker};
-
 /// A box-bounded real vector space, `lower <= q <= upper` per coordinate (metres for
 /// the maze, radians for an arm).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,28 +62,6 @@ pub fn distance<const D: usize>(a: &[f64; D], b: &[f64; D]) -> f64 {
         s += d * d;
     }
     s.sqrt()
-}
-
-/// Everything a planner needs to know about the problem's geometry: the space, which
-/// states are valid, and which straight motions are valid.
-pub struct SpaceInformation<'a, const D: usize> {
-    pub space: BoxSpace<D>,
-    pub validity: &'a (dyn StateValidityChecker<D> + Sync),
-    pub motion: &'a (dyn MotionValidator<D> + Sync),
-}
-
-impl<'a, const D: usize> SpaceInformation<'a, D> {
-    pub fn new(
-        space: BoxSpace<D>,
-        validity: &'a (dyn StateValidityChecker<D> + Sync),
-        motion: &'a (dyn MotionValidator<D> + Sync),
-    ) -> Self {
-        Self {
-            space,
-            validity,
-            motion,
-        }
-    }
 }
 
 /// Cumulative Euclidean arc length at each vertex of a polyline, starting at 0.

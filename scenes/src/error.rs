@@ -2,8 +2,6 @@
 
 use std::path::PathBuf;
 
-use crate::io::one_line;
-
 /// What went wrong with a scene, naming the file and the field at fault.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
@@ -41,4 +39,22 @@ fn kind_of(path: &std::path::Path) -> &'static str {
         Some("srdf") => "SRDF",
         _ => "scene",
     }
+}
+
+/// `text` with control characters escaped (`\n` for a newline): messages that echo a
+/// bad file's content stay one line.
+///
+/// ```
+/// assert_eq!(ambient_scenes::io::one_line("a\nb\tc"), "a\\nb\\tc");
+/// ```
+pub fn one_line(text: &str) -> String {
+    text.chars()
+        .flat_map(|c| {
+            if c.is_control() {
+                c.escape_default().collect::<Vec<_>>()
+            } else {
+                vec![c]
+            }
+        })
+        .collect()
 }

@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+pub use crate::error::one_line;
 use crate::error::SceneError;
 use crate::maze::{Maze, MazeSpec};
 
@@ -54,24 +55,6 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, Strin
             format!("field `{path}`: {}", e.inner())
         })
     })
-}
-
-/// `text` with control characters escaped (`\n` for a newline): messages that echo a
-/// bad file's content stay one line.
-///
-/// ```
-/// assert_eq!(ambient_scenes::io::one_line("a\nb\tc"), "a\\nb\\tc");
-/// ```
-pub fn one_line(text: &str) -> String {
-    text.chars()
-        .flat_map(|c| {
-            if c.is_control() {
-                c.escape_default().collect::<Vec<_>>()
-            } else {
-                vec![c]
-            }
-        })
-        .collect()
 }
 
 /// The text of `path` — gunzipped when its name ends in `.gz` (the shipped VAMP labels,

@@ -201,7 +201,7 @@ pub fn run(a: BestOfBenchArgs) -> Result<()> {
         "scene": env.name(),
         "seed": a.seed,
         "threads": rayon::current_num_threads(),
-        "cpu": super::bench::cpu_model(),
+        "cpu": super::cpu::cpu_model(),
         "planners": results,
     });
     if let Some(out) = &a.out {

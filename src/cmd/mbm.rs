@@ -9,7 +9,7 @@ use ambient_planners::mbm_bench::{compare_with_vamp, run_mbm, MbmBenchConfig};
 use ambient_planners::rrt_connect::{RrtConnectConfig, StateSampler};
 use ambient_planners::shortcut::SimplifyConfig;
 use ambient_scenes::arm::files::QueryFile;
-use ambient_scenes::arm::mbm::{load_problems, problems_from_queries, CylinderModel};
+use ambient_scenes::arm::mbm::{load_problems, CylinderModel};
 use ambient_scenes::arm::ArmScene;
 
 #[derive(Args)]
@@ -93,8 +93,7 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
         let mut problems = Vec::new();
         for (scene, queries) in a.scenes.iter().zip(&a.queries) {
             let scene = ArmScene::load(scene)?;
-            let queries = QueryFile::load(queries, &scene)?;
-            problems.extend(problems_from_queries(&scene, &queries));
+            problems.extend(QueryFile::load(queries, &scene)?.problems(&scene));
         }
         problems
     };
@@ -216,7 +215,7 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
         }
         json["vamp"] = serde_json::to_value(&c)?;
     }
-    let cpu = super::bench::cpu_model();
+    let cpu = super::cpu::cpu_model();
     println!(
         "CPU: {} ({}); VAMP's times were recorded on another machine, so compare ratios \
          taken in one run",

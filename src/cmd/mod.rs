@@ -8,6 +8,7 @@ pub mod bench_iterations;
 pub mod bench_members;
 pub mod bench_trajopt;
 pub mod collide;
+pub mod cpu;
 pub mod dataset;
 pub mod demo;
 pub mod distill;

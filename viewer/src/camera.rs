@@ -24,7 +24,7 @@ use ambient_scenes::arm::ArmScene;
 use ambient_scenes::Maze;
 
 use crate::protocol::{Command, PropertyValue};
-use crate::view::ViewQuery;
+use crate::query::ViewQuery;
 
 /// Top-level paths of a view, moved together by [`camera`].
 /// (meshcat's own `/Axes` moves too, so it keeps marking the world origin.)

@@ -23,6 +23,7 @@ pub mod html;
 pub mod mesh;
 pub mod plans;
 pub mod protocol;
+pub mod query;
 pub mod server;
 pub mod style;
 pub mod view;

@@ -37,6 +37,7 @@ use crate::mesh::TriangleMesh;
 use crate::protocol::{
     Clip, Command, Geometry, Key, Material, ObjectKind, PathClip, PropertyValue, SceneObject, Track,
 };
+pub use crate::query::{ViewPlan, ViewQuery};
 use crate::style::Style;
 
 /// The success rule's penetration threshold of the arm (m), as `SuccessCriteria::arm()`.
@@ -44,39 +45,6 @@ pub const ARM_PENETRATION_THRESHOLD: f64 = 0.02;
 
 /// A scene to draw: the datasets' scene enum (a maze or an arm scene).
 pub type ViewScene = ambient_datasets::DatasetScene;
-
-/// One plan: waypoints `[H, dof]` and their times (s).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ViewPlan {
-    /// Its name in the controls (`/plans/<label>`): letters, digits, `-` and `_`.
-    pub label: String,
-    pub waypoints: Vec<Vec<f64>>,
-    /// Waypoint times (s), increasing; `None`: for the arm, the fastest constant speed
-    /// per segment within the joint velocity limits; for the maze, k / (H − 1).
-    pub times: Option<Vec<f64>>,
-    /// Drawn in the plan colour (the selected candidate); the others in the other colour.
-    pub highlight: bool,
-}
-
-impl ViewPlan {
-    /// A highlighted plan.
-    pub fn new(label: &str, waypoints: Vec<Vec<f64>>, times: Option<Vec<f64>>) -> Self {
-        Self {
-            label: label.to_string(),
-            waypoints,
-            times,
-            highlight: true,
-        }
-    }
-}
-
-/// A start, a goal and the plans to show for them.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ViewQuery {
-    pub start: Vec<f64>,
-    pub goal: Vec<f64>,
-    pub plans: Vec<ViewPlan>,
-}
 
 /// Checks that every configuration of `query` has the scene's dof and finite values.
 pub fn check_query(scene: &ViewScene, query: &ViewQuery) -> Result<()> {

@@ -19,9 +19,11 @@ use ambient_scenes::arm::ArmScene;
 use ambient_scenes::seed::derive_seed;
 
 use super::error::{bail, Context, HarnessError, Result};
-use super::evaluate::{eval_queries, write_plans, write_report, EvalConfig, EvalReport, SceneRef};
+use super::evaluate::{
+    eval_queries, write_plans, write_report, EvalConfig, EvalReport, PlanningTime, SceneRef,
+};
 use crate::environment::{ArmEnvironment, Environment, ShownPlan};
-use crate::{mean_se, summarize, MeanSe, PlanCheck, Smoothness};
+use crate::{mean_se, summarize, PlanCheck, Smoothness};
 
 /// Seed stream of the classical planners' random seeds (distinct from the sampler's).
 const CLASSICAL_SEED_STREAM: u64 = 0x0063_6c61_7373; // "class"
@@ -67,15 +69,6 @@ impl ClassicalPlanner {
     pub fn parse(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|p| p.name() == name)
     }
-}
-
-/// Planning time over the queries (s, wall clock, one query at a time).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct PlanningTime {
-    pub median_s: f64,
-    pub mean: Option<MeanSe>,
-    /// Queries the planner returned no plan for.
-    pub failures: usize,
 }
 
 /// Plans every query of `config` with `planner` on the arm scene of `env`, and writes

@@ -17,6 +17,7 @@ use ambient_scenes::seed::derive_seed;
 use super::error::{bail, Context, HarnessError, Result};
 use crate::best_of_n::{best_of_groups, pick_best};
 use crate::environment::{environment_of, EnvQuery, Environment, QuerySampling, ShownPlan};
+use crate::MeanSe;
 use crate::{summarize, Metrics, PlanCheck, Smoothness, SuccessCriteria, TimedSmoothness};
 
 /// Seed streams of evaluation, distinct from the dataset generators' query streams, so
@@ -30,6 +31,16 @@ const PLANS_PER_BATCH: usize = 2048;
 
 /// Selected plans drawn in `plans.svg`.
 const PLOTTED_QUERIES: usize = 16;
+
+/// Planning time over the queries of a classical planner over the queries (s, wall clock, one query at a
+/// time).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PlanningTime {
+    pub median_s: f64,
+    pub mean: Option<MeanSe>,
+    /// Queries the planner returned no plan for.
+    pub failures: usize,
+}
 
 /// What `eval.json` records.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -58,7 +69,7 @@ pub struct EvalReport {
     pub checkpoint_step: Option<usize>,
     /// For a classical planner (`subject = "planner"`): its planning time.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub planning_time: Option<super::classical::PlanningTime>,
+    pub planning_time: Option<PlanningTime>,
     pub wall_time_s: f64,
 }
 

@@ -53,28 +53,36 @@ pub mod dataset_rows;
 pub mod distill;
 pub mod error;
 pub mod evaluate;
+pub mod grid;
 mod report;
 pub mod run;
 pub mod sweep;
+pub mod sweep_config;
+pub mod sweep_data;
 
 pub use annotate::{annotate_dq, read_annotation, AnnotationSummary, SIGMA_FILE, SUMMARY_FILE};
-pub use classical::{evaluate_classical, ClassicalPlanner, PlanningTime};
+pub use classical::{evaluate_classical, ClassicalPlanner};
 pub use config::read_config;
+pub use dataset_rows::{dataset_psd, DatasetResult};
 pub use distill::{distill_run, DistillRun};
 pub use error::{HarnessError, Result};
+pub use evaluate::PlanningTime;
 pub use evaluate::{
     checked_meta, eval_queries, evaluate_checkpoint, evaluate_dataset, one_line, write_report,
     DefaultScene, EvalConfig, EvalReport, SceneRef,
 };
+pub use grid::{
+    best_runs, pick_best, runs, same_step_runs, Method, RunResult, RunSpec, SnapshotScore,
+    SweepResults,
+};
 pub use run::{
     device, snapshot_dir, snapshots, train_run, train_runs_together, DataConfig, DqEntry, RunConfig,
 };
-pub use sweep::{
-    arm_data_config, best_runs, dataset_psd, generate_data, maze_data_config, pick_best, runs,
-    same_step_runs, sweep, DatasetResult, Grid, Method, RunResult, RunSpec, SnapshotScore,
-    SnapshotSelection, SweepConfig, SweepContext, SweepData, SweepEnvironment, SweepEval,
-    SweepResults,
+pub use sweep::{sweep, SweepContext};
+pub use sweep_config::{
+    Grid, SnapshotSelection, SweepConfig, SweepData, SweepEnvironment, SweepEval,
 };
+pub use sweep_data::{arm_data_config, generate_data, maze_data_config};
 
 /// A progress bar of `len` steps in `template` (hidden when stderr is not a terminal).
 pub(crate) fn progress_bar(len: usize, template: &str) -> indicatif::ProgressBar {

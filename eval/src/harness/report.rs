@@ -5,7 +5,8 @@ use ambient_datasets::atomic::write_atomic;
 use ambient_nmp::policy::Policy;
 
 use super::error::{Context, Result};
-use super::sweep::{Method, RunResult, SweepConfig, SweepResults};
+use super::grid::{Method, RunResult, SweepResults};
+use super::sweep_config::SweepConfig;
 use crate::environment::Environment;
 use crate::{plot_pareto, MeanSe, Metrics, ParetoPoint, ParetoSeries};
 

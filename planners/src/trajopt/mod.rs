@@ -5,5 +5,6 @@
 
 pub mod bspline;
 pub mod compare;
+pub mod drake_judge;
 pub mod native;
 pub mod pipeline;

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::bspline::{Bspline, BsplineBasis};
-use super::compare::judge_drake;
+use super::drake_judge::judge_drake;
 use super::native::{initial_control_points, optimize, TrajOptConfig, TrajOptStatus};
 use crate::arm_plan::{plan_arm, ArmPlanConfig};
 use crate::bridge::drake_arm::DrakeKtoConfig;

@@ -24,11 +24,7 @@ use super::simd::{Portable, F8};
 
 /// Configurations per block.
 pub const LANES: usize = 8;
-/// Most links, actuated joints and spheres a robot may have (checked when a
-/// [`super::Robot`] is read), so that a block's work fits in fixed stack buffers.
-pub const MAX_LINKS: usize = 32;
-pub const MAX_DOF: usize = 16;
-pub const MAX_SPHERES: usize = 256;
+pub use super::robot::{MAX_DOF, MAX_LINKS, MAX_SPHERES};
 
 #[derive(Debug, Clone)]
 enum Motion {

@@ -182,6 +182,34 @@ impl QueryFile {
         }
     }
 
+    /// These queries in their scene as benchmark problems (`ambient bench mbm --scene
+    /// --queries`): scenario = the scene's name, index = the query's place in the file,
+    /// valid when both ends are collision-free. A procedural scene (`ambient scene shelf
+    /// --seed N`) so becomes a scenario that no planner was tuned on.
+    ///
+    /// ```no_run
+    /// use ambient_scenes::arm::files::QueryFile;
+    /// use ambient_scenes::arm::ArmScene;
+    /// let scene = ArmScene::load("shelf-seed11.json".as_ref())?;
+    /// let problems = QueryFile::load("queries.json".as_ref(), &scene)?.problems(&scene);
+    /// println!("{} problems in {}", problems.len(), scene.name());
+    /// # Ok::<(), ambient_scenes::SceneError>(())
+    /// ```
+    pub fn problems(&self, scene: &super::ArmScene) -> Vec<MbmInstance> {
+        self.queries
+            .iter()
+            .enumerate()
+            .map(|(index, q)| MbmInstance {
+                scenario: scene.name().to_string(),
+                index,
+                valid: scene.checker().is_free(&q.start) && scene.checker().is_free(&q.goal),
+                start: q.start.clone(),
+                goal: q.goal.clone(),
+                scene: scene.clone(),
+            })
+            .collect()
+    }
+
     /// Reads a query file and checks every start and goal against `scene`: the
     /// robot's length, finite, inside the joint limits, clear by the scene's clearance.
     pub fn load(path: &Path, scene: &super::ArmScene) -> Result<Self, SceneError> {

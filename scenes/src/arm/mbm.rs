@@ -122,40 +122,6 @@ pub fn load_problems(
     parse_problems(&text, path, cylinders)
 }
 
-/// The queries of a query file (`ambient queries`) in their scene as benchmark
-/// problems: scenario = the scene's name, index = the query's place in the file,
-/// valid when both ends are collision-free. A procedural scene (`ambient scene shelf
-/// --seed N`) so becomes a scenario that no planner was tuned on.
-///
-/// ```no_run
-/// use ambient_scenes::arm::files::QueryFile;
-/// use ambient_scenes::arm::mbm::problems_from_queries;
-/// use ambient_scenes::arm::ArmScene;
-/// let scene = ArmScene::load("shelf-seed11.json".as_ref())?;
-/// let queries = QueryFile::load("queries.json".as_ref(), &scene)?;
-/// let problems = problems_from_queries(&scene, &queries);
-/// println!("{} problems in {}", problems.len(), scene.name());
-/// # Ok::<(), ambient_scenes::SceneError>(())
-/// ```
-pub fn problems_from_queries(
-    scene: &ArmScene,
-    queries: &super::files::QueryFile,
-) -> Vec<MbmInstance> {
-    queries
-        .queries
-        .iter()
-        .enumerate()
-        .map(|(index, q)| MbmInstance {
-            scenario: scene.name().to_string(),
-            index,
-            valid: scene.checker().is_free(&q.start) && scene.checker().is_free(&q.goal),
-            start: q.start.clone(),
-            goal: q.goal.clone(),
-            scene: scene.clone(),
-        })
-        .collect()
-}
-
 /// Parses problems JSON; `path` names the source in errors.
 pub fn parse_problems(
     text: &str,

@@ -25,6 +25,7 @@ pub mod robot;
 pub mod scene;
 pub mod shape;
 pub mod shelf;
+pub mod shelf_config;
 mod simd;
 pub mod srdf;
 

@@ -11,6 +11,12 @@ use std::path::Path;
 
 use crate::error::SceneError;
 
+/// Most links, actuated joints and spheres a robot may have (checked when a [`Robot`]
+/// is read), so that the batched checker's work fits in fixed stack buffers.
+pub const MAX_LINKS: usize = 32;
+pub const MAX_DOF: usize = 16;
+pub const MAX_SPHERES: usize = 256;
+
 /// The embedded Franka Panda (VAMP's `resources/panda`, Apache-2.0, see
 /// `scenes/assets/panda/`): kinematics and the 59-sphere collision model.
 pub const PANDA_URDF: &str = include_str!("../../assets/panda/panda_spherized.urdf");
@@ -398,7 +404,6 @@ impl Robot {
                 motion,
             });
         }
-        use super::batch::{MAX_DOF, MAX_LINKS, MAX_SPHERES};
         for (what, n, max) in [
             ("links", links.len(), MAX_LINKS),
             ("actuated joints", joint_names.len(), MAX_DOF),

@@ -9,7 +9,7 @@ use std::path::Path;
 use super::checker::ArmChecker;
 use super::robot::{Robot, PANDA_HOME};
 use super::shape::{Obstacle, Pose, Shape};
-use super::shelf::ShelfConfig;
+use super::shelf_config::ShelfConfig;
 use crate::error::SceneError;
 use crate::maze::hex;
 
