@@ -31,7 +31,10 @@ pub struct RrtConnectConfig {
     pub balance: bool,
     /// Dynamic-domain sampling; `None` samples the whole space for every extension.
     pub dynamic_domain: Option<DynamicDomain>,
-    /// Where the samples the trees grow towards come from.
+    /// Where the samples the trees grow towards come from. Changes the iterations a
+    /// search takes, not their cost: on MotionBenchMaker's cage the plain Halton
+    /// sequence takes ~40 % fewer than uniform draws (docs/BENCHMARKS.md, "Why cage was
+    /// slower"), but a fixed sequence gives a failed search nothing new on a retry.
     pub sampler: StateSampler,
 }
 
@@ -212,8 +215,8 @@ pub struct Search<const D: usize> {
     /// or an endpoint was invalid. What [`Termination::max_iterations`] caps.
     pub iterations: usize,
     /// States in the start tree and the goal tree when the search ended (roots
-    /// included; `[0, 0]` when no tree was grown): what every nearest-neighbour query
-    /// scanned, VAMP's `size`.
+    /// included; `[0, 0]` when no tree was grown): what the nearest-neighbour queries
+    /// searched, VAMP's `size`.
     pub tree_sizes: [usize; 2],
 }
 
