@@ -24,14 +24,14 @@ use std::path::Path;
 use ambient_datasets::plot::{plot_joint_curves, plot_panels, JointCurve, Panel, PanelPlan};
 use ambient_datasets::{DatasetError, DatasetScene};
 use ambient_scenes::arm::queries::{sample_query, ArmQueryConfig};
-use ambient_scenes::arm::ArmScene;
+use ambient_scenes::arm::{ArmScene, BatchChecker};
 use ambient_scenes::QueryError;
 use ambient_scenes::{Maze, QuerySampler, SamplerConfig};
 
 use crate::best_of_n::CheckBound;
 use crate::success::{
-    bound_arm_plan, check_arm_plan, check_maze_plan, PlanCheck, SuccessCriteria,
-    ARM_BOUND_SEGMENT_SAMPLES,
+    bound_arm_plan, bound_arm_plan_batched, check_arm_plan, check_maze_plan, PlanCheck,
+    SuccessCriteria, ARM_BOUND_SEGMENT_SAMPLES,
 };
 
 /// One query: start and goal configurations (the plan's units: m or rad).
@@ -111,6 +111,18 @@ pub trait Environment: Send + Sync {
     ) -> CheckBound {
         let _ = (plan, query, criteria);
         CheckBound::NONE
+    }
+    /// The same bound by its reference computation (the arm's f64 signed distances, one
+    /// configuration at a time, where [`Environment::check_bound`] uses the batched f32
+    /// kernel), for benchmarks that time the two on the same plans. The default is
+    /// [`Environment::check_bound`] itself.
+    fn check_bound_reference(
+        &self,
+        plan: &[f32],
+        query: &EnvQuery,
+        criteria: &SuccessCriteria,
+    ) -> CheckBound {
+        self.check_bound(plan, query, criteria)
     }
     /// Draws `plans` into an SVG at `out`, titled `title`.
     fn plot_plans(&self, plans: &[ShownPlan], title: &str, out: &Path) -> Result<(), DatasetError>;
@@ -227,7 +239,10 @@ impl Environment for MazeEnvironment {
 /// IK on targets of the four classes.
 #[derive(Debug, Clone)]
 pub struct ArmEnvironment {
-    pub scene: ArmScene,
+    /// Private so that `batch` always describes it.
+    scene: ArmScene,
+    /// The scene's batched checker, for the best-of-N bound ([`bound_arm_plan_batched`]).
+    batch: BatchChecker,
     pub sampler: ArmQueryConfig,
 }
 
@@ -242,9 +257,15 @@ impl ArmEnvironment {
     /// `scene` with the default query sampler.
     pub fn new(scene: ArmScene) -> Self {
         Self {
+            batch: BatchChecker::new(scene.checker()),
             scene,
             sampler: ArmQueryConfig::default(),
         }
+    }
+
+    /// The scene plans are checked in.
+    pub fn scene(&self) -> &ArmScene {
+        &self.scene
     }
 }
 
@@ -322,10 +343,26 @@ impl Environment for ArmEnvironment {
             criteria,
         )
     }
-    /// Signed distances at the waypoints and [`ARM_BOUND_SEGMENT_SAMPLES`] configurations
-    /// inside each segment ([`bound_arm_plan`]): a few per segment against the certified
-    /// check's many.
+    /// Penetration depths at the waypoints and [`ARM_BOUND_SEGMENT_SAMPLES`]
+    /// configurations inside each segment, eight at a time on the batched kernel
+    /// ([`bound_arm_plan_batched`]): a few per segment against the certified check's many.
     fn check_bound(&self, plan: &[f32], _: &EnvQuery, criteria: &SuccessCriteria) -> CheckBound {
+        bound_arm_plan_batched(
+            self.scene.checker(),
+            &self.batch,
+            plan,
+            self.dof(),
+            criteria,
+            ARM_BOUND_SEGMENT_SAMPLES,
+        )
+    }
+    /// [`bound_arm_plan`]: the f64 signed distance at each configuration.
+    fn check_bound_reference(
+        &self,
+        plan: &[f32],
+        _: &EnvQuery,
+        criteria: &SuccessCriteria,
+    ) -> CheckBound {
         bound_arm_plan(
             self.scene.checker(),
             plan,

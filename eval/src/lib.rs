@@ -44,6 +44,6 @@ pub use metrics::{summarize, Metrics, CONFIDENCE};
 pub use pareto::{pareto_front, plot_pareto, ParetoPoint, ParetoSeries, PlotError};
 pub use smoothness::{Smoothness, TimedSmoothness};
 pub use success::{
-    bound_arm_plan, check_arm_plan, check_maze_plan, PlanCheck, SuccessCriteria,
-    ARM_BOUND_SEGMENT_SAMPLES, ARM_PENETRATION_RESOLUTION,
+    bound_arm_plan, bound_arm_plan_batched, check_arm_plan, check_maze_plan, PlanCheck,
+    SuccessCriteria, ARM_BOUND_SEGMENT_SAMPLES, ARM_PENETRATION_RESOLUTION,
 };

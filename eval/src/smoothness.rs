@@ -53,29 +53,22 @@ impl Smoothness {
         }
         let h = 1.0 / (n - 1) as f64;
         let y = |k: usize, d: usize| -> f64 { plan[k * dof + d].into() };
-        let mut total = 0.0;
-        let mut diff = vec![0.0; n - 2];
-        let mut m = vec![0.0; n];
-        for d in 0..dof {
-            // Second differences first: the cancellation happens once, in data units.
-            for (i, v) in diff.iter_mut().enumerate() {
-                *v = (y(i + 2, d) - 2.0 * y(i + 1, d) + y(i, d)) / (h * h);
-            }
-            for (i, mi) in m.iter_mut().enumerate() {
-                *mi = self
-                    .solve
-                    .row(i)
-                    .iter()
-                    .zip(&diff)
-                    .map(|(a, b)| a * b)
-                    .sum();
-            }
-            total += m
-                .windows(2)
-                .map(|w| h * (w[0] * w[0] + w[0] * w[1] + w[1] * w[1]) / 3.0)
-                .sum::<f64>();
-        }
-        total
+        // Second differences first: the cancellation happens once, in data units. One
+        // column per dimension, so all dimensions' accelerations come from one
+        // matrix product (nalgebra's blocked kernel, several times faster than a dot
+        // product per knot and dimension).
+        let diff = DMatrix::from_fn(n - 2, dof, |i, d| {
+            (y(i + 2, d) - 2.0 * y(i + 1, d) + y(i, d)) / (h * h)
+        });
+        let m = &self.solve * diff;
+        m.column_iter()
+            .map(|m| {
+                m.as_slice()
+                    .windows(2)
+                    .map(|w| h * (w[0] * w[0] + w[0] * w[1] + w[1] * w[1]) / 3.0)
+                    .sum::<f64>()
+            })
+            .sum()
     }
 }
 

@@ -1,7 +1,7 @@
 //! Success of one predicted plan: collision-free up to a penetration threshold, and
 //! starting and ending where the query asks.
 
-use ambient_scenes::arm::ArmChecker;
+use ambient_scenes::arm::{ArmChecker, BatchChecker};
 
 use ambient_scenes::Maze;
 use serde::{Deserialize, Serialize};
@@ -261,6 +261,111 @@ pub fn bound_arm_plan<T: Copy + Into<f64>>(
             colliding += segment_deep as usize;
         }
         (previous, previous_pen) = (q, pen);
+    }
+    CheckBound {
+        colliding_checks: colliding,
+        max_penetration: max_pen,
+    }
+}
+
+/// Margin (m) [`bound_arm_plan_batched`] keeps from the batched kernel's f32 depths: 60×
+/// the largest difference from the f64 signed distance measured over 4,000 random
+/// configurations among all four primitive kinds (1.7e-7 m, `scenes/tests/arm.rs`), so
+/// a depth that clears the threshold by this much is deeper in f64 too.
+pub const ARM_BATCHED_DEPTH_SLACK: f64 = 1e-5;
+
+/// [`bound_arm_plan`] on the batched f32 kernel ([`BatchChecker::penetration_many`]):
+/// the same configurations (every waypoint, `segment_samples` evenly spaced ones inside
+/// each segment whose ends are not already too deep), eight at a time in SIMD lanes
+/// instead of one f64 signed distance each. Still a true lower bound of
+/// [`check_arm_plan`]: a configuration counts as too deep only when its f32 depth clears
+/// the threshold by [`ARM_BATCHED_DEPTH_SLACK`], and the maximum penetration is the
+/// deepest waypoint's f32 depth less that slack. So it is never above `bound_arm_plan`'s
+/// figures, and equal to them unless a depth lies within the slack of the threshold.
+/// `checker` must be the one `batch` was built from (its robot's sphere speeds decide
+/// which interior samples cannot be deep and are skipped). A plan with a non-finite
+/// value takes the f64 path.
+///
+/// ```
+/// use ambient_eval::{bound_arm_plan_batched, check_arm_plan, SuccessCriteria};
+/// use ambient_scenes::arm::{ArmScene, BatchChecker, PANDA_HOME};
+/// let scene = ArmScene::default_shelf();
+/// let batch = BatchChecker::new(scene.checker());
+/// let mut goal = PANDA_HOME.to_vec();
+/// goal[0] += 0.1;
+/// let plan: Vec<f64> = PANDA_HOME.iter().chain(&goal).copied().collect();
+/// let crit = SuccessCriteria::arm();
+/// let b = bound_arm_plan_batched(scene.checker(), &batch, &plan, 7, &crit, 3);
+/// assert!(b.holds_for(&check_arm_plan(scene.checker(), &plan, &PANDA_HOME, &goal, &crit)));
+/// ```
+pub fn bound_arm_plan_batched<T: Copy + Into<f64>>(
+    checker: &ArmChecker,
+    batch: &BatchChecker,
+    plan: &[T],
+    dof: usize,
+    criteria: &SuccessCriteria,
+    segment_samples: usize,
+) -> CheckBound {
+    assert!(
+        dof > 0 && plan.len() >= 2 * dof && plan.len().is_multiple_of(dof),
+        "an arm plan is [H, dof] with H ≥ 2"
+    );
+    let rows: Vec<Vec<f64>> = plan
+        .chunks_exact(dof)
+        .map(|w| w.iter().map(|&v| v.into()).collect())
+        .collect();
+    if rows.iter().flatten().any(|v| !v.is_finite()) {
+        return bound_arm_plan(checker, plan, dof, criteria, segment_samples);
+    }
+    let threshold = criteria.penetration_threshold;
+    let deep = |depth: f32| depth as f64 > threshold + ARM_BATCHED_DEPTH_SLACK;
+    let depths = batch.penetration_many(&rows);
+    let mut colliding = depths.iter().filter(|&&d| deep(d)).count();
+    let max_pen = depths
+        .iter()
+        .fold(0.0f64, |m, &d| m.max(d as f64 - ARM_BATCHED_DEPTH_SLACK));
+    // As in `bound_arm_plan`: the signed distance changes by at most `rate` per unit of
+    // a segment's parameter, so an interior sample the ends' depths (rounded up) keep
+    // shallow cannot be deep. The kernel's depths are 0 at any clearance, so this skips
+    // only on short segments.
+    let speed = checker.robot().sphere_speed_bounds();
+    let (mut interior, mut owner) = (Vec::new(), Vec::new());
+    for k in 1..rows.len() {
+        if deep(depths[k - 1]) || deep(depths[k]) {
+            colliding += 1;
+            continue;
+        }
+        let (a, b) = (&rows[k - 1], &rows[k]);
+        let rate: f64 = 2.0
+            * speed
+                .iter()
+                .zip(a.iter().zip(b))
+                .map(|(r, (x, y))| r * (y - x).abs())
+                .sum::<f64>();
+        let (da, db) = (
+            depths[k - 1] as f64 + ARM_BATCHED_DEPTH_SLACK,
+            depths[k] as f64 + ARM_BATCHED_DEPTH_SLACK,
+        );
+        for j in 1..=segment_samples {
+            let t = j as f64 / (segment_samples + 1) as f64;
+            if (da + rate * t).min(db + rate * (1.0 - t)) <= threshold - BOUND_SKIP_SLACK {
+                continue;
+            }
+            interior.push(
+                a.iter()
+                    .zip(b)
+                    .map(|(x, y)| x + t * (y - x))
+                    .collect::<Vec<f64>>(),
+            );
+            owner.push(k);
+        }
+    }
+    let mut counted = vec![false; rows.len()];
+    for (d, &k) in batch.penetration_many(&interior).into_iter().zip(&owner) {
+        if deep(d) && !counted[k] {
+            counted[k] = true;
+            colliding += 1;
+        }
     }
     CheckBound {
         colliding_checks: colliding,

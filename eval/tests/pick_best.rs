@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 
 use ambient_eval::best_of_n::{best_of_groups, pick_best, CheckBound};
 use ambient_eval::environment::{ArmEnvironment, Environment};
-use ambient_eval::{select_best, PlanCheck, Smoothness};
+use ambient_eval::{select_best, PlanCheck, Smoothness, ARM_BOUND_SEGMENT_SAMPLES};
 use ambient_scenes::arm::ArmScene;
 
 /// Waypoints per arm candidate: short plans keep the certified checks of the jittered
@@ -237,5 +237,84 @@ fn skipping_interior_samples_the_distance_rate_rules_out_leaves_the_bound_unchan
     assert!(
         evaluated > 100,
         "the plans must exercise the interior samples"
+    );
+}
+
+#[test]
+fn the_batched_bound_is_the_f64_bound_up_to_its_slack_and_never_above_the_check() {
+    use ambient_eval::{bound_arm_plan, bound_arm_plan_batched, check_arm_plan, SuccessCriteria};
+    use ambient_scenes::arm::BatchChecker;
+    let scene = ArmScene::default_shelf();
+    let env = ArmEnvironment::new(scene.clone());
+    let batch = BatchChecker::new(scene.checker());
+    let criteria = SuccessCriteria::arm();
+    let dof = env.dof();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let h = 40;
+    let (mut plans, mut equal, mut bounded_collisions) = (0, 0, 0);
+    for query in env.held_out_queries(8, 4).unwrap() {
+        for amplitude in [0.0, 0.01, 0.05, 0.2, 0.6] {
+            let plan: Vec<f64> = (0..h)
+                .flat_map(|k| {
+                    let s = k as f64 / (h - 1) as f64;
+                    (0..dof)
+                        .map(|j| {
+                            query.start[j]
+                                + s * (query.goal[j] - query.start[j])
+                                + amplitude * rng.gen_range(-1.0..1.0)
+                        })
+                        .collect::<Vec<f64>>()
+                })
+                .collect();
+            let full = check_arm_plan(scene.checker(), &plan, &query.start, &query.goal, &criteria);
+            for samples in [0, 1, 3] {
+                let fast =
+                    bound_arm_plan_batched(scene.checker(), &batch, &plan, dof, &criteria, samples);
+                let exact = bound_arm_plan(scene.checker(), &plan, dof, &criteria, samples);
+                assert!(fast.holds_for(&full), "{fast:?} above the check {full:?}");
+                assert!(
+                    fast.colliding_checks <= exact.colliding_checks
+                        && fast.max_penetration <= exact.max_penetration
+                        && exact.max_penetration - fast.max_penetration < 2e-5,
+                    "amplitude {amplitude}: batched {fast:?}, f64 {exact:?}"
+                );
+                plans += 1;
+                equal += usize::from(fast.colliding_checks == exact.colliding_checks);
+                bounded_collisions += usize::from(fast.colliding_checks > 0);
+            }
+        }
+    }
+    // The slack loses a count only where a depth lies within 1e-5 m of 2 cm.
+    assert_eq!(
+        equal,
+        plans,
+        "colliding counts differ on {} of {plans}",
+        plans - equal
+    );
+    assert!(
+        bounded_collisions > plans / 4,
+        "only {bounded_collisions} of {plans} plans collide"
+    );
+    // The environment's bound is the batched one.
+    let query = &env.held_out_queries(1, 4).unwrap()[0];
+    let plan: Vec<f32> = (0..h)
+        .flat_map(|k| {
+            let s = k as f32 / (h - 1) as f32;
+            (0..dof).map(move |j| {
+                (query.start[j] + s as f64 * (query.goal[j] - query.start[j])) as f32
+                    + 0.4 * (j as f32 - 3.0) * (s * 6.0).sin()
+            })
+        })
+        .collect();
+    assert_eq!(
+        env.check_bound(&plan, query, &criteria),
+        bound_arm_plan_batched(
+            scene.checker(),
+            &batch,
+            &plan,
+            dof,
+            &criteria,
+            ARM_BOUND_SEGMENT_SAMPLES
+        )
     );
 }

@@ -38,9 +38,39 @@ def eval_table_shape(d):
             and "success_ci" in d["reference"] and isinstance(d.get("rows"), list))
 
 
+def best_of_bench_shape(d):
+    """`ambient bench best-of --out`: per planner and N, the medians of one run."""
+    return (isinstance(d, dict) and isinstance(d.get("planners"), list) and d["planners"]
+            and all("median_total_ms" in p for p in d["planners"]))
+
+
+def best_of_bench_markdown(d):
+    """One row per planner and N; the bound's columns where the run timed them."""
+    bound = all("median_bound_ms" in p for p in d["planners"])
+    head = ["planner", "calls", "best of", "median per query", "p95", "sampling", "picking"]
+    if bound:
+        head += ["of which the bound", "the bound by f64 distances", "bound speed-up"]
+    head += ["checking all (reference)", "certified", "selected plans that succeed"]
+    lines = ["| " + " | ".join(head) + " |",
+             "|---|" + "---:|" * (len(head) - 1)]
+    for p in d["planners"]:
+        ms = lambda k: f"{p[k]:.1f} ms"  # noqa: E731
+        row = [f"`{p['checkpoint']}` ({p['sampler']})", str(p["calls"]), str(p["n"]),
+               ms("median_total_ms"), ms("p95_total_ms"), ms("median_sample_ms"),
+               ms("median_pick_ms")]
+        if bound:
+            row += [f"{p['median_bound_ms']:.2f} ms", ms("median_bound_reference_ms"),
+                    f"{p['median_bound_speedup']:.1f}×"]
+        row += [ms("median_check_all_ms"), f"{p['median_certified']:g} of {p['n']}",
+                f"{p['selected_successes']} of {p['queries']}"]
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
 # (does this JSON have the shape, its Markdown table): the first match renders.
 RENDERERS = [
     (eval_table_shape, eval_table.markdown),
+    (best_of_bench_shape, best_of_bench_markdown),
 ]
 
 

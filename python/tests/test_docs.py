@@ -53,3 +53,20 @@ def test_a_marker_naming_no_file_is_an_error(tmp_path):
     for args in ((doc,), ("--check", doc)):
         r = run(*args)
         assert r.returncode == 1 and "results/nope.json: no such file" in r.stdout, r.stdout
+
+
+def test_best_of_bench_json_renders_with_the_bound_columns_only_where_timed():
+    import json
+    sys.path.insert(0, str(SCRIPT.parent))
+    import render_docs
+    new = REPO / "docs" / "results" / "distill" / "bench-best-of-batched-bound.json"
+    old = REPO / "docs" / "results" / "distill" / "bench-best-of.json"
+    for path, timed in [(new, True), (old, False)]:
+        data = json.loads(path.read_text())
+        table = render_docs.render(path).splitlines()
+        assert len(table) == 2 + len(data["planners"])
+        assert ("the bound by f64 distances" in table[0]) == timed
+        for row, p in zip(table[2:], data["planners"]):
+            cells = [c.strip() for c in row.strip("|").split("|")]
+            assert cells[2] == str(p["n"]) and cells[3] == f"{p['median_total_ms']:.1f} ms"
+            assert cells[-1] == f"{p['selected_successes']} of {p['queries']}"

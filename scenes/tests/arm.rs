@@ -136,6 +136,86 @@ fn sphere_primitive_distances_match_parry() {
 }
 
 #[test]
+fn batched_penetration_depth_matches_the_f64_signed_distance() {
+    // The shelf's boxes plus one primitive of every other kind inside the arm's reach,
+    // so each of the kernel's four distance functions is measured.
+    let scene = ArmScene::default_shelf();
+    let mut obstacles = scene.checker().obstacles().to_vec();
+    let at = |x: f64, y: f64, z: f64, roll: f64| {
+        Isometry3::from_parts(
+            Vector3::new(x, y, z).into(),
+            UnitQuaternion::from_euler_angles(roll, 0.3, 0.0),
+        )
+    };
+    obstacles.push(Obstacle {
+        shape: Shape::Cylinder {
+            radius: 0.08,
+            length: 0.5,
+        },
+        pose: at(0.3, -0.4, 0.5, 0.7),
+    });
+    obstacles.push(Obstacle {
+        shape: Shape::Capsule {
+            radius: 0.06,
+            length: 0.4,
+        },
+        pose: at(-0.3, 0.3, 0.6, 1.1),
+    });
+    obstacles.push(Obstacle {
+        shape: Shape::Sphere { radius: 0.12 },
+        pose: at(0.0, 0.45, 0.4, 0.0),
+    });
+    let checker =
+        ambient_scenes::arm::ArmChecker::new(scene.robot().clone(), *scene.base(), obstacles);
+    let robot = checker.robot();
+    let mut r = rng(17);
+    let configs: Vec<Vec<f64>> = (0..4000)
+        .map(|_| {
+            (0..7)
+                .map(|i| r.gen_range(robot.lower()[i]..=robot.upper()[i]))
+                .collect()
+        })
+        .collect();
+    for batch in [
+        BatchChecker::new(&checker),
+        BatchChecker::new(&checker).portable(),
+    ] {
+        let fast = batch.penetration_many(&configs);
+        let (mut worst, mut deep, mut by_kind) = (0.0f64, 0, [0usize; 5]);
+        for (q, &f) in configs.iter().zip(&fast) {
+            let exact = (-checker.signed_distance(q)).max(0.0);
+            worst = worst.max((exact - f as f64).abs());
+            if exact > 0.02 {
+                deep += 1;
+                // Which contact is deepest: self (index 4) or an obstacle's shape kind.
+                let c = checker.clearance(q);
+                let s = c
+                    .spheres
+                    .iter()
+                    .min_by(|a, b| a.minimum().total_cmp(&b.minimum()))
+                    .unwrap();
+                let kind = match (s.self_collision < s.environment, s.obstacle) {
+                    (true, _) | (false, None) => 4,
+                    (false, Some(o)) => match checker.obstacles()[o].shape {
+                        Shape::Box { .. } => 0,
+                        Shape::Cylinder { .. } => 1,
+                        Shape::Capsule { .. } => 2,
+                        Shape::Sphere { .. } => 3,
+                    },
+                };
+                by_kind[kind] += 1;
+            }
+        }
+        eprintln!("deeper than 2 cm: {deep} of 4000, by deepest contact {by_kind:?}; largest difference {worst:e} m");
+        assert!(worst < 5e-6, "batched depth differs from f64 by {worst} m");
+        assert!(
+            by_kind.iter().all(|&n| n >= 10),
+            "every contact kind measured: {by_kind:?}"
+        );
+    }
+}
+
+#[test]
 fn batched_kinematics_and_labels_match_the_f64_reference() {
     let scene = ArmScene::default_shelf();
     let checker = scene.checker();

@@ -2,10 +2,13 @@
 //! sampled in one batch, the best kept — as a planner is called. The pick is made twice
 //! per query: by checking every candidate (as an evaluation does, the reference) and by
 //! [`pick_best`] (a waypoint bound first, certifying only the candidates that can still
-//! win, as a planner does); the two must agree.
+//! win, as a planner does); the two must agree. The bound is also timed alone against
+//! its reference computation (the arm's f64 signed distances, where the planner's bound
+//! runs on the batched f32 kernel), on the same candidates.
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -43,6 +46,10 @@ struct Row {
     sample: f64,
     check_all: f64,
     pick: f64,
+    /// The bound alone over every candidate, as picking computes it.
+    bound: f64,
+    /// The same bounds by the reference computation (the arm's f64 distances).
+    bound_reference: f64,
     checked: usize,
     success: bool,
 }
@@ -94,6 +101,28 @@ fn time_query(
         rayon::current_num_threads(),
     );
     let t3 = Instant::now();
+    // The bound alone, then its reference computation, on the same candidates and
+    // threads as picking: the ratio of the two is what the batched kernel buys.
+    let bounds: Vec<_> = candidates
+        .par_iter()
+        .map(|p| env.check_bound(p, q, &criteria))
+        .collect();
+    let t4 = Instant::now();
+    let reference: Vec<_> = candidates
+        .par_iter()
+        .map(|p| env.check_bound_reference(p, q, &criteria))
+        .collect();
+    let t5 = Instant::now();
+    if let Some(k) =
+        (0..n).find(|&k| bounds[k] != pick.bounds[k] || !reference[k].holds_for(&all.checks[k]))
+    {
+        bail!(
+            "candidate {k}: bound {:?}, reference bound {:?}, check {:?}",
+            bounds[k],
+            reference[k],
+            all.checks[k]
+        );
+    }
     if pick.index != all.selected[0] || pick.check != all.checks[pick.index] {
         bail!(
             "the bounded pick (candidate {}) differs from checking all (candidate {})",
@@ -105,6 +134,8 @@ fn time_query(
         sample: (t1 - t0).as_secs_f64(),
         check_all: (t2 - t1).as_secs_f64(),
         pick: (t3 - t2).as_secs_f64(),
+        bound: (t4 - t3).as_secs_f64(),
+        bound_reference: (t5 - t4).as_secs_f64(),
         checked: pick.checked,
         success: pick.check.success,
     })
@@ -116,6 +147,9 @@ fn figures(ckpt: &Path, planner: &Trainer, n: usize, rows: &[Row]) -> serde_json
     let mut sample = ms(|r| r.sample);
     let mut check_all = ms(|r| r.check_all);
     let mut pick = ms(|r| r.pick);
+    let mut bound = ms(|r| r.bound);
+    let mut bound_reference = ms(|r| r.bound_reference);
+    let mut ratios: Vec<f64> = rows.iter().map(|r| r.bound_reference / r.bound).collect();
     let mut total: Vec<f64> = sample.iter().zip(&pick).map(|(s, p)| s + p).collect();
     let mut checked: Vec<f64> = rows.iter().map(|r| r.checked as f64).collect();
     let mut sorted = total.clone();
@@ -132,6 +166,9 @@ fn figures(ckpt: &Path, planner: &Trainer, n: usize, rows: &[Row]) -> serde_json
         "median_sample_ms": median(&mut sample),
         "median_pick_ms": median(&mut pick),
         "median_check_all_ms": median(&mut check_all),
+        "median_bound_ms": median(&mut bound),
+        "median_bound_reference_ms": median(&mut bound_reference),
+        "median_bound_speedup": median(&mut ratios),
         "median_certified": median(&mut checked),
         "max_total_ms": sorted.last().copied().unwrap_or(0.0),
         "selected_successes": rows.iter().filter(|r| r.success).count(),
@@ -182,7 +219,8 @@ pub fn run(a: BestOfBenchArgs) -> Result<()> {
             println!(
                 "{} ({}), best of {n} on {} queries: median {:.1} ms per query, p95 {:.1} ms \
                  (sampling {:.1} ms, picking {:.1} ms with {} of {n} candidates certified; \
-                 checking all {:.1} ms); {} selected plans succeed",
+                 checking all {:.1} ms; the bound {:.2} ms against {:.2} ms by its reference, \
+                 {:.1}x); {} selected plans succeed",
                 a.checkpoint[i].display(),
                 f["sampler"].as_str().unwrap_or(""),
                 f["queries"],
@@ -192,6 +230,9 @@ pub fn run(a: BestOfBenchArgs) -> Result<()> {
                 fig("median_pick_ms"),
                 fig("median_certified"),
                 fig("median_check_all_ms"),
+                fig("median_bound_ms"),
+                fig("median_bound_reference_ms"),
+                fig("median_bound_speedup"),
                 f["selected_successes"],
             );
             results.push(f);

@@ -94,7 +94,7 @@ pub fn evaluate_classical(
         );
     }
     let started = Instant::now();
-    let scene: &ArmScene = &env.scene;
+    let scene: &ArmScene = env.scene();
     let horizon = data.common.horizon;
     let raw = |plan: ArmPlanConfig| ArmRawSolver {
         scene,

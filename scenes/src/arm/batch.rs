@@ -105,6 +105,9 @@ pub struct BatchChecker {
     link_pairs: Vec<(usize, usize)>,
     /// Links that no joint moves collide whatever the configuration.
     static_collision: bool,
+    /// How deep (m, ≥ 0) those links penetrate an obstacle or each other: the same at
+    /// every configuration, so decided once in f64.
+    static_penetration: f32,
     avx2: bool,
 }
 
@@ -229,6 +232,21 @@ impl BatchChecker {
                 && (clearance.spheres[i].center - clearance.spheres[j].center).norm()
                     < spheres[i].radius + spheres[j].radius
         });
+        let static_env_depth = clearance
+            .spheres
+            .iter()
+            .filter(|s| !moving[s.link])
+            .map(|s| -s.environment)
+            .fold(0.0f64, f64::max);
+        let static_self_depth = checker
+            .self_sphere_pairs()
+            .iter()
+            .filter(|&&(i, j)| !moving[spheres[i].link] && !moving[spheres[j].link])
+            .map(|&(i, j)| {
+                spheres[i].radius + spheres[j].radius
+                    - (clearance.spheres[i].center - clearance.spheres[j].center).norm()
+            })
+            .fold(0.0f64, f64::max);
         let link_pairs = robot
             .self_collision_pairs()
             .iter()
@@ -270,6 +288,7 @@ impl BatchChecker {
             prims,
             link_pairs,
             static_collision: static_env || static_self,
+            static_penetration: static_env_depth.max(static_self_depth) as f32,
             avx2,
         }
     }
@@ -309,6 +328,141 @@ impl BatchChecker {
             out.extend_from_slice(&self.is_free_block(&refs[..chunk.len()])[..chunk.len()]);
         }
         out
+    }
+
+    /// The deepest penetration (m, ≥ 0; 0 where nothing touches) of each of up to
+    /// [`LANES`] configurations: over every sphere against every obstacle and over the
+    /// enabled self-collision pairs, so `max(0, −ArmChecker::signed_distance)` up to
+    /// f32 rounding (about 1e-6 m). Unlike [`Self::is_free_block`] it cannot stop early
+    /// (every touching pair is measured), but it still skips every link and pair whose
+    /// bounding sphere cannot reach deeper than the deepest found so far, so a free
+    /// configuration costs about what a free-check does.
+    ///
+    /// ```
+    /// use ambient_scenes::arm::{ArmScene, BatchChecker, PANDA_HOME};
+    /// let scene = ArmScene::default_shelf();
+    /// let batch = BatchChecker::new(scene.checker());
+    /// let depth = batch.penetration_block(&[&PANDA_HOME]);
+    /// assert_eq!(depth[0], 0.0); // home is free
+    /// ```
+    pub fn penetration_block(&self, qs: &[&[f64]]) -> [f32; LANES] {
+        assert!(
+            !qs.is_empty() && qs.len() <= LANES,
+            "a block holds 1..={LANES} configurations"
+        );
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: the CPU supports AVX2 and FMA (checked in `new`).
+            return unsafe { self.penetration_avx2(qs) };
+        }
+        self.penetration::<Portable>(qs)
+    }
+
+    /// [`Self::penetration_block`] for any number of configurations, in blocks of
+    /// [`LANES`].
+    pub fn penetration_many<Q: AsRef<[f64]>>(&self, qs: &[Q]) -> Vec<f32> {
+        let mut out = Vec::with_capacity(qs.len());
+        for chunk in qs.chunks(LANES) {
+            let mut refs: [&[f64]; LANES] = [&[]; LANES];
+            for (r, q) in refs.iter_mut().zip(chunk) {
+                *r = q.as_ref();
+            }
+            out.extend_from_slice(&self.penetration_block(&refs[..chunk.len()])[..chunk.len()]);
+        }
+        out
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn penetration_avx2(&self, qs: &[&[f64]]) -> [f32; LANES] {
+        self.penetration::<Avx2>(qs)
+    }
+
+    #[inline(always)]
+    fn penetration<S: F8>(&self, qs: &[&[f64]]) -> [f32; LANES] {
+        let (q, _) = self.load::<S>(qs);
+        self.penetration_lanes(&q).to_array()
+    }
+
+    /// Every sphere's world centre and every link's bounding-sphere centre at the
+    /// configurations `q`, written into the caller's stack buffers (the kernels run per
+    /// block of eight, where a heap allocation would cost as much as a link's checks).
+    #[inline(always)]
+    fn place<'a, S: F8>(
+        &self,
+        q: &[S; MAX_DOF],
+        center_buf: &'a mut [MaybeUninit<[S; 3]>; MAX_SPHERES],
+        bound_buf: &'a mut [MaybeUninit<[S; 3]>; MAX_LINKS],
+    ) -> (&'a [[S; 3]], &'a [[S; 3]]) {
+        let mut frame_buf = [const { MaybeUninit::<Frame<S>>::uninit() }; MAX_LINKS];
+        self.forward(q, &mut frame_buf);
+        // SAFETY: `forward` wrote the first `links.len()` frames.
+        let frames: &[Frame<S>] = unsafe {
+            std::slice::from_raw_parts(frame_buf.as_ptr().cast::<Frame<S>>(), self.links.len())
+        };
+        for (l, op) in self.links.iter().enumerate() {
+            for s in op.spheres.clone() {
+                center_buf[s].write(transform(&frames[l], &self.sphere_local[s]));
+            }
+            bound_buf[l].write(transform(&frames[l], &op.bound_center));
+        }
+        // SAFETY: the spheres' ranges tile 0..sphere_local.len() and every link's bound
+        // centre was written, all just above.
+        unsafe {
+            (
+                std::slice::from_raw_parts(
+                    center_buf.as_ptr().cast::<[S; 3]>(),
+                    self.sphere_local.len(),
+                ),
+                std::slice::from_raw_parts(bound_buf.as_ptr().cast::<[S; 3]>(), self.links.len()),
+            )
+        }
+    }
+
+    /// Deepest penetration per lane (m, ≥ 0) of the configurations `q`.
+    #[inline(always)]
+    fn penetration_lanes<S: F8>(&self, q: &[S; MAX_DOF]) -> S {
+        let mut center_buf = [const { MaybeUninit::<[S; 3]>::uninit() }; MAX_SPHERES];
+        let mut bound_buf = [const { MaybeUninit::<[S; 3]>::uninit() }; MAX_LINKS];
+        let (centers, bounds) = self.place(q, &mut center_buf, &mut bound_buf);
+        let mut deepest = S::splat(self.static_penetration);
+        // A sphere inside a link's bounding ball penetrates a primitive no deeper than
+        // the ball does (the signed distance is 1-Lipschitz), so a link whose ball
+        // reaches no deeper than the deepest found so far in any lane is skipped.
+        let deeper = |deepest: S, reach: S| deepest.lt(reach).mask() != 0;
+        for (l, reachable) in &self.check_order {
+            let op = &self.links[*l];
+            let bound_r = S::splat(op.bound_radius);
+            for prim in reachable.iter().map(|&k| &self.prims[k]) {
+                if !deeper(deepest, bound_r.sub(prim.signed_distance(&bounds[*l]))) {
+                    continue;
+                }
+                for s in op.spheres.clone() {
+                    let r = S::splat(self.sphere_radius[s]);
+                    deepest = deepest.max(r.sub(prim.signed_distance(&centers[s])));
+                }
+            }
+        }
+        for &(a, b) in &self.link_pairs {
+            let (oa, ob) = (&self.links[a], &self.links[b]);
+            let (ba, bb) = (&bounds[a], &bounds[b]);
+            let reach = S::splat(oa.bound_radius + ob.bound_radius).sub(distance(ba, bb));
+            if !deeper(deepest, reach) {
+                continue;
+            }
+            for sa in oa.spheres.clone() {
+                let ra = self.sphere_radius[sa];
+                let reach = S::splat(ra + ob.bound_radius).sub(distance(&centers[sa], bb));
+                if !deeper(deepest, reach) {
+                    continue;
+                }
+                for sb in ob.spheres.clone() {
+                    let r = S::splat(ra + self.sphere_radius[sb]);
+                    deepest = deepest.max(r.sub(distance(&centers[sa], &centers[sb])));
+                }
+            }
+        }
+        deepest
     }
 
     /// World sphere centres (f32) of up to [`LANES`] configurations: `[lane][sphere]`,
@@ -476,40 +630,14 @@ impl BatchChecker {
         if self.static_collision {
             return active;
         }
-        let mut frame_buf = [const { MaybeUninit::<Frame<S>>::uninit() }; MAX_LINKS];
-        self.forward(q, &mut frame_buf);
-        // SAFETY: `forward` wrote the first `links.len()` frames.
-        let frames: &[Frame<S>] = unsafe {
-            std::slice::from_raw_parts(frame_buf.as_ptr().cast::<Frame<S>>(), self.links.len())
-        };
+        let mut center_buf = [const { MaybeUninit::<[S; 3]>::uninit() }; MAX_SPHERES];
+        let mut bound_buf = [const { MaybeUninit::<[S; 3]>::uninit() }; MAX_LINKS];
+        let (centers, bounds) = self.place(q, &mut center_buf, &mut bound_buf);
         let done = |hit: u8| match question {
             Question::EachLane => hit & active == active,
             Question::AnyLane => hit & active != 0,
         };
         let mut hit = 0u8;
-        // Every sphere's centre: cheaper up front than computed on demand.
-        let mut center_buf = [const { MaybeUninit::<[S; 3]>::uninit() }; MAX_SPHERES];
-        for (l, op) in self.links.iter().enumerate() {
-            for s in op.spheres.clone() {
-                center_buf[s].write(transform(&frames[l], &self.sphere_local[s]));
-            }
-        }
-        // SAFETY: the spheres' ranges tile 0..sphere_local.len(), all written above.
-        let centers: &[[S; 3]] = unsafe {
-            std::slice::from_raw_parts(
-                center_buf.as_ptr().cast::<[S; 3]>(),
-                self.sphere_local.len(),
-            )
-        };
-        // Every link's bounding-sphere centre, shared by the environment and self checks.
-        let mut bound_buf = [const { MaybeUninit::<[S; 3]>::uninit() }; MAX_LINKS];
-        for (l, op) in self.links.iter().enumerate() {
-            bound_buf[l].write(transform(&frames[l], &op.bound_center));
-        }
-        // SAFETY: written for every link just above.
-        let bounds: &[[S; 3]] = unsafe {
-            std::slice::from_raw_parts(bound_buf.as_ptr().cast::<[S; 3]>(), self.links.len())
-        };
         for (l, reachable) in &self.check_order {
             let op = &self.links[*l];
             let bound = bounds[*l];
@@ -690,6 +818,15 @@ fn transform<S: F8>(f: &Frame<S>, p: &[f32; 3]) -> [S; 3] {
     })
 }
 
+/// Lane-wise distance between two points.
+#[inline(always)]
+fn distance<S: F8>(a: &[S; 3], b: &[S; 3]) -> S {
+    let dx = a[0].sub(b[0]);
+    let dy = a[1].sub(b[1]);
+    let dz = a[2].sub(b[2]);
+    dx.mul_add(dx, dy.mul_add(dy, dz.mul(dz))).sqrt()
+}
+
 /// Lanes where balls at `a` and `b` whose radii sum to `r` overlap.
 #[inline(always)]
 fn overlap<S: F8>(a: &[S; 3], b: &[S; 3], r: S) -> u8 {
@@ -702,15 +839,15 @@ fn overlap<S: F8>(a: &[S; 3], b: &[S; 3], r: S) -> u8 {
 }
 
 impl Prim {
-    /// Lanes where a ball of radius `r` at `c` penetrates the primitive.
+    /// The world point `c` in the primitive's frame.
     #[inline(always)]
-    fn collides<S: F8>(&self, c: &[S; 3], r: S) -> u8 {
+    fn local<S: F8>(&self, c: &[S; 3]) -> [S; 3] {
         let d = [
             c[0].sub(S::splat(self.trans[0])),
             c[1].sub(S::splat(self.trans[1])),
             c[2].sub(S::splat(self.trans[2])),
         ];
-        let p: [S; 3] = std::array::from_fn(|i| {
+        std::array::from_fn(|i| {
             d[0].mul_add(
                 S::splat(self.rot[3 * i]),
                 d[1].mul_add(
@@ -718,7 +855,50 @@ impl Prim {
                     d[2].mul(S::splat(self.rot[3 * i + 2])),
                 ),
             )
-        });
+        })
+    }
+
+    /// Signed distance (m) from `c` to the primitive's surface, negative inside: the
+    /// same exact distance as [`super::shape::Shape::signed_distance`], in f32.
+    #[inline(always)]
+    fn signed_distance<S: F8>(&self, c: &[S; 3]) -> S {
+        let p = self.local(c);
+        let zero = S::splat(0.0);
+        match self.kind {
+            Kind::Box(h) => {
+                let q: [S; 3] = std::array::from_fn(|i| p[i].abs().sub(S::splat(h[i])));
+                let o: [S; 3] = q.map(|v| v.max(zero));
+                let outside = o[0]
+                    .mul_add(o[0], o[1].mul_add(o[1], o[2].mul(o[2])))
+                    .sqrt();
+                outside.add(q[0].max(q[1]).max(q[2]).min(zero))
+            }
+            Kind::Cylinder(radius, half) => {
+                let dr = p[0]
+                    .mul_add(p[0], p[1].mul(p[1]))
+                    .sqrt()
+                    .sub(S::splat(radius));
+                let dz = p[2].abs().sub(S::splat(half));
+                let (or, oz) = (dr.max(zero), dz.max(zero));
+                or.mul_add(or, oz.mul(oz)).sqrt().add(dr.max(dz).min(zero))
+            }
+            Kind::Capsule(radius, half) => {
+                let dz = p[2].abs().sub(S::splat(half)).max(zero);
+                p[0].mul_add(p[0], p[1].mul_add(p[1], dz.mul(dz)))
+                    .sqrt()
+                    .sub(S::splat(radius))
+            }
+            Kind::Sphere(radius) => p[0]
+                .mul_add(p[0], p[1].mul_add(p[1], p[2].mul(p[2])))
+                .sqrt()
+                .sub(S::splat(radius)),
+        }
+    }
+
+    /// Lanes where a ball of radius `r` at `c` penetrates the primitive.
+    #[inline(always)]
+    fn collides<S: F8>(&self, c: &[S; 3], r: S) -> u8 {
+        let p = self.local(c);
         let zero = S::splat(0.0);
         match self.kind {
             Kind::Box(h) => {

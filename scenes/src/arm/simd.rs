@@ -13,6 +13,7 @@ pub(crate) trait F8: Copy {
     /// self · a + b.
     fn mul_add(self, a: Self, b: Self) -> Self;
     fn max(self, o: Self) -> Self;
+    fn min(self, o: Self) -> Self;
     fn abs(self) -> Self;
     fn sqrt(self) -> Self;
     /// Round to nearest integer.
@@ -83,6 +84,10 @@ impl F8 for Portable {
     #[inline(always)]
     fn max(self, o: Self) -> Self {
         lanes!(self, o, |a, b| if a > b { a } else { b })
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        lanes!(self, o, |a, b| if a < b { a } else { b })
     }
     #[inline(always)]
     fn abs(self) -> Self {
@@ -181,6 +186,10 @@ mod avx2 {
         #[inline(always)]
         fn max(self, o: Self) -> Self {
             unsafe { Avx2(_mm256_max_ps(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            unsafe { Avx2(_mm256_min_ps(self.0, o.0)) }
         }
         #[inline(always)]
         fn abs(self) -> Self {
