@@ -2,7 +2,7 @@
 //! tree sizes, motion checks (and the configurations they test), and the share of the
 //! plan time spent inside the motion validator, per scenario (medians over problems).
 //!
-//! cargo run --release -p ambient-planners --example mbm_profile -- scenes/assets/mbm/panda_mbm.json.gz [seed] [uniform|halton|halton_shifted]
+//! cargo run --release -p ambient-planners --example mbm_profile -- scenes/assets/mbm/panda_mbm.json.gz [seed] [uniform|halton|halton-shifted]
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
@@ -61,19 +61,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let path = args
         .get(1)
-        .ok_or("usage: mbm_profile PROBLEMS.json[.gz] [seed]")?;
+        .ok_or("usage: mbm_profile PROBLEMS.json[.gz] [seed] [uniform|halton|halton-shifted]")?;
     let seed: u64 = args.get(2).map_or(Ok(7), |s| s.parse())?;
     let problems = load_problems(path.as_ref(), CylinderModel::Vamp)?;
-    let sampler = match args.get(3).map_or("uniform", |s| s.as_str()) {
-        "uniform" => StateSampler::Uniform,
-        "halton" => StateSampler::Halton,
-        "halton_shifted" => StateSampler::HaltonShifted,
-        other => {
-            return Err(
-                format!("sampler {other}: expected uniform, halton or halton_shifted").into(),
-            )
-        }
-    };
+    let sampler: StateSampler = args.get(3).map_or("uniform", |s| s.as_str()).parse()?;
     let planner = RrtConnect::new(RrtConnectConfig {
         sampler,
         ..RrtConnectConfig::arm()

@@ -53,6 +53,43 @@ pub enum StateSampler {
     HaltonShifted,
 }
 
+impl StateSampler {
+    /// Every sampler by its command-line name, the default first.
+    pub const NAMES: [&'static str; 3] = ["uniform", "halton", "halton-shifted"];
+
+    /// The command-line name (`halton-shifted`; a config file spells it `halton_shifted`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Uniform => Self::NAMES[0],
+            Self::Halton => Self::NAMES[1],
+            Self::HaltonShifted => Self::NAMES[2],
+        }
+    }
+}
+
+/// A state sampler name that is none of [`StateSampler::NAMES`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("sampler {0:?}: expected uniform, halton or halton-shifted")]
+pub struct UnknownSampler(pub String);
+
+/// Parses a command-line name, or the config file's snake_case one.
+///
+/// ```
+/// use ambient_planners::rrt_connect::StateSampler;
+/// assert_eq!("halton-shifted".parse(), Ok(StateSampler::HaltonShifted));
+/// assert_eq!("halton_shifted".parse(), Ok(StateSampler::HaltonShifted));
+/// assert!("sobol".parse::<StateSampler>().unwrap_err().to_string().contains("sobol"));
+/// ```
+impl std::str::FromStr for StateSampler {
+    type Err = UnknownSampler;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [Self::Uniform, Self::Halton, Self::HaltonShifted]
+            .into_iter()
+            .find(|v| v.name() == s || v.name().replace('-', "_") == s)
+            .ok_or_else(|| UnknownSampler(s.to_string()))
+    }
+}
+
 /// Dynamic-domain sampling (Yershova, Jaillet, Siméon & LaValle 2005), as VAMP runs it:
 /// a sample is skipped when it lies farther than the nearest state's domain radius.
 /// Every state starts unbounded; a failed extension from it sets its radius to `radius`

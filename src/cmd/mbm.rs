@@ -38,7 +38,7 @@ pub struct MbmBenchArgs {
     /// its first point on every problem, as VAMP's recorded times were measured),
     /// `halton-shifted` (the sequence shifted by an offset drawn from the seed) or
     /// `uniform` (independent draws from the seed).
-    #[arg(long, default_value = "halton", value_parser = ["halton", "halton-shifted", "uniform"])]
+    #[arg(long, default_value = "halton", value_parser = clap::builder::PossibleValuesParser::new(StateSampler::NAMES))]
     sampler: String,
     /// Simplify each path (vertex reduction and shortcuts), timed separately.
     #[arg(long)]
@@ -75,11 +75,7 @@ pub struct MbmBenchArgs {
 pub fn run(a: MbmBenchArgs) -> Result<()> {
     let model = CylinderModel::parse(&a.cylinders).expect("clap checks the value");
     let planner = ArmPlannerKind::parse(&a.planner).expect("clap checks the value");
-    let sampler = match a.sampler.as_str() {
-        "halton" => StateSampler::Halton,
-        "halton-shifted" => StateSampler::HaltonShifted,
-        _ => StateSampler::Uniform,
-    };
+    let sampler: StateSampler = a.sampler.parse()?;
     let problems = if a.scenes.is_empty() {
         load_problems(&a.problems, model)?
     } else {
