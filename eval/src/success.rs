@@ -168,6 +168,15 @@ pub fn check_maze_plan<T: Copy + Into<f64>>(
     }
 }
 
+/// Panics unless `len` values are an `[H, dof]` arm plan with H ≥ 2 (a caller's bug,
+/// not user input: plans come from the planner's own tensors).
+fn assert_arm_plan_shape(len: usize, dof: usize) {
+    assert!(
+        dof > 0 && len >= 2 * dof && len.is_multiple_of(dof),
+        "an arm plan is [H, dof] with H ≥ 2"
+    );
+}
+
 /// Interior configurations per segment that [`bound_arm_plan`] tests when the
 /// environment bounds a plan ([`crate::environment::ArmEnvironment`]). Each costs one
 /// signed distance per segment (the bound costs `H + (H − 1)·m` distances against the
@@ -209,10 +218,7 @@ pub fn bound_arm_plan<T: Copy + Into<f64>>(
     criteria: &SuccessCriteria,
     segment_samples: usize,
 ) -> CheckBound {
-    assert!(
-        dof > 0 && plan.len() >= 2 * dof && plan.len().is_multiple_of(dof),
-        "an arm plan is [H, dof] with H ≥ 2"
-    );
+    assert_arm_plan_shape(plan.len(), dof);
     let threshold = criteria.penetration_threshold;
     let depth = |q: &[f64]| {
         let d = checker.signed_distance(q);
@@ -306,10 +312,7 @@ pub fn bound_arm_plan_batched<T: Copy + Into<f64>>(
     criteria: &SuccessCriteria,
     segment_samples: usize,
 ) -> CheckBound {
-    assert!(
-        dof > 0 && plan.len() >= 2 * dof && plan.len().is_multiple_of(dof),
-        "an arm plan is [H, dof] with H ≥ 2"
-    );
+    assert_arm_plan_shape(plan.len(), dof);
     let rows: Vec<Vec<f64>> = plan
         .chunks_exact(dof)
         .map(|w| w.iter().map(|&v| v.into()).collect())

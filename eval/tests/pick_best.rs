@@ -195,6 +195,29 @@ fn bound_sampling_everything(
     (colliding, max_pen, evaluated)
 }
 
+/// The straight joint-space line from the query's start to its goal in `h` waypoints,
+/// each coordinate moved by a uniform draw in ±`amplitude` rad.
+fn jittered_line(
+    query: &ambient_eval::environment::EnvQuery,
+    h: usize,
+    amplitude: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<f64> {
+    let dof = query.start.len();
+    (0..h)
+        .flat_map(|k| {
+            let s = k as f64 / (h - 1) as f64;
+            (0..dof)
+                .map(|j| {
+                    query.start[j]
+                        + s * (query.goal[j] - query.start[j])
+                        + amplitude * rng.gen_range(-1.0..1.0)
+                })
+                .collect::<Vec<f64>>()
+        })
+        .collect()
+}
+
 #[test]
 fn skipping_interior_samples_the_distance_rate_rules_out_leaves_the_bound_unchanged() {
     use ambient_eval::{bound_arm_plan, SuccessCriteria};
@@ -207,18 +230,7 @@ fn skipping_interior_samples_the_distance_rate_rules_out_leaves_the_bound_unchan
     let mut evaluated = 0;
     for query in env.held_out_queries(6, 3).unwrap() {
         for amplitude in [0.0, 0.01, 0.05, 0.2, 0.6] {
-            let plan: Vec<f64> = (0..h)
-                .flat_map(|k| {
-                    let s = k as f64 / (h - 1) as f64;
-                    (0..dof)
-                        .map(|j| {
-                            query.start[j]
-                                + s * (query.goal[j] - query.start[j])
-                                + amplitude * rng.gen_range(-1.0..1.0)
-                        })
-                        .collect::<Vec<f64>>()
-                })
-                .collect();
+            let plan = jittered_line(&query, h, amplitude, &mut rng);
             for samples in [1, 3] {
                 let b = bound_arm_plan(scene.checker(), &plan, dof, &criteria, samples);
                 let (colliding, max_pen, n) = bound_sampling_everything(
@@ -254,18 +266,7 @@ fn the_batched_bound_is_the_f64_bound_up_to_its_slack_and_never_above_the_check(
     let (mut plans, mut equal, mut bounded_collisions) = (0, 0, 0);
     for query in env.held_out_queries(8, 4).unwrap() {
         for amplitude in [0.0, 0.01, 0.05, 0.2, 0.6] {
-            let plan: Vec<f64> = (0..h)
-                .flat_map(|k| {
-                    let s = k as f64 / (h - 1) as f64;
-                    (0..dof)
-                        .map(|j| {
-                            query.start[j]
-                                + s * (query.goal[j] - query.start[j])
-                                + amplitude * rng.gen_range(-1.0..1.0)
-                        })
-                        .collect::<Vec<f64>>()
-                })
-                .collect();
+            let plan = jittered_line(&query, h, amplitude, &mut rng);
             let full = check_arm_plan(scene.checker(), &plan, &query.start, &query.goal, &criteria);
             for samples in [0, 1, 3] {
                 let fast =

@@ -21,7 +21,8 @@ use std::path::Path;
 use tch::{Device, Kind, Tensor};
 
 use crate::diffusion::Sampler;
-pub use crate::distill_config::{DistillConfig, Distillation};
+pub use crate::distill_config::{DistillConfig, Distillation, StudentInit};
+use crate::narrow::narrow_into;
 use crate::train::{ema_update, AdamW, OptimConfig};
 use crate::trainer::{TrainError, Trainer, Weights};
 
@@ -211,7 +212,14 @@ impl Distiller {
                         model.dof, teacher.dof
                     )));
                 }
-                teacher.with_fresh_network(model.clone(), config.seed)?
+                let (weights, shape) = (teacher.ema_vs.variables(), teacher.config.model.clone());
+                let mut student = teacher.with_fresh_network(model.clone(), config.seed)?;
+                if config.student_init == StudentInit::TeacherChannels {
+                    narrow_into(&weights, &student.vs.variables(), &shape, model)
+                        .map_err(TrainError::Data)?;
+                    student.ema_vs.copy(&student.vs)?;
+                }
+                student
             }
         };
         teacher.opt = AdamW::new(&teacher.params);

@@ -47,6 +47,23 @@ pub struct DistillConfig {
     /// `dof` must be the teacher's.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<UnetConfig>,
+    /// How a student with its own `model` starts. Absent in older records: fresh.
+    #[serde(default)]
+    pub student_init: StudentInit,
+}
+
+/// How a student narrower than its teacher ([`DistillConfig::model`]) starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StudentInit {
+    /// Random weights from the distillation's seed.
+    #[default]
+    Fresh,
+    /// Every r-th channel of the teacher's EMA weights (r: the teacher's width over the
+    /// student's, the same at every level; [`crate::narrow`]). On the arm's quarter-width
+    /// 2-call students it kept 4.9 points more success than a fresh start, with plans
+    /// 3.6× rougher (docs/RESULTS.md, "A student a quarter of the teacher's width").
+    TeacherChannels,
 }
 
 impl Default for DistillConfig {
@@ -61,6 +78,7 @@ impl Default for DistillConfig {
             acceleration_weight: 100.0,
             seed: 0,
             model: None,
+            student_init: StudentInit::Fresh,
         }
     }
 }
@@ -79,6 +97,13 @@ impl DistillConfig {
             if v == 0 {
                 return Err(format!("{name} = 0: must be at least 1"));
             }
+        }
+        if self.student_init == StudentInit::TeacherChannels && self.model.is_none() {
+            return Err(
+                "student_init = teacher_channels: needs a narrower model (without one the \
+                 student is the teacher's network and starts from all its weights)"
+                    .into(),
+            );
         }
         if !(self.lr.is_finite() && self.lr > 0.0) {
             return Err(format!("lr = {}: must be > 0", self.lr));

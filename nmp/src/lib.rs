@@ -20,6 +20,7 @@ pub mod distill_config;
 pub mod loss;
 pub mod member_unet;
 pub mod members;
+pub mod narrow;
 pub mod noise;
 pub mod policy;
 pub mod recipe;

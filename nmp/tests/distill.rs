@@ -5,7 +5,7 @@
 
 use ambient_nmp::diffusion::Prediction;
 use ambient_nmp::diffusion::Sampler;
-use ambient_nmp::distill::{DistillConfig, Distillation, Distiller, TeacherPairs};
+use ambient_nmp::distill::{DistillConfig, Distillation, Distiller, StudentInit, TeacherPairs};
 use ambient_nmp::recipe::{Quality, Source};
 use ambient_nmp::trainer::{TrainConfig, TrainSource, Trainer, Weights};
 use ambient_nmp::unet::UnetConfig;
@@ -117,6 +117,7 @@ fn a_one_call_student_of_an_exact_teacher_reproduces_its_samples() {
         seed: 0,
         acceleration_weight: 0.0,
         model: None,
+        student_init: StudentInit::Fresh,
     };
     let mut d = Distiller::new(planner(0), settings, train, None).expect("distiller");
     let before = student_error(d.student(), &held_out);
@@ -202,4 +203,83 @@ fn a_distillation_resumed_after_a_stop_ends_at_the_uninterrupted_weights() {
     let (a, b) = (weights(&whole), weights(&resumed));
     assert!(a.0.equal(&b.0), "EMA weights differ after resuming");
     assert!(a.1.equal(&b.1), "training weights differ after resuming");
+}
+
+/// The EMA weights a checkpoint folder holds, by parameter name.
+fn ema_weights(dir: &std::path::Path) -> std::collections::HashMap<String, Tensor> {
+    Tensor::read_safetensors(dir.join("ema.safetensors"))
+        .expect("ema.safetensors")
+        .into_iter()
+        .collect()
+}
+
+#[test]
+fn a_narrow_student_starts_from_every_other_channel_of_its_teacher() {
+    let _rng = rng_lock();
+    let dir = tempfile::tempdir().expect("temp dir");
+    let teacher = planner(0);
+    teacher
+        .save(&dir.path().join("teacher"), serde_json::json!({}))
+        .unwrap();
+    let teacher_weights = ema_weights(&dir.path().join("teacher"));
+    let thin = UnetConfig {
+        down_dims: vec![16, 32],
+        ..teacher.config.model.clone()
+    };
+    let settings = |init| DistillConfig {
+        steps: 1,
+        batch_size: 4,
+        pairs: 16,
+        model: Some(thin.clone()),
+        student_init: init,
+        ..DistillConfig::default()
+    };
+    let mut students = Vec::new();
+    for (init, name) in [
+        (StudentInit::TeacherChannels, "channels"),
+        (StudentInit::Fresh, "fresh"),
+    ] {
+        let d = Distiller::new(planner(0), settings(init), exact_pairs(16, 5).0, None).unwrap();
+        d.save(&dir.path().join(name), serde_json::json!({}))
+            .unwrap();
+        students.push(ema_weights(&dir.path().join(name)));
+    }
+    // What the narrowing gives from the teacher's EMA weights, into student-shaped tensors.
+    let expected: std::collections::HashMap<String, Tensor> = students[0]
+        .iter()
+        .map(|(k, v)| (k.clone(), v.zeros_like()))
+        .collect();
+    ambient_nmp::narrow::narrow_into(&teacher_weights, &expected, &teacher.config.model, &thin)
+        .unwrap();
+    let off = |w: &std::collections::HashMap<String, Tensor>| {
+        expected
+            .iter()
+            .map(|(k, v)| f64::try_from((&w[k] - v).abs().max()).unwrap())
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        off(&students[0]) == 0.0,
+        "the narrowed start differs by {}",
+        off(&students[0])
+    );
+    assert!(
+        off(&students[1]) > 0.01,
+        "a fresh start is not the teacher's channels"
+    );
+    // Without a narrower model there are no channels to choose.
+    let e = Distiller::new(
+        planner(0),
+        DistillConfig {
+            model: None,
+            ..settings(StudentInit::TeacherChannels)
+        },
+        exact_pairs(16, 5).0,
+        None,
+    )
+    .err()
+    .expect("refused");
+    assert!(
+        e.to_string().contains("student_init = teacher_channels"),
+        "{e}"
+    );
 }

@@ -135,6 +135,18 @@ fn sphere_primitive_distances_match_parry() {
     assert!(worst < 1e-9, "largest difference from parry {worst}");
 }
 
+/// `n` configurations drawn uniformly within the robot's joint limits.
+fn random_configs(robot: &Robot, n: usize, seed: u64) -> Vec<Vec<f64>> {
+    let mut r = rng(seed);
+    (0..n)
+        .map(|_| {
+            (0..robot.dof())
+                .map(|i| r.gen_range(robot.lower()[i]..=robot.upper()[i]))
+                .collect()
+        })
+        .collect()
+}
+
 #[test]
 fn batched_penetration_depth_matches_the_f64_signed_distance() {
     // The shelf's boxes plus one primitive of every other kind inside the arm's reach,
@@ -167,15 +179,7 @@ fn batched_penetration_depth_matches_the_f64_signed_distance() {
     });
     let checker =
         ambient_scenes::arm::ArmChecker::new(scene.robot().clone(), *scene.base(), obstacles);
-    let robot = checker.robot();
-    let mut r = rng(17);
-    let configs: Vec<Vec<f64>> = (0..4000)
-        .map(|_| {
-            (0..7)
-                .map(|i| r.gen_range(robot.lower()[i]..=robot.upper()[i]))
-                .collect()
-        })
-        .collect();
+    let configs = random_configs(checker.robot(), 4000, 17);
     for batch in [
         BatchChecker::new(&checker),
         BatchChecker::new(&checker).portable(),
@@ -222,14 +226,7 @@ fn batched_kinematics_and_labels_match_the_f64_reference() {
     let robot = scene.robot();
     let batch = BatchChecker::new(checker);
     let portable = BatchChecker::new(checker).portable();
-    let mut r = rng(11);
-    let configs: Vec<Vec<f64>> = (0..4000)
-        .map(|_| {
-            (0..7)
-                .map(|i| r.gen_range(robot.lower()[i]..=robot.upper()[i]))
-                .collect()
-        })
-        .collect();
+    let configs = random_configs(robot, 4000, 11);
     let mut worst = 0.0f64;
     for block in configs.chunks(8).take(100) {
         let refs: Vec<&[f64]> = block.iter().map(|q| q.as_slice()).collect();

@@ -6,7 +6,7 @@ use clap::Args;
 use std::path::PathBuf;
 
 use ambient_eval::harness::{device, distill_run, DefaultScene, DistillRun};
-use ambient_nmp::distill::DistillConfig;
+use ambient_nmp::distill::{DistillConfig, StudentInit};
 use ambient_nmp::trainer::Trainer;
 use ambient_nmp::unet::UnetConfig;
 
@@ -47,6 +47,10 @@ pub struct DistillArgs {
     /// Absent: the teacher's network, starting from its weights.
     #[arg(long, value_delimiter = ',')]
     student_down_dims: Option<Vec<i64>>,
+    /// How a narrower student starts: `fresh` (random weights) or `teacher-channels`
+    /// (every r-th channel of the teacher's weights, r its width over the student's).
+    #[arg(long, default_value = "fresh", value_parser = ["fresh", "teacher-channels"])]
+    student_init: String,
     /// Scene file (default: the built-in scene for the teacher's dof).
     #[arg(long)]
     scene: Option<PathBuf>,
@@ -81,6 +85,11 @@ pub fn run(a: DistillArgs) -> Result<()> {
             seed: a.seed,
             acceleration_weight: a.acceleration_weight,
             model,
+            student_init: if a.student_init == "teacher-channels" {
+                StudentInit::TeacherChannels
+            } else {
+                StudentInit::Fresh
+            },
             ..DistillConfig::default()
         },
         query_seed: a.query_seed,
