@@ -335,8 +335,9 @@ impl BatchChecker {
     /// enabled self-collision pairs, so `max(0, −ArmChecker::signed_distance)` up to
     /// f32 rounding (about 1e-6 m). Unlike [`Self::is_free_block`] it cannot stop early
     /// (every touching pair is measured), but it still skips every link and pair whose
-    /// bounding sphere cannot reach deeper than the deepest found so far, so a free
-    /// configuration costs about what a free-check does.
+    /// bounding sphere cannot reach deeper than the deepest found so far. Best-of-N's
+    /// bound on it runs 19× faster than on the f64 signed distance (docs/BENCHMARKS.md,
+    /// "The bound on the batched kernel").
     ///
     /// ```
     /// use ambient_scenes::arm::{ArmScene, BatchChecker, PANDA_HOME};
