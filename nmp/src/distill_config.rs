@@ -66,6 +66,32 @@ pub enum StudentInit {
     TeacherChannels,
 }
 
+impl StudentInit {
+    /// Every start by its command-line name, the default first.
+    pub const NAMES: [&'static str; 2] = ["fresh", "teacher-channels"];
+}
+
+/// Parses a command-line name (`teacher-channels`) or the record's snake_case one.
+///
+/// ```
+/// use ambient_nmp::distill::StudentInit;
+/// assert_eq!("teacher-channels".parse(), Ok(StudentInit::TeacherChannels));
+/// assert_eq!("teacher_channels".parse(), Ok(StudentInit::TeacherChannels));
+/// assert!("pruned".parse::<StudentInit>().unwrap_err().contains("pruned"));
+/// ```
+impl std::str::FromStr for StudentInit {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.replace('_', "-").as_str() {
+            "fresh" => Ok(Self::Fresh),
+            "teacher-channels" => Ok(Self::TeacherChannels),
+            _ => Err(format!(
+                "student init {s:?}: expected fresh or teacher-channels"
+            )),
+        }
+    }
+}
+
 impl Default for DistillConfig {
     fn default() -> Self {
         Self {

@@ -22,7 +22,7 @@ use tch::{Device, Kind, Tensor};
 
 use crate::unet::UnetConfig;
 
-/// Why `student` cannot start from `teacher` by a channel stride.
+/// The channel stride r taking `teacher`'s widths to `student`'s, or why none does.
 fn stride(teacher: &UnetConfig, student: &UnetConfig) -> Result<i64, String> {
     let same = |what: &str, a: i64, b: i64| {
         if a == b {

@@ -113,9 +113,11 @@ fn time_query(
         .map(|p| env.check_bound_reference(p, q, &criteria))
         .collect();
     let t5 = Instant::now();
-    if let Some(k) =
-        (0..n).find(|&k| bounds[k] != pick.bounds[k] || !reference[k].holds_for(&all.checks[k]))
-    {
+    if let Some(k) = (0..n).find(|&k| {
+        bounds[k] != pick.bounds[k]
+            || !bounds[k].holds_for(&all.checks[k])
+            || !reference[k].holds_for(&all.checks[k])
+    }) {
         bail!(
             "candidate {k}: bound {:?}, reference bound {:?}, check {:?}",
             bounds[k],

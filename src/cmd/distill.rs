@@ -49,7 +49,7 @@ pub struct DistillArgs {
     student_down_dims: Option<Vec<i64>>,
     /// How a narrower student starts: `fresh` (random weights) or `teacher-channels`
     /// (every r-th channel of the teacher's weights, r its width over the student's).
-    #[arg(long, default_value = "fresh", value_parser = ["fresh", "teacher-channels"])]
+    #[arg(long, default_value = "fresh", value_parser = clap::builder::PossibleValuesParser::new(StudentInit::NAMES))]
     student_init: String,
     /// Scene file (default: the built-in scene for the teacher's dof).
     #[arg(long)]
@@ -85,11 +85,7 @@ pub fn run(a: DistillArgs) -> Result<()> {
             seed: a.seed,
             acceleration_weight: a.acceleration_weight,
             model,
-            student_init: if a.student_init == "teacher-channels" {
-                StudentInit::TeacherChannels
-            } else {
-                StudentInit::Fresh
-            },
+            student_init: a.student_init.parse().map_err(anyhow::Error::msg)?,
             ..DistillConfig::default()
         },
         query_seed: a.query_seed,

@@ -6,15 +6,11 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 use tch::{nn, Device, Tensor};
 
-use super::{
-    build_net, check_config, initial_net, TrainConfig, TrainError, TrainSource, Trainer,
-    MAX_HORIZON,
-};
+use super::{build_net, check_config, TrainConfig, TrainError, TrainSource, Trainer, MAX_HORIZON};
 use crate::diffusion::Diffusion;
 use crate::distill_config::Distillation;
 use crate::schedule::NoiseSchedule;
 use crate::train::{AdamW, Normalizer};
-use crate::unet::UnetConfig;
 
 /// What a checkpoint records beside the weights.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -212,27 +208,6 @@ impl Trainer {
         };
         t.load_ema_weights(dir)?;
         Ok(t)
-    }
-
-    /// This planner with a fresh network of shape `model` (seeded by `seed`; weights
-    /// and their EMA equal, optimiser reset), keeping its normaliser, horizon, policy and
-    /// sampler: a distilled student narrower than its teacher starts so.
-    pub(crate) fn with_fresh_network(
-        mut self,
-        model: UnetConfig,
-        seed: u64,
-    ) -> Result<Self, TrainError> {
-        self.config.model = model;
-        check_config(&self.config)?;
-        tch::manual_seed(seed as i64);
-        let (vs, net) = initial_net(&self.config, self.dof, self.device)?;
-        let mut ema_vs = nn::VarStore::new(self.device);
-        let ema_net = build_net(&ema_vs, &self.config, self.dof);
-        ema_vs.copy(&vs)?;
-        self.params = vs.trainable_variables();
-        self.opt = AdamW::new(&self.params);
-        (self.vs, self.ema_vs, self.net, self.ema_net) = (vs, ema_vs, net, ema_net);
-        Ok(self)
     }
 
     /// The training weights and their EMA, as [`Trainer::resume`] needs them.

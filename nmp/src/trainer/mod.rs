@@ -405,6 +405,27 @@ impl Trainer {
         (&self.ema_vs, &self.diffusion)
     }
 
+    /// This planner with a fresh network of shape `model` (seeded by `seed`; weights
+    /// and their EMA equal, optimiser reset), keeping its normaliser, horizon, policy and
+    /// sampler: a distilled student narrower than its teacher starts so.
+    pub(crate) fn with_fresh_network(
+        mut self,
+        model: UnetConfig,
+        seed: u64,
+    ) -> Result<Self, TrainError> {
+        self.config.model = model;
+        check_config(&self.config)?;
+        tch::manual_seed(seed as i64);
+        let (vs, net) = initial_net(&self.config, self.dof, self.device)?;
+        let mut ema_vs = nn::VarStore::new(self.device);
+        let ema_net = build_net(&ema_vs, &self.config, self.dof);
+        ema_vs.copy(&vs)?;
+        self.params = vs.trainable_variables();
+        self.opt = AdamW::new(&self.params);
+        (self.vs, self.ema_vs, self.net, self.ema_net) = (vs, ema_vs, net, ema_net);
+        Ok(self)
+    }
+
     /// Trainable parameters of the network.
     pub fn parameter_count(&self) -> i64 {
         self.params.iter().map(|p| p.numel() as i64).sum()
