@@ -22,6 +22,7 @@ use tch::{Device, Kind, Tensor};
 
 use crate::diffusion::Sampler;
 pub use crate::distill_config::{DistillConfig, Distillation, StudentInit};
+use crate::loss::second_difference;
 use crate::narrow::narrow_into;
 use crate::train::{ema_update, AdamW, OptimConfig};
 use crate::trainer::{TrainError, Trainer, Weights};
@@ -335,12 +336,6 @@ impl Distiller {
     pub fn into_student(self) -> Trainer {
         self.student
     }
-}
-
-/// `x[..., k + 2] − 2 x[..., k + 1] + x[..., k]` along the last axis (the horizon).
-fn second_difference(x: &Tensor) -> Tensor {
-    let h = x.size()[2];
-    x.narrow(2, 2, h - 2) - x.narrow(2, 1, h - 2) * 2.0 + x.narrow(2, 0, h - 2)
 }
 
 /// Whether `pairs` fit `planner`'s condition and sample shapes.

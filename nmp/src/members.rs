@@ -13,6 +13,7 @@
 
 use tch::{nn, Kind, Tensor};
 
+use crate::loss::{acceleration_error, squared_error};
 use crate::member_unet::{trainable_names, MemberUnet};
 use crate::train::{ema_update, AdamW};
 use crate::trainer::{TrainError, Trainer};
@@ -192,25 +193,44 @@ impl MemberTrainer {
             }
         }
         // Each run's mean squared error over its own batch, as its solo loss (weighted
-        // per element by the run's timestep density, as solo training weights it).
+        // per element by the run's timestep density, and with the run's acceleration
+        // term, as solo training has them).
         let weights: Vec<Option<Tensor>> = self
             .runs
             .iter()
             .zip(&batches)
             .map(|(run, b)| run.loss_weights(&b.1))
             .collect();
-        let error = (self.net.forward(&x_t, &t, &cond) - target).square();
-        let per_run = if weights.iter().all(Option::is_none) {
-            error.mean_dim([1i64, 2, 3].as_slice(), false, Kind::Float)
-        } else {
-            let w: Vec<Tensor> = weights
-                .into_iter()
-                .zip(&batches)
-                .map(|(w, b)| w.unwrap_or_else(|| b.1.ones_like().to_kind(Kind::Float)))
-                .collect();
-            (error.mean_dim([2i64, 3].as_slice(), false, Kind::Float) * Tensor::stack(&w, 0))
-                .mean_dim([1i64].as_slice(), false, Kind::Float)
-        };
+        let error = self.net.forward(&x_t, &t, &cond) - target;
+        let acceleration: Vec<Option<Tensor>> = self
+            .runs
+            .iter()
+            .zip(&batches)
+            .map(|(run, b)| run.acceleration_weights(&b.1))
+            .collect();
+        let per_run =
+            if weights.iter().all(Option::is_none) && acceleration.iter().all(Option::is_none) {
+                error
+                    .square()
+                    .mean_dim([1i64, 2, 3].as_slice(), false, Kind::Float)
+            } else {
+                // [K, B]: each element's squared error plus its run's acceleration term.
+                let mut per_element = squared_error(&error);
+                if acceleration.iter().any(Option::is_some) {
+                    let lambdas: Vec<Tensor> = acceleration
+                        .into_iter()
+                        .zip(&batches)
+                        .map(|(l, b)| l.unwrap_or_else(|| b.1.zeros_like().to_kind(Kind::Float)))
+                        .collect();
+                    per_element += acceleration_error(&error) * Tensor::stack(&lambdas, 0);
+                }
+                let w: Vec<Tensor> = weights
+                    .into_iter()
+                    .zip(&batches)
+                    .map(|(w, b)| w.unwrap_or_else(|| b.1.ones_like().to_kind(Kind::Float)))
+                    .collect();
+                (per_element * Tensor::stack(&w, 0)).mean_dim([1i64].as_slice(), false, Kind::Float)
+            };
         per_run.sum(Kind::Float).backward();
         let config = &self.runs[0].config;
         let lr = config.optim.lr_at(self.step(), config.steps);

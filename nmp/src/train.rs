@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use tch::{nn, Device, Tensor};
 
 use crate::diffusion::Diffusion;
-use crate::loss::{ambient_target_coefficients, LossKind};
+use crate::loss::{ambient_target_coefficients, residual_loss, LossKind};
 use crate::recipe::{BatchSampler, Draw};
 use crate::unet::ConditionalUnet1D;
 
@@ -307,23 +307,25 @@ pub fn batch_loss(net: &ConditionalUnet1D, batch: &(Tensor, Tensor, Tensor, Tens
         .mse_loss(target, tch::Reduction::Mean)
 }
 
-/// [`batch_loss`] with each element's squared error weighted by `weights [B]` (the
-/// timestep density's importance weights); `None`: exactly [`batch_loss`].
+/// The training loss of one batch: each element's [`residual_loss`] (squared error plus
+/// its λ `acceleration [B]` times its squared second difference along the horizon),
+/// weighted by `weights [B]` (the timestep density's importance weights), averaged.
+/// With neither it is exactly [`batch_loss`].
 pub fn weighted_batch_loss(
     net: &ConditionalUnet1D,
     batch: &(Tensor, Tensor, Tensor, Tensor),
     weights: Option<&Tensor>,
+    acceleration: Option<&Tensor>,
 ) -> Tensor {
-    let Some(w) = weights else {
+    if weights.is_none() && acceleration.is_none() {
         return batch_loss(net, batch);
-    };
+    }
     let (x_t, t, cond, target) = batch;
-    let per_element = (net.forward(x_t, t, cond) - target).square().mean_dim(
-        [1i64, 2].as_slice(),
-        false,
-        tch::Kind::Float,
-    );
-    (per_element * w).mean(tch::Kind::Float)
+    let per_element = residual_loss(&(net.forward(x_t, t, cond) - target), acceleration);
+    match weights {
+        Some(w) => (per_element * w).mean(tch::Kind::Float),
+        None => per_element.mean(tch::Kind::Float),
+    }
 }
 
 /// EMA update `ema ← d ema + (1 − d) params`.

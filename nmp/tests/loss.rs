@@ -83,3 +83,80 @@ fn the_buffer_excludes_steps_where_the_rescaling_explodes() {
         }
     }
 }
+
+/// The acceleration-weighted loss of one element, written out in f64 loops from its
+/// definition: mean_k e² + λ mean_k (e[k+2] − 2 e[k+1] + e[k])² over channels.
+fn residual_loss_by_hand(e: &[f64], channels: usize, horizon: usize, lambda: f64) -> f64 {
+    let mut plain = 0.0;
+    let mut accel = 0.0;
+    for c in 0..channels {
+        let row = &e[c * horizon..(c + 1) * horizon];
+        plain += row.iter().map(|x| x * x).sum::<f64>();
+        accel += row
+            .windows(3)
+            .map(|w| (w[2] - 2.0 * w[1] + w[0]).powi(2))
+            .sum::<f64>();
+    }
+    plain / (channels * horizon) as f64 + lambda * accel / (channels * (horizon - 2)) as f64
+}
+
+#[test]
+fn the_acceleration_term_is_its_definition_and_keeps_the_minimiser() {
+    use ambient_nmp::loss::residual_loss;
+    use tch::{Kind, Tensor};
+    let (n, c, h) = (64usize, 3usize, 20usize);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let normal = Normal::new(0.0, 1.0).unwrap();
+    // Rough targets (white noise about a rough mean), so a loss that smoothed the
+    // prediction instead of the error would move its minimiser off the mean.
+    let centre: Vec<f64> = (0..c * h).map(|_| normal.sample(&mut rng)).collect();
+    let y: Vec<f64> = (0..n)
+        .flat_map(|_| {
+            centre
+                .iter()
+                .map(|m| m + 0.5 * normal.sample(&mut rng))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    let targets = Tensor::from_slice(&y).view([n as i64, c as i64, h as i64]);
+    for lambda in [0.0f64, 1.0, 30.0] {
+        let weights = Tensor::full([n as i64], lambda, (Kind::Double, tch::Device::Cpu));
+        // The tensor function against the hand-written definition.
+        let p0: Vec<f64> = (0..c * h).map(|_| normal.sample(&mut rng)).collect();
+        let p = Tensor::from_slice(&p0).view([1, c as i64, h as i64]);
+        let got = residual_loss(&(&p - &targets), Some(&weights));
+        for i in 0..n {
+            let e: Vec<f64> = (0..c * h).map(|k| p0[k] - y[i * c * h + k]).collect();
+            let want = residual_loss_by_hand(&e, c, h, lambda);
+            let g = got.double_value(&[i as i64]);
+            assert!(
+                (g - want).abs() < 1e-9 * want.max(1.0),
+                "λ = {lambda}: {g} vs {want}"
+            );
+        }
+        // The minimiser over one shared prediction is the targets' mean for every λ:
+        // the gradient vanishes there and not at a smoothed mean.
+        let gradient_at = |point: &Tensor| {
+            let p = point.detach().set_requires_grad(true);
+            residual_loss(&(&p - &targets), Some(&weights))
+                .mean(Kind::Double)
+                .backward();
+            p.grad().square().sum(Kind::Double).sqrt().double_value(&[])
+        };
+        let mean = targets.mean_dim([0i64].as_slice(), true, Kind::Double);
+        let at_mean = gradient_at(&mean);
+        assert!(
+            at_mean < 1e-12,
+            "λ = {lambda}: |∇| = {at_mean:e} at the mean"
+        );
+        let smoothed = (mean.roll([1i64].as_slice(), [2i64].as_slice())
+            + &mean * 2.0
+            + mean.roll([-1i64].as_slice(), [2i64].as_slice()))
+            / 4.0;
+        let at_smoothed = gradient_at(&smoothed);
+        assert!(
+            at_smoothed > 1e-2,
+            "λ = {lambda}: |∇| = {at_smoothed:e} off the mean"
+        );
+    }
+}

@@ -112,8 +112,13 @@ fn grid() -> Vec<(TrainConfig, Vec<TrainSource>)> {
             vec![dp(), dq()],
         ),
         (
+            // With an acceleration term: members add it as their solo runs do.
             TrainConfig {
                 recipe: ambient,
+                acceleration: Some(ambient_nmp::loss::AccelerationTerm {
+                    weight: 4.0,
+                    below: Some(20),
+                }),
                 seed: 3,
                 ..base.clone()
             },

@@ -292,3 +292,47 @@ fn a_kill_during_the_checkpoint_swap_leaves_the_previous_checkpoint() {
     assert_eq!(back.step, 2);
     assert_eq!(Trainer::read_meta(&dir).unwrap().step, 2);
 }
+
+#[test]
+fn the_acceleration_term_is_checked_trained_with_and_recorded() {
+    use ambient_nmp::loss::AccelerationTerm;
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    let with = |weight, below| TrainConfig {
+        acceleration: Some(AccelerationTerm { weight, below }),
+        ..config(10)
+    };
+    for (bad, field) in [
+        (with(-1.0, None), "acceleration.weight = -1"),
+        (with(f64::NAN, None), "acceleration.weight = NaN"),
+        (with(1.0, Some(0)), "acceleration.below = 0"),
+    ] {
+        let e = Trainer::new(bad, sources(64), Device::Cpu)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains(field), "{e}");
+    }
+    // The same first batch: the term raises the loss (an untrained network's error is
+    // rough) on every step, and below a step only where the batch has such steps.
+    let first_loss = |config: TrainConfig| {
+        Trainer::new(config, sources(64), Device::Cpu)
+            .unwrap()
+            .train_step()
+    };
+    let plain = first_loss(config(10));
+    let everywhere = first_loss(with(10.0, None));
+    let low = first_loss(with(10.0, Some(10)));
+    assert!(everywhere > 1.5 * plain, "{everywhere} vs {plain}");
+    assert!(
+        plain < low && low < everywhere,
+        "{plain} < {low} < {everywhere}"
+    );
+    let weighted_config = with(10.0, Some(10));
+    let mut t = Trainer::new(weighted_config.clone(), sources(64), Device::Cpu).unwrap();
+    t.train_step();
+    let dir = tempfile::tempdir().unwrap();
+    t.save(dir.path(), serde_json::json!({ "test": true }))
+        .unwrap();
+    let back = Trainer::resume(dir.path(), sources(64), Device::Cpu).unwrap();
+    assert_eq!(back.config, weighted_config);
+}

@@ -13,7 +13,7 @@ use tch::{nn, Device, Tensor};
 
 use crate::diffusion::{Diffusion, Prediction, Sampler};
 use crate::distill_config::Distillation;
-use crate::loss::{buffered_t_min, LossKind};
+use crate::loss::{buffered_t_min, AccelerationTerm, LossKind};
 use crate::policy::{resample, ChunkBank, Policy};
 use crate::recipe::{BatchSampler, Recipe, RecipeError, Source, StepAnnotation};
 use crate::schedule::NoiseSchedule;
@@ -40,6 +40,11 @@ pub struct TrainConfig {
     #[serde(default)]
     pub timesteps: TimestepDensity,
     pub loss: LossKind,
+    /// An acceleration term added to the squared error at low-noise steps
+    /// ([`AccelerationTerm`]; the minimiser is unchanged). `None` (the default, and
+    /// absent in older checkpoints, and not written when off): plain squared error.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub acceleration: Option<AccelerationTerm>,
     pub prediction: Prediction,
     pub clip_sample: bool,
     /// Diffusion steps T.
@@ -67,6 +72,7 @@ impl Default for TrainConfig {
             recipe: Recipe::Filter,
             timesteps: TimestepDensity::Uniform,
             loss: LossKind::Denoising,
+            acceleration: None,
             prediction: Prediction::Epsilon,
             clip_sample: true,
             diffusion_steps: 100,
@@ -176,6 +182,9 @@ fn check_config(config: &TrainConfig) -> Result<(), TrainError> {
             "diffusion_steps = {}: must be 1 to {MAX_DIFFUSION_STEPS}",
             config.diffusion_steps
         )));
+    }
+    if let Some(term) = &config.acceleration {
+        term.check().map_err(TrainError::Data)?;
     }
     if let Policy::Chunk(spec) = &config.policy {
         spec.check().map_err(TrainError::Data)?;
@@ -289,6 +298,11 @@ impl Trainer {
                 )),
             ),
         };
+        if config.acceleration.is_some() && horizon < 3 {
+            return Err(TrainError::Data(format!(
+                "acceleration: a horizon of {horizon} has no second differences"
+            )));
+        }
         tch::manual_seed(config.seed as i64);
         let (vs, net) = initial_net(&config, dof, device)?;
         let mut ema_vs = nn::VarStore::new(device);
@@ -333,7 +347,8 @@ impl Trainer {
             }
         }
         let weights = self.loss_weights(&batch.1);
-        let loss = weighted_batch_loss(&self.net, &batch, weights.as_ref());
+        let acceleration = self.acceleration_weights(&batch.1);
+        let loss = weighted_batch_loss(&self.net, &batch, weights.as_ref(), acceleration.as_ref());
         loss.backward();
         let lr = self.config.optim.lr_at(self.step, self.config.steps);
         self.opt.step(&self.params, lr, &self.config.optim);
@@ -361,6 +376,14 @@ impl Trainer {
                 .to_device(t.device())
                 .index_select(0, t),
         )
+    }
+
+    /// Each batch element's acceleration weight λ for its steps `t [B]` (λ below the
+    /// term's step, 0 above), or `None` when the run has no acceleration term.
+    pub(crate) fn acceleration_weights(&self, t: &Tensor) -> Option<Tensor> {
+        let term = self.config.acceleration.as_ref()?;
+        let below = term.below.unwrap_or(self.config.diffusion_steps) as i64;
+        Some(t.lt(below).to_kind(tch::Kind::Float) * term.weight)
     }
 
     /// Adds `seconds` (s) to the run's training time, when it is known.
