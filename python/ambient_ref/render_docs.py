@@ -67,10 +67,39 @@ def best_of_bench_markdown(d):
     return "\n".join(lines) + "\n"
 
 
+def paired_probe_shape(d):
+    """`probe_denoiser.py --paired`: two networks on the same noised plans, per step."""
+    return (isinstance(d, dict) and {"a", "b", "data_roughness"} <= d.keys()
+            and isinstance(d.get("steps"), list) and d["steps"]
+            and all("roughness" in s and "x0_mse" in s for s in d["steps"]))
+
+
+def paired_probe_markdown(d):
+    """One row per probed step: each network's mean roughness and x0 MSE (normalised
+    units), on how many inputs A's estimate is the smoother / the closer, and Wilcoxon's p."""
+    name = lambda path: f"`{path.rstrip('/')}`"  # noqa: E731
+    a, b = name(d["a"]), name(d["b"])
+    lines = [f"| t | σ_t | roughness of x̂₀: A / B | A smoother on (Wilcoxon p) "
+             f"| x̂₀ MSE: A / B | A closer on (Wilcoxon p) |",
+             "|---:|---:|---|---|---|---|"]
+    for s in d["steps"]:
+        r, m = s["roughness"], s["x0_mse"]
+        n = r["a_lower"] + r["b_lower"] + r["equal"]
+        lines.append(
+            f"| {s['t']} | {s['sigma']:.3f} | {r['mean_a']:.3g} / {r['mean_b']:.3g} "
+            f"| {r['a_lower']} of {n} (p = {r['wilcoxon_p']:.2g}) "
+            f"| {m['mean_a']:.3g} / {m['mean_b']:.3g} "
+            f"| {m['a_lower']} of {n} (p = {m['wilcoxon_p']:.2g}) |")
+    lines.append(f"| data | | {d['data_roughness']:.3g} | A = {a}, B = {b}, "
+                 f"on `{d['data'].rstrip('/')}` | | |")
+    return "\n".join(lines) + "\n"
+
+
 # (does this JSON have the shape, its Markdown table): the first match renders.
 RENDERERS = [
     (eval_table_shape, eval_table.markdown),
     (best_of_bench_shape, best_of_bench_markdown),
+    (paired_probe_shape, paired_probe_markdown),
 ]
 
 

@@ -70,3 +70,20 @@ def test_best_of_bench_json_renders_with_the_bound_columns_only_where_timed():
             cells = [c.strip() for c in row.strip("|").split("|")]
             assert cells[2] == str(p["n"]) and cells[3] == f"{p['median_total_ms']:.1f} ms"
             assert cells[-1] == f"{p['selected_successes']} of {p['queries']}"
+
+
+def test_a_paired_probe_renders_one_row_per_step_and_the_data_row():
+    import json
+    sys.path.insert(0, str(SCRIPT.parent))
+    import render_docs
+    path = REPO / "docs" / "results" / "probe" / "shelf-ambient-vs-cotrain-heldout-dp.json"
+    data = json.loads(path.read_text())
+    table = render_docs.render(path).splitlines()
+    assert len(table) == 2 + len(data["steps"]) + 1
+    for row, s in zip(table[2:], data["steps"]):
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        n = sum(s["roughness"][k] for k in ("a_lower", "b_lower", "equal"))
+        assert cells[0] == str(s["t"])
+        assert cells[3].startswith(f"{s['roughness']['a_lower']} of {n} ")
+        assert cells[5].startswith(f"{s['x0_mse']['a_lower']} of {n} ")
+    assert f"{data['data_roughness']:.3g}" in table[-1] and data["a"] in table[-1]
