@@ -91,6 +91,20 @@ fn member_err(e: crate::member_unet::MemberError) -> TrainError {
     TrainError::Data(e.to_string())
 }
 
+/// `[K, B]`: each run's per-element values `[B]`, `fill` for a run that has none.
+fn stack_or(
+    values: Vec<Option<Tensor>>,
+    batches: &[(Tensor, Tensor, Tensor, Tensor)],
+    fill: f64,
+) -> Tensor {
+    let rows: Vec<Tensor> = values
+        .into_iter()
+        .zip(batches)
+        .map(|(v, b)| v.unwrap_or_else(|| b.1.ones_like().to_kind(Kind::Float) * fill))
+        .collect();
+    Tensor::stack(&rows, 0)
+}
+
 impl MemberTrainer {
     /// Stacks `runs` (fresh or resumed, all at the same step) into one network. They
     /// must share the network, optimiser, step budget, batch size, policy, plan shape
@@ -208,29 +222,24 @@ impl MemberTrainer {
             .zip(&batches)
             .map(|(run, b)| run.acceleration_weights(&b.1))
             .collect();
-        let per_run =
-            if weights.iter().all(Option::is_none) && acceleration.iter().all(Option::is_none) {
-                error
-                    .square()
-                    .mean_dim([1i64, 2, 3].as_slice(), false, Kind::Float)
-            } else {
-                // [K, B]: each element's squared error plus its run's acceleration term.
-                let mut per_element = squared_error(&error);
-                if acceleration.iter().any(Option::is_some) {
-                    let lambdas: Vec<Tensor> = acceleration
-                        .into_iter()
-                        .zip(&batches)
-                        .map(|(l, b)| l.unwrap_or_else(|| b.1.zeros_like().to_kind(Kind::Float)))
-                        .collect();
-                    per_element += acceleration_error(&error) * Tensor::stack(&lambdas, 0);
-                }
-                let w: Vec<Tensor> = weights
-                    .into_iter()
-                    .zip(&batches)
-                    .map(|(w, b)| w.unwrap_or_else(|| b.1.ones_like().to_kind(Kind::Float)))
-                    .collect();
-                (per_element * Tensor::stack(&w, 0)).mean_dim([1i64].as_slice(), false, Kind::Float)
-            };
+        let per_run = if weights.iter().all(Option::is_none)
+            && acceleration.iter().all(Option::is_none)
+        {
+            error
+                .square()
+                .mean_dim([1i64, 2, 3].as_slice(), false, Kind::Float)
+        } else {
+            // [K, B]: each element's squared error plus its run's acceleration term.
+            let mut per_element = squared_error(&error);
+            if acceleration.iter().any(Option::is_some) {
+                per_element += acceleration_error(&error) * stack_or(acceleration, &batches, 0.0);
+            }
+            (per_element * stack_or(weights, &batches, 1.0)).mean_dim(
+                [1i64].as_slice(),
+                false,
+                Kind::Float,
+            )
+        };
         per_run.sum(Kind::Float).backward();
         let config = &self.runs[0].config;
         let lr = config.optim.lr_at(self.step(), config.steps);
