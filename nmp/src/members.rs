@@ -13,7 +13,7 @@
 
 use tch::{nn, Kind, Tensor};
 
-use crate::loss::{acceleration_error, squared_error};
+use crate::loss::residual_loss;
 use crate::member_unet::{trainable_names, MemberUnet};
 use crate::train::{ema_update, AdamW};
 use crate::trainer::{TrainError, Trainer};
@@ -209,37 +209,34 @@ impl MemberTrainer {
         // Each run's mean squared error over its own batch, as its solo loss (weighted
         // per element by the run's timestep density, and with the run's acceleration
         // term, as solo training has them).
-        let weights: Vec<Option<Tensor>> = self
-            .runs
-            .iter()
-            .zip(&batches)
-            .map(|(run, b)| run.loss_weights(&b.1))
-            .collect();
-        let error = self.net.forward(&x_t, &t, &cond) - target;
-        let acceleration: Vec<Option<Tensor>> = self
-            .runs
-            .iter()
-            .zip(&batches)
-            .map(|(run, b)| run.acceleration_weights(&b.1))
-            .collect();
-        let per_run = if weights.iter().all(Option::is_none)
-            && acceleration.iter().all(Option::is_none)
-        {
-            error
-                .square()
-                .mean_dim([1i64, 2, 3].as_slice(), false, Kind::Float)
-        } else {
-            // [K, B]: each element's squared error plus its run's acceleration term.
-            let mut per_element = squared_error(&error);
-            if acceleration.iter().any(Option::is_some) {
-                per_element += acceleration_error(&error) * stack_or(acceleration, &batches, 0.0);
-            }
-            (per_element * stack_or(weights, &batches, 1.0)).mean_dim(
-                [1i64].as_slice(),
-                false,
-                Kind::Float,
-            )
+        let per_run_values = |f: fn(&Trainer, &Tensor) -> Option<Tensor>| -> Vec<Option<Tensor>> {
+            self.runs
+                .iter()
+                .zip(&batches)
+                .map(|(run, b)| f(run, &b.1))
+                .collect()
         };
+        let weights = per_run_values(Trainer::loss_weights);
+        let acceleration = per_run_values(Trainer::acceleration_weights);
+        let error = self.net.forward(&x_t, &t, &cond) - target;
+        let per_run =
+            if weights.iter().all(Option::is_none) && acceleration.iter().all(Option::is_none) {
+                error
+                    .square()
+                    .mean_dim([1i64, 2, 3].as_slice(), false, Kind::Float)
+            } else {
+                // [K, B]: each element's squared error plus its run's acceleration term.
+                let lambdas = acceleration
+                    .iter()
+                    .any(Option::is_some)
+                    .then(|| stack_or(acceleration, &batches, 0.0));
+                let per_element = residual_loss(&error, lambdas.as_ref());
+                (per_element * stack_or(weights, &batches, 1.0)).mean_dim(
+                    [1i64].as_slice(),
+                    false,
+                    Kind::Float,
+                )
+            };
         per_run.sum(Kind::Float).backward();
         let config = &self.runs[0].config;
         let lr = config.optim.lr_at(self.step(), config.steps);
