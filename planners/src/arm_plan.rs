@@ -2,6 +2,7 @@
 //! over [`ArmValidity`], optional simplification, each stage timed. Shared by
 //! `ambient plan-classical` and the MotionBenchMaker benchmark.
 
+#[cfg(feature = "python")]
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -11,6 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::arm_validity::{ArmValidity, ArmValidityError, ARM_MOTION_SPACING};
+#[cfg(feature = "python")]
 use crate::bridge::ompl::{MotionCheck, OmplConfig, OmplPlanner, OmplPlannerKind};
 use crate::problem::{Path, PlanError, Termination};
 use crate::rrt_connect::{RrtConnect, RrtConnectConfig};
@@ -219,24 +221,10 @@ pub fn plan_arm(
             (r.path, setup_us, us, us)
         }
         ArmPlannerKind::OmplRrtConnect => {
-            let ompl = ompl_planner(&arm, config)?;
-            let setup_us = micros(t_setup);
-            let t = Instant::now();
-            // OMPL reads seed 0 as "random"; OmplPlanner::solve maps it to 1.
-            let r = ompl.solve(&start, &goal, seed as u32);
-            let us = micros(t);
-            match r {
-                Ok(sol) => {
-                    callbacks = sol.checks;
-                    let states = sol
-                        .path
-                        .iter()
-                        .map(|q| array7(q, "OMPL path state"))
-                        .collect::<Result<Vec<_>, _>>()?;
-                    (Ok(Path { states }), setup_us, us, sol.solve_time_s * 1e6)
-                }
-                Err(e) => (Err(e), setup_us, us, us),
-            }
+            let (planned, setup_us, plan_us, solve_us, checks) =
+                solve_ompl(&arm, config, &start, &goal, seed, t_setup)?;
+            callbacks = checks;
+            (planned, setup_us, plan_us, solve_us)
         }
     };
     let raw_length = planned.as_ref().map_or(0.0, Path::length);
@@ -346,7 +334,8 @@ fn certify_path(checker: &ArmChecker, path: &Path<7>, clearance: f64) -> Result<
 }
 
 /// OMPL's RRTConnect over the arm's joint limits, its state and motion checks calling
-/// `arm` (one Python crossing per check).
+/// `arm` (one Python crossing per check). Needs the `python` feature.
+#[cfg(feature = "python")]
 pub fn ompl_planner(
     arm: &ArmValidity,
     config: &ArmPlanConfig,
@@ -371,6 +360,60 @@ pub fn ompl_planner(
         &cfg,
     )
     .map_err(|e| ArmPlanError::Ompl(e.to_string()))
+}
+
+/// What [`plan_arm`] reports for one OMPL solve: the path (start first) or why not, the
+/// setup, planning and in-OMPL solve times (µs), and the checks OMPL called.
+type OmplRun = (Result<Path<7>, PlanError>, f64, f64, f64, u64);
+
+/// Plans `start → goal` with [`ompl_planner`], timed as [`plan_arm`] reports it.
+#[cfg(feature = "python")]
+fn solve_ompl(
+    arm: &ArmValidity,
+    config: &ArmPlanConfig,
+    start: &[f64; 7],
+    goal: &[f64; 7],
+    seed: u64,
+    t_setup: Instant,
+) -> Result<OmplRun, ArmPlanError> {
+    let ompl = ompl_planner(arm, config)?;
+    let setup_us = micros(t_setup);
+    let t = Instant::now();
+    // OMPL reads seed 0 as "random"; OmplPlanner::solve maps it to 1.
+    let r = ompl.solve(start, goal, seed as u32);
+    let us = micros(t);
+    Ok(match r {
+        Ok(sol) => {
+            let states = sol
+                .path
+                .iter()
+                .map(|q| array7(q, "OMPL path state"))
+                .collect::<Result<Vec<_>, _>>()?;
+            (
+                Ok(Path { states }),
+                setup_us,
+                us,
+                sol.solve_time_s * 1e6,
+                sol.checks,
+            )
+        }
+        Err(e) => (Err(e), setup_us, us, us, 0),
+    })
+}
+
+/// Without the `python` feature there is no OMPL to call: a named error, not a panic.
+#[cfg(not(feature = "python"))]
+fn solve_ompl(
+    _arm: &ArmValidity,
+    _config: &ArmPlanConfig,
+    _start: &[f64; 7],
+    _goal: &[f64; 7],
+    _seed: u64,
+    _t_setup: Instant,
+) -> Result<OmplRun, ArmPlanError> {
+    Err(ArmPlanError::Ompl(
+        "planner `ompl-rrt-connect` needs ambient-planners built with its `python` feature".into(),
+    ))
 }
 
 fn micros(t: Instant) -> f64 {

@@ -8,12 +8,20 @@
 //!   are used despite the GIL and a C++ abort inside Drake ends one job, not the run.
 //!
 //! The Python halves live in `python/ambient_bridge/` and are compiled into the binary.
+//!
+//! Everything that touches CPython (the planners themselves, [`interpreter`] and
+//! [`worker`]) exists with the crate's `python` feature (on by default). Without it the
+//! settings, the wire protocol and the worker pool remain, so crates that only read
+//! files or talk to worker processes (the viewer) link no Python.
 
 pub mod drake_arm;
 pub mod gcs;
+#[cfg(feature = "python")]
+pub mod interpreter;
 pub mod ompl;
 pub mod pool;
 pub mod protocol;
+#[cfg(feature = "python")]
 pub mod worker;
 
 use std::path::PathBuf;
@@ -27,30 +35,4 @@ pub enum BridgeError {
     Python(String),
     #[error("worker: {0}")]
     Worker(String),
-}
-
-impl From<pyo3::PyErr> for BridgeError {
-    /// Keeps the exception on one line; the traceback goes to the debug log.
-    fn from(e: pyo3::PyErr) -> Self {
-        use pyo3::types::PyTracebackMethods;
-        pyo3::Python::with_gil(|py| {
-            if let Some(tb) = e.traceback(py).and_then(|t| t.format().ok()) {
-                tracing::debug!("python traceback:\n{tb}");
-            }
-        });
-        BridgeError::Python(e.to_string())
-    }
-}
-
-/// Loads one of the bridge's Python modules from the source compiled into the binary.
-pub(crate) fn load_module<'py>(
-    py: pyo3::Python<'py>,
-    source: &str,
-    name: &str,
-) -> Result<pyo3::Bound<'py, pyo3::types::PyModule>, BridgeError> {
-    use std::ffi::CString;
-    let code = CString::new(source).map_err(|e| BridgeError::Python(e.to_string()))?;
-    let file = CString::new(format!("{name}.py")).expect("no NUL in module name");
-    let module = CString::new(name).expect("no NUL in module name");
-    Ok(pyo3::types::PyModule::from_code(py, &code, &file, &module)?)
 }
