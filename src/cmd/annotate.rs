@@ -34,7 +34,7 @@ pub struct AnnotateArgs {
 }
 
 pub fn run(a: AnnotateArgs) -> Result<()> {
-    let dev = super::train::device(&a.device)?;
+    let dev = super::device(&a.device)?;
     let cfg = ClassifierConfig {
         steps: a.steps,
         tau: a.tau,

@@ -99,10 +99,10 @@ pub fn run(a: DemoArgs) -> Result<()> {
         a.queries,
         a.best_of
     );
-    let device = super::train::device(&a.device)?;
+    let device = super::device(&a.device)?;
     let ctx = SweepContext {
         device,
-        runtime: Some(super::generate::runtime(None)?),
+        runtime: Some(super::runtime(None)?),
         command,
         reports: true,
     };

@@ -9,7 +9,7 @@ use ambient_datasets::arm::ArmDatasetsConfig;
 use ambient_eval::environment::{ArmEnvironment, Environment};
 use ambient_eval::harness::{
     evaluate_checkpoint, evaluate_classical, evaluate_dataset, one_line, write_report,
-    ClassicalPlanner, DefaultScene, EvalConfig,
+    ClassicalPlanner, EvalConfig,
 };
 use ambient_eval::SuccessCriteria;
 use ambient_nmp::diffusion::Sampler;
@@ -74,7 +74,7 @@ pub struct EvalArgs {
     /// (all T ancestral steps), then optional `,grid=leading|trailing|linspace|karras`,
     /// `,final=P` (P extra calls at t = 0), and for DDIM `,eta=E,eta_tail=N` (a
     /// stochastic tail); e.g. `ddim:10,grid=karras`. Default: the checkpoint's `sampler`.
-    #[arg(long, value_parser = parse_sampler)]
+    #[arg(long, value_parser = super::parse_sampler)]
     diffusion_sampler: Option<Sampler>,
     /// Execute a chunk policy's positions through a first-order low-pass filter of this
     /// time constant, s (0: as sampled, as the paper's filter is off); default: the
@@ -90,16 +90,6 @@ pub struct EvalArgs {
     out: Option<PathBuf>,
     #[arg(long, default_value = "cpu")]
     device: String,
-}
-
-/// `--diffusion-sampler`'s value (grammar: [`Sampler`]'s `FromStr`).
-pub fn parse_sampler(text: &str) -> std::result::Result<Sampler, String> {
-    text.parse()
-}
-
-/// The evaluation scene: `--scene`, else the default scene for the checkpoint's dof.
-pub fn environment(scene: Option<&Path>, ckpt: &Path) -> Result<Box<dyn Environment>> {
-    Ok(DefaultScene::environment_for(scene, ckpt)?)
 }
 
 /// The environment's criteria with the flags applied.
@@ -137,7 +127,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             .out
             .clone()
             .unwrap_or_else(|| PathBuf::from(format!("eval-{}", planner.name())));
-        let rt = super::generate::runtime(Some(a.workers))?;
+        let rt = super::runtime(Some(a.workers))?;
         evaluate_classical(&env, planner, &data, &config, Some(&rt), &out)?
     } else if let Some(dir) = &a.dataset {
         let out = a.out.clone().unwrap_or_else(|| dir.join("eval"));
@@ -154,7 +144,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
                 .unwrap_or(Path::new("."))
                 .join(format!("eval-best-of-{}", a.best_of))
         });
-        let env = environment(a.scene.as_deref(), ckpt)?;
+        let env = super::environment(a.scene.as_deref(), ckpt)?;
         let criteria = criteria(env.as_ref(), &a)?;
         let config = EvalConfig {
             queries_from: a.queries_from.clone(),
@@ -164,13 +154,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             check_all_candidates: !a.pick_only,
             ..EvalConfig::held_out(env.as_ref(), a.queries, a.best_of, a.seed, criteria)
         };
-        evaluate_checkpoint(
-            ckpt,
-            env.as_ref(),
-            &config,
-            super::train::device(&a.device)?,
-            &out,
-        )?
+        evaluate_checkpoint(ckpt, env.as_ref(), &config, super::device(&a.device)?, &out)?
     };
     match &report.planning_time {
         Some(t) => println!(

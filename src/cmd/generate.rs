@@ -1,16 +1,15 @@
 //! `ambient generate maze|shelf`: the paired D_p / D_q datasets of the maze (GCS / RRT)
 //! and the arm (trajectory optimisation / raw RRTConnect).
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
 use ambient_datasets::arm::{generate_arm_datasets, ArmDatasetsConfig, ArmDpSolver};
 use ambient_datasets::generate::{
-    generate_maze_datasets, DqPlanner, GenerationReport, MazeDatasetsConfig, Runtime,
+    generate_maze_datasets, DqPlanner, GenerationReport, MazeDatasetsConfig,
 };
 use ambient_planners::arm_plan::ArmPlannerKind;
-use ambient_planners::bridge::pool::WorkerCommand;
 use ambient_scenes::arm::ArmScene;
 
 #[derive(Subcommand)]
@@ -120,7 +119,7 @@ pub fn generate_shelf(a: &ShelfGenArgs) -> Result<()> {
         Some(p) => ArmScene::load(p)?,
         None => ArmScene::default_shelf(),
     };
-    let rt = runtime(a.workers)?;
+    let rt = super::runtime(a.workers)?;
     let t0 = std::time::Instant::now();
     let report = generate_arm_datasets(&a.out, &scene, &cfg, &rt)?;
     print_report(&report, &a.out);
@@ -200,29 +199,10 @@ pub fn resolve_config(a: &MazeGenArgs) -> Result<MazeDatasetsConfig> {
     Ok(cfg)
 }
 
-/// Worker processes are this binary's hidden `bridge-worker` command.
-pub fn runtime(workers: Option<usize>) -> Result<Runtime> {
-    let workers =
-        workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
-    if workers == 0 {
-        bail!("--workers 0: need at least one worker");
-    }
-    // Ignore the error when a pool already exists (the demo generates twice).
-    let _ = rayon::ThreadPoolBuilder::new()
-        .num_threads(workers)
-        .build_global();
-    Ok(Runtime {
-        worker: WorkerCommand::current_exe(&["bridge-worker"])
-            .context("cannot locate the ambient executable for worker processes")?,
-        workers,
-        progress: true,
-    })
-}
-
 pub fn generate(a: &MazeGenArgs) -> Result<()> {
     let cfg = resolve_config(a)?;
     let maze = super::load_scene(a.scene.as_deref())?;
-    let rt = runtime(a.workers)?;
+    let rt = super::runtime(a.workers)?;
     let t0 = std::time::Instant::now();
     let report = generate_maze_datasets(&a.out, &maze, &cfg, &rt)?;
     print_report(&report, &a.out);

@@ -5,7 +5,7 @@ use clap::Args;
 use std::path::PathBuf;
 
 use ambient_planners::arm_plan::{ArmPlanConfig, ArmPlannerKind, CERTIFY_CLEARANCE};
-use ambient_planners::mbm_bench::{compare_with_vamp, run_mbm, MbmBenchConfig};
+use ambient_planners::mbm_bench::MbmBenchConfig;
 use ambient_planners::rrt_connect::{RrtConnectConfig, StateSampler};
 use ambient_planners::shortcut::SimplifyConfig;
 use ambient_scenes::arm::files::QueryFile;
@@ -120,44 +120,6 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
         seed: a.seed,
         repeats: a.repeats,
     };
-    super::ensure_parent(&a.out)?;
-    let bar = indicatif::ProgressBar::new(
-        (problems.iter().filter(|p| p.valid).count() * a.repeats.max(1)) as u64,
-    );
-    let report = run_mbm(&problems, &config, |done, _| bar.set_position(done as u64))?;
-    bar.finish_and_clear();
-    let s = &report.summary;
-    let source = if a.scenes.is_empty() {
-        a.problems.display().to_string()
-    } else {
-        format!(
-            "{} scenes ({} problems)",
-            a.scenes.len(),
-            report.problems.len()
-        )
-    };
-    println!(
-        "{} on {} ({} cylinders{}): {} / {} solved",
-        report.planner,
-        source,
-        a.cylinders,
-        if a.simplify { ", simplified" } else { "" },
-        s.solved,
-        s.problems
-    );
-    println!("| time (µs) | median | mean | p95 |\n|---|---:|---:|---:|");
-    for (name, t) in [
-        ("plan", s.plan_us),
-        ("solve (OMPL's own)", s.solve_us),
-        ("scene set-up", s.setup_us),
-        ("simplify", s.simplify_us),
-        ("total", s.total_us),
-    ] {
-        println!(
-            "| {name} | {:.1} | {:.1} | {:.1} |",
-            t.median, t.mean, t.p95
-        );
-    }
     let truth = match &a.vamp_truth {
         // VAMP's times exist for the MotionBenchMaker problems only.
         _ if !a.scenes.is_empty() => None,
@@ -168,57 +130,23 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
         ))
         .filter(|p| p.exists()),
     };
-    let mut json = serde_json::to_value(&report)?;
-    if truth.is_none() {
-        println!("| scenario | problems | solved | plan median (µs) | mean | p95 |\n|---|---:|---:|---:|---:|---:|");
-        for (name, sc) in &report.scenarios {
-            println!(
-                "| {name} | {} | {} | {:.1} | {:.1} | {:.1} |",
-                sc.problems, sc.solved, sc.plan_us.median, sc.plan_us.mean, sc.plan_us.p95
-            );
-        }
-    }
-    if let Some(path) = truth {
-        // Plain or gzipped JSON (the shipped file is gzipped).
-        let text = ambient_scenes::io::read_text(&path)?;
-        let c = compare_with_vamp(&report, &text, &path).map_err(anyhow::Error::msg)?;
-        println!(
-            "VAMP on the same {} problems: {} solved, median {:.1} µs, mean {:.1}, p95 {:.1}; \
-             ours / VAMP median: plan {:.2}×, plan + simplify {:.2}×",
-            c.problems,
-            c.vamp_solved,
-            c.vamp_plan_us.median,
-            c.vamp_plan_us.mean,
-            c.vamp_plan_us.p95,
-            c.plan_median_ratio,
-            c.total_median_ratio
-        );
-        println!(
-            "| scenario | problems | ours median (µs) | mean | p95 | VAMP median | mean | p95 | ours / VAMP (median) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|"
-        );
-        for (name, sc) in &c.scenarios {
-            println!(
-                "| {name} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2}× |",
-                sc.problems,
-                sc.plan_us.median,
-                sc.plan_us.mean,
-                sc.plan_us.p95,
-                sc.vamp_plan_us.median,
-                sc.vamp_plan_us.mean,
-                sc.vamp_plan_us.p95,
-                sc.plan_median_ratio
-            );
-        }
-        json["vamp"] = serde_json::to_value(&c)?;
-    }
-    let cpu = super::cpu::cpu_model();
-    println!(
-        "CPU: {} ({}); VAMP's times were recorded on another machine, so compare ratios \
-         taken in one run",
-        cpu["model"].as_str().unwrap_or("unknown"),
-        cpu["simd"].as_str().unwrap_or("unknown")
+    let bar = indicatif::ProgressBar::new(
+        (problems.iter().filter(|p| p.valid).count() * a.repeats.max(1)) as u64,
     );
-    json["cpu"] = cpu;
-    ambient_scenes::arm::files::write_json_atomic(&a.out, &json)?;
+    let run = ambient_lab::bench::mbm::run(&problems, &config, truth.as_deref(), |done, _| {
+        bar.set_position(done as u64)
+    })?;
+    bar.finish_and_clear();
+    let source = if a.scenes.is_empty() {
+        a.problems.display().to_string()
+    } else {
+        format!(
+            "{} scenes ({} problems)",
+            a.scenes.len(),
+            run.report.problems.len()
+        )
+    };
+    print!("{}", run.markdown(&source, &a.cylinders));
+    ambient_lab::write_json(&a.out, &run)?;
     Ok(())
 }

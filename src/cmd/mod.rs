@@ -5,10 +5,8 @@ pub mod bench;
 pub mod bench_best_of;
 pub mod bench_fuzz;
 pub mod bench_iterations;
-pub mod bench_members;
 pub mod bench_trajopt;
 pub mod collide;
-pub mod cpu;
 pub mod dataset;
 pub mod demo;
 pub mod distill;
@@ -26,10 +24,16 @@ pub mod train;
 pub mod trajopt;
 pub mod view;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use serde::de::DeserializeOwned;
 use std::path::Path;
 
+use ambient_datasets::generate::Runtime;
+use ambient_eval::environment::Environment;
+use ambient_eval::harness::DefaultScene;
+use ambient_nmp::diffusion::Sampler;
+use ambient_planners::bridge::pool::WorkerCommand;
+use ambient_scenes::arm::ArmScene;
 use ambient_scenes::Maze;
 
 /// The scene at `path`, or the paper's default maze.
@@ -53,4 +57,46 @@ pub fn ensure_parent(path: &Path) -> Result<()> {
 /// file, the line and column, and the problem.
 pub fn read_config<T: DeserializeOwned>(path: &Path) -> Result<T> {
     Ok(ambient_eval::harness::read_config(path)?)
+}
+
+/// Worker processes are this binary's hidden `bridge-worker` command.
+pub fn runtime(workers: Option<usize>) -> Result<Runtime> {
+    let workers =
+        workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+    if workers == 0 {
+        bail!("--workers 0: need at least one worker");
+    }
+    // Ignore the error when a pool already exists (the demo generates twice).
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(workers)
+        .build_global();
+    Ok(Runtime {
+        worker: WorkerCommand::current_exe(&["bridge-worker"])
+            .context("cannot locate the ambient executable for worker processes")?,
+        workers,
+        progress: true,
+    })
+}
+
+/// The device named by `--device`.
+pub fn device(name: &str) -> Result<tch::Device> {
+    Ok(ambient_eval::harness::device(name)?)
+}
+
+/// `--diffusion-sampler`'s value (grammar: [`Sampler`]'s `FromStr`).
+pub fn parse_sampler(text: &str) -> std::result::Result<Sampler, String> {
+    text.parse()
+}
+
+/// The evaluation scene: `--scene`, else the default scene for the checkpoint's dof.
+pub fn environment(scene: Option<&Path>, ckpt: &Path) -> Result<Box<dyn Environment>> {
+    Ok(DefaultScene::environment_for(scene, ckpt)?)
+}
+
+/// `scene`, or the shipped default shelf.
+pub fn load_arm_scene(scene: Option<&Path>) -> Result<ArmScene> {
+    Ok(match scene {
+        Some(p) => ArmScene::load(p)?,
+        None => ArmScene::default_shelf(),
+    })
 }

@@ -38,7 +38,7 @@ pub struct PlanArgs {
     scene: Option<PathBuf>,
     /// Reverse process, as `ambient eval --diffusion-sampler` takes it (for example
     /// `ddim:10,grid=karras`); default: the checkpoint's `sampler`.
-    #[arg(long, value_parser = super::eval::parse_sampler)]
+    #[arg(long, value_parser = super::parse_sampler)]
     diffusion_sampler: Option<ambient_nmp::sampler::Sampler>,
 }
 
@@ -46,13 +46,13 @@ pub fn run(a: PlanArgs) -> Result<()> {
     // One validation path for queries: the checkpoint's scene decides what a valid
     // start or goal is (a NaN, a point outside the maze or inside a wall never reaches
     // the sampler, which would turn it into plausible-looking plans).
-    let env = super::eval::environment(a.scene.as_deref(), &a.checkpoint)?;
+    let env = super::environment(a.scene.as_deref(), &a.checkpoint)?;
     ambient_eval::harness::checked_meta(&a.checkpoint, env.as_ref())?;
     for (name, v) in [("--start", &a.start), ("--goal", &a.goal)] {
         let q: Vec<f64> = v.iter().map(|x| *x as f64).collect();
         env.check_query(&q, name)?;
     }
-    let mut t = Trainer::load_for_sampling(&a.checkpoint, super::train::device(&a.device)?)?;
+    let mut t = Trainer::load_for_sampling(&a.checkpoint, super::device(&a.device)?)?;
     if let Some(sampler) = a.diffusion_sampler {
         t.config.sampler = sampler;
     }

@@ -78,8 +78,8 @@ pub fn run(a: SweepArgs) -> Result<()> {
         command.push_str(&format!(" --only {}", a.only.join(",")));
     }
     let ctx = SweepContext {
-        device: super::train::device(&a.device)?,
-        runtime: Some(super::generate::runtime(a.workers)?),
+        device: super::device(&a.device)?,
+        runtime: Some(super::runtime(a.workers)?),
         command,
         reports: true,
     };

@@ -32,11 +32,6 @@ pub struct TrainArgs {
     device: String,
 }
 
-/// The device named by `--device`.
-pub fn device(name: &str) -> Result<tch::Device> {
-    Ok(ambient_eval::harness::device(name)?)
-}
-
 pub fn run(a: TrainArgs) -> Result<()> {
     let mut run: RunConfig = super::read_config(&a.config)?;
     if !a.dp.is_empty() {
@@ -70,7 +65,7 @@ pub fn run(a: TrainArgs) -> Result<()> {
     if let Some(o) = &a.out {
         run.out = o.clone();
     }
-    let ckpt = train_run(&run, a.resume, a.steps, device(&a.device)?)?;
+    let ckpt = train_run(&run, a.resume, a.steps, super::device(&a.device)?)?;
     println!(
         "{}: {} steps, loss curve {}",
         ckpt.display(),

@@ -11,7 +11,14 @@ fn dependency_names(package: &str) -> Vec<String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.toml");
     let out = Command::new(cargo)
-        .args(["tree", "--locked", "--manifest-path", manifest, "-p", package])
+        .args([
+            "tree",
+            "--locked",
+            "--manifest-path",
+            manifest,
+            "-p",
+            package,
+        ])
         .args(["-e", "normal,build,dev", "--prefix", "none", "-f", "{p}"])
         .output()
         .expect("cargo runs");
@@ -31,7 +38,10 @@ fn the_viewer_links_no_python() {
     let viewer = dependency_names("ambient-viewer");
     // The crates it reads through are in the tree, built without their `python` feature.
     for needed in ["ambient-planners", "ambient-datasets", "ambient-scenes"] {
-        assert!(viewer.iter().any(|n| n == needed), "{needed} not in the viewer's tree");
+        assert!(
+            viewer.iter().any(|n| n == needed),
+            "{needed} not in the viewer's tree"
+        );
     }
     let python: Vec<&String> = viewer.iter().filter(|n| n.starts_with("pyo3")).collect();
     assert!(python.is_empty(), "the viewer's tree has {python:?}");

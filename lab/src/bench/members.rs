@@ -1,5 +1,5 @@
-//! `ambient bench nmp --members K`: K runs trained together as one member-batched
-//! network against one run trained alone, on the same machine in one process.
+//! K runs trained together as one member-batched network against one run trained
+//! alone, on the same machine in one process (`ambient bench nmp --members K`).
 //!
 //! Both sides are the product's trainers ([`MemberTrainer`] and [`Trainer`]) on
 //! synthetic data of the config's shape (50 D_p and 5,000 D_q straight-line plans,
@@ -7,17 +7,20 @@
 //! batch size, policy and optimiser; every step builds its batches, runs forward and
 //! backward, and updates AdamW and the EMA. K runs trained separately take K times the
 //! solo step, so K members train `K × separate / together` times faster together. The
-//! same comparison for sampling: `--samples` plans (DDIM) from every member at once
+//! same comparison for sampling: `samples` plans (DDIM) from every member at once
 //! ([`ambient_nmp::members::MemberSampler`]) against the same from one alone.
 
 use std::time::Instant;
 
-use anyhow::Result;
 use rand::{Rng, SeedableRng};
 
 use ambient_nmp::members::MemberTrainer;
 use ambient_nmp::recipe::{Quality, Recipe, Source};
 use ambient_nmp::trainer::{TrainConfig, TrainSource, Trainer};
+
+use crate::LabError;
+
+type Result<T> = std::result::Result<T, LabError>;
 
 /// Synthetic plans of `horizon` waypoints in a 5 m square (the maze's units).
 fn lines(
@@ -110,8 +113,8 @@ fn alternating(
     Ok((Timing::of(ta), Timing::of(tb)))
 }
 
-/// The figures of one `--members` run.
-#[derive(serde::Serialize)]
+/// The figures of one members run (`ambient bench nmp --members K`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct MembersReport {
     pub command: String,
     pub members: usize,
@@ -143,7 +146,7 @@ pub struct MembersReport {
 }
 
 /// What `bench nmp --members` times, and where.
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MembersSettings {
     /// Runs trained together.
     pub members: usize,
@@ -170,9 +173,16 @@ pub fn run(
         threads,
         device,
     } = *settings;
-    anyhow::ensure!(members >= 1, "--members: 0 (need at least 1)");
-    anyhow::ensure!(repeats >= 1, "--repeats: 0 (need at least 1)");
-    anyhow::ensure!(threads >= 1, "--threads: {threads} (need at least 1)");
+    let at_least_one = |name: &str, v: i64| {
+        if v < 1 {
+            Err(LabError::Config(format!("{name}: {v} (need at least 1)")))
+        } else {
+            Ok(())
+        }
+    };
+    at_least_one("--members", members as i64)?;
+    at_least_one("--repeats", repeats as i64)?;
+    at_least_one("--threads", threads as i64)?;
     tch::set_num_threads(threads);
     let mut solo = trainer(train, horizon, 0, device)?;
     let parameters_per_member = solo.parameter_count();
