@@ -27,11 +27,11 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use ambient_planners::arm_plan::{plan_arm, ArmPlanConfig, ArmPlannerKind};
 use ambient_planners::bridge::drake_arm::DrakeKtoConfig;
-use ambient_planners::bridge::pool::{PoolConfig, WorkerPool};
+use ambient_planners::bridge::pool::WorkerPool;
 use ambient_planners::bridge::protocol::{WorkerInit, WorkerRequest};
 use ambient_planners::plan::Plan;
 use ambient_planners::time_param::time_parameterize;
@@ -43,7 +43,7 @@ use ambient_scenes::arm::queries::{sample_query, ArmQueryConfig};
 use ambient_scenes::arm::{ArmScene, TargetClass};
 
 use crate::error::DatasetError;
-use crate::generate::{GenerationReport, Runtime, Which};
+use crate::generate::{generate_pair, pool, GenerationReport, Runtime, Which};
 use crate::manifest::{GeneratorInfo, SceneKind};
 use crate::slots::{DatasetJob, QuerySource, SceneEntry, SlotJob, SlotQuery, SlotSolver, SlotSpec};
 
@@ -158,12 +158,7 @@ pub struct ArmDatasetsConfig {
 impl ArmDatasetsConfig {
     /// Checks ranges, naming the first bad field.
     pub fn validate(&self) -> Result<(), DatasetError> {
-        let bad = |field: &str, value: String, why: &str| {
-            Err(DatasetError::Invalid {
-                context: format!("config field `{field}` = {value}"),
-                message: why.to_string(),
-            })
-        };
+        use crate::error::invalid_field as bad;
         let c = &self.common;
         crate::slots::validate_slot_settings(c.horizon, c.shard_size, c.max_attempts)?;
         if c.queries.targets_per_end == 0 {
@@ -511,18 +506,6 @@ impl SlotSolver for ArmDrakeDpSolver<'_> {
     }
 }
 
-fn pool(rt: &Runtime, init: &WorkerInit, job_timeout: Duration) -> WorkerPool {
-    WorkerPool::new(
-        rt.worker.clone(),
-        init,
-        PoolConfig {
-            workers: rt.workers,
-            job_timeout,
-            ..PoolConfig::default()
-        },
-    )
-}
-
 fn spec(
     name: &str,
     count: usize,
@@ -639,16 +622,5 @@ pub fn generate_arm_datasets(
     cfg: &ArmDatasetsConfig,
     rt: &Runtime,
 ) -> Result<GenerationReport, DatasetError> {
-    // Each job validates `cfg` (naming the first bad field) before anything is written.
-    let t0 = Instant::now();
-    let dp = arm_job(scene, cfg, rt, Which::Dp)?.run(&out.join("dp"), rt.progress)?;
-    let dp_seconds = t0.elapsed().as_secs_f64();
-    let t1 = Instant::now();
-    let dq = arm_job(scene, cfg, rt, Which::Dq)?.run(&out.join("dq"), rt.progress)?;
-    Ok(GenerationReport {
-        dp,
-        dq,
-        dp_seconds,
-        dq_seconds: t1.elapsed().as_secs_f64(),
-    })
+    generate_pair(out, rt, |which| arm_job(scene, cfg, rt, which))
 }

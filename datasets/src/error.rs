@@ -55,3 +55,11 @@ impl DatasetError {
         move |error| DatasetError::Io { path, error }
     }
 }
+
+/// The error of a config field with a bad value: `config field `{field}` = {value}: {why}`.
+pub(crate) fn invalid_field<T>(field: &str, value: String, why: &str) -> Result<T, DatasetError> {
+    Err(DatasetError::Invalid {
+        context: format!("config field `{field}` = {value}"),
+        message: why.to_string(),
+    })
+}

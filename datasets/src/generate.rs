@@ -157,12 +157,7 @@ pub struct MazeDatasetsConfig {
 impl MazeDatasetsConfig {
     /// Checks ranges, naming the first bad field.
     pub fn validate(&self) -> Result<(), DatasetError> {
-        let bad = |field: &str, value: String, why: &str| {
-            Err(DatasetError::Invalid {
-                context: format!("config field `{field}` = {value}"),
-                message: why.to_string(),
-            })
-        };
+        use crate::error::invalid_field as bad;
         let c = &self.common;
         crate::slots::validate_slot_settings(c.horizon, c.shard_size, c.max_attempts)?;
         if !c.v_max.iter().all(|v| v.is_finite() && *v > 0.0) {
@@ -474,7 +469,9 @@ pub struct GenerationReport {
     pub dq_seconds: f64,
 }
 
-fn pool(rt: &Runtime, init: &WorkerInit, job_timeout: Duration) -> WorkerPool {
+/// The runtime's worker processes, started with `init`; a job running longer than
+/// `job_timeout` is killed and failed.
+pub(crate) fn pool(rt: &Runtime, init: &WorkerInit, job_timeout: Duration) -> WorkerPool {
     WorkerPool::new(
         rt.worker.clone(),
         init,
@@ -629,12 +626,22 @@ pub fn generate_maze_datasets(
     cfg: &MazeDatasetsConfig,
     rt: &Runtime,
 ) -> Result<GenerationReport, DatasetError> {
-    // Each job validates `cfg` (naming the first bad field) before anything is written.
+    generate_pair(out, rt, |which| maze_job(maze, cfg, rt, which))
+}
+
+/// Generates (or resumes) `out/dp`, then `out/dq`, each from the job `job` builds for
+/// it (which validates the config, naming the first bad field, before anything is
+/// written), timing each.
+pub(crate) fn generate_pair<'a>(
+    out: &Path,
+    rt: &Runtime,
+    job: impl Fn(Which) -> Result<DatasetJob<'a>, DatasetError>,
+) -> Result<GenerationReport, DatasetError> {
     let t0 = Instant::now();
-    let dp = maze_job(maze, cfg, rt, Which::Dp)?.run(&out.join("dp"), rt.progress)?;
+    let dp = job(Which::Dp)?.run(&out.join(Which::Dp.name()), rt.progress)?;
     let dp_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let dq = maze_job(maze, cfg, rt, Which::Dq)?.run(&out.join("dq"), rt.progress)?;
+    let dq = job(Which::Dq)?.run(&out.join(Which::Dq.name()), rt.progress)?;
     Ok(GenerationReport {
         dp,
         dq,
