@@ -24,6 +24,7 @@ pub mod error;
 pub mod generate;
 pub mod loader;
 pub mod manifest;
+pub mod pair;
 pub mod plot;
 pub mod psd;
 pub mod shard;

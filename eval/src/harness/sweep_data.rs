@@ -3,72 +3,47 @@
 
 use std::path::Path;
 
-use ambient_datasets::arm::{generate_arm_datasets, ArmDatasetsConfig};
-use ambient_datasets::generate::{generate_maze_datasets, DqPlanner, MazeDatasetsConfig, Runtime};
-use ambient_planners::arm_plan::ArmPlannerKind;
-use ambient_scenes::arm::ArmScene;
-use ambient_scenes::Maze;
+use ambient_datasets::arm::ArmDatasetsConfig;
+use ambient_datasets::generate::{GenerationReport, MazeDatasetsConfig, Runtime};
+use ambient_datasets::pair::PairConfig;
 
 use super::error::{HarnessError, Result};
 use super::sweep_config::{SweepData, SweepEnvironment};
 
-/// The maze generation config a sweep's `[data]` asks for.
-pub fn maze_data_config(data: &SweepData) -> Result<MazeDatasetsConfig> {
-    let mut cfg = MazeDatasetsConfig::default();
-    cfg.dp.count = data.dp;
-    cfg.dq.count = data.dq;
-    cfg.common.seed = data.seed;
-    if let Some(h) = data.horizon {
-        cfg.common.horizon = h;
-    }
+/// The generation config of environment `C` that a sweep's `[data]` asks for.
+pub fn data_config<C: PairConfig>(data: &SweepData) -> Result<C> {
+    let mut cfg = C::default();
+    cfg.set_size(data.dp, data.dq, data.seed, data.horizon);
     if let Some(p) = &data.dq_planner {
-        cfg.dq.planner = DqPlanner::parse(p).ok_or_else(|| {
-            HarnessError::Invalid(format!(
-                "data.dq_planner = {p:?}: expected ompl-rrt, native-rrt, ompl-rrt-connect or native-rrt-connect"
-            ))
-        })?;
+        cfg.set_dq_planner(p)
+            .map_err(|e| HarnessError::Invalid(format!("data.dq_planner = {p:?}: {e}")))?;
     }
     Ok(cfg)
+}
+
+/// The maze generation config a sweep's `[data]` asks for.
+pub fn maze_data_config(data: &SweepData) -> Result<MazeDatasetsConfig> {
+    data_config(data)
 }
 
 /// The arm generation config a sweep's `[data]` asks for.
 pub fn arm_data_config(data: &SweepData) -> Result<ArmDatasetsConfig> {
-    let mut cfg = ArmDatasetsConfig::default();
-    cfg.dp.count = data.dp;
-    cfg.dq.count = data.dq;
-    cfg.common.seed = data.seed;
-    if let Some(h) = data.horizon {
-        cfg.common.horizon = h;
-    }
-    if let Some(p) = &data.dq_planner {
-        cfg.dq.plan.planner = ArmPlannerKind::parse(p).ok_or_else(|| {
-            HarnessError::Invalid(format!(
-                "data.dq_planner = {p:?}: expected native-rrt-connect or ompl-rrt-connect"
-            ))
-        })?;
-    }
-    Ok(cfg)
+    data_config(data)
 }
 
 /// Generates (or resumes) the sweep's D_p and D_q into `out/dp` and `out/dq`.
 pub fn generate_data(data: &SweepData, out: &Path, rt: &Runtime) -> Result<()> {
+    fn generate<C: PairConfig>(
+        data: &SweepData,
+        out: &Path,
+        rt: &Runtime,
+    ) -> Result<GenerationReport> {
+        Ok(data_config::<C>(data)?.generate(out, data.scene.as_deref(), rt)?)
+    }
+    // The one place a sweep's environment picks its generation config.
     let report = match data.environment {
-        SweepEnvironment::Maze => {
-            let cfg = maze_data_config(data)?;
-            let maze = match &data.scene {
-                Some(p) => Maze::load(p).map_err(ambient_datasets::DatasetError::from)?,
-                None => Maze::default_maze(),
-            };
-            generate_maze_datasets(out, &maze, &cfg, rt)?
-        }
-        SweepEnvironment::Shelf => {
-            let cfg = arm_data_config(data)?;
-            let scene = match &data.scene {
-                Some(p) => ArmScene::load(p).map_err(ambient_datasets::DatasetError::from)?,
-                None => ArmScene::default_shelf(),
-            };
-            generate_arm_datasets(out, &scene, &cfg, rt)?
-        }
+        SweepEnvironment::Maze => generate::<MazeDatasetsConfig>(data, out, rt)?,
+        SweepEnvironment::Shelf => generate::<ArmDatasetsConfig>(data, out, rt)?,
     };
     tracing::info!(
         "datasets in {}: D_p in {:.0} s, D_q in {:.0} s",

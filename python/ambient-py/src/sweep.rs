@@ -85,22 +85,19 @@ impl Sweep {
         }
         let d = PyDict::new(py);
         let data = &self.cfg.data;
-        match data.environment {
-            SweepEnvironment::Maze => {
-                d.set_item("environment", "maze")?;
-                d.set_item(
-                    "config",
-                    to_py(py, &maze_data_config(data).map_err(ambient_err)?)?,
-                )?;
-            }
-            SweepEnvironment::Shelf => {
-                d.set_item("environment", "shelf")?;
-                d.set_item(
-                    "config",
-                    to_py(py, &arm_data_config(data).map_err(ambient_err)?)?,
-                )?;
-            }
-        }
+        // `environment` is the sweep file's own word for it (`maze`, `shelf`).
+        let (environment, config) = match data.environment {
+            SweepEnvironment::Maze => (
+                "maze",
+                to_py(py, &maze_data_config(data).map_err(ambient_err)?)?,
+            ),
+            SweepEnvironment::Shelf => (
+                "shelf",
+                to_py(py, &arm_data_config(data).map_err(ambient_err)?)?,
+            ),
+        };
+        d.set_item("environment", environment)?;
+        d.set_item("config", config)?;
         d.set_item("scene", data.scene.clone())?;
         Ok(Some(d.into_any().unbind()))
     }
