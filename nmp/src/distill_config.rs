@@ -62,7 +62,7 @@ pub enum StudentInit {
     /// Every r-th channel of the teacher's EMA weights (r: the teacher's width over the
     /// student's, the same at every level; [`crate::narrow`]). On the arm's quarter-width
     /// 2-call students it kept 4.9 points more success than a fresh start, with plans
-    /// 3.6× rougher (docs/RESULTS.md, "A student a quarter of the teacher's width").
+    /// 3.6× rougher (docs/notebook/distillation.md, "A student a quarter of the teacher's width").
     TeacherChannels,
 }
 

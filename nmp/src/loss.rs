@@ -115,7 +115,7 @@ pub fn acceleration_error(error: &Tensor) -> Tensor {
 /// Restricted to low noise because that is where x̂₀'s jitter is made (the sampler's
 /// last calls and passes at t = 0) and where the target's own second differences are
 /// predictable: at high noise the jitter of a D_q target cannot be told from its x_t,
-/// so there the term mostly adds gradient variance (docs/RESULTS.md, "Training: an
+/// so there the term mostly adds gradient variance (docs/notebook/low-noise-end.md, "Training: an
 /// acceleration term at low noise": on every step, λ = 1 cost the open-loop maze
 /// planners more than half their success). Its cost is elementwise passes over the
 /// batch's errors, small beside the network's. Off by default: on the maze it trades

@@ -56,7 +56,7 @@ pub struct ChunkSpec {
     /// the robot is and how it moved. Off: the chunk holds future positions only, and
     /// its first one is free to jump away from the last observed (measured on the maze,
     /// co-training α = 0.019, x₀-prediction: 4× the squared acceleration at hand-overs
-    /// as inside a chunk, and rollouts 1.4× rougher overall; docs/RESULTS.md).
+    /// as inside a chunk, and rollouts 1.4× rougher overall; docs/notebook/maze-closed-loop-sweeps.md).
     /// Checkpoints written before this field existed were trained with it off.
     pub include_observed: bool,
     /// Control period, s.

@@ -2,7 +2,7 @@
 or checks that they still match it.
 
 usage: python render_docs.py [--check] [DOC.md ...]
-       (default documents: docs/RESULTS.md and docs/BENCHMARKS.md)
+       (default documents: docs/RESULTS.md, docs/BENCHMARKS.md and docs/notebook/*.md)
 
 A table is tied to its JSON by a marker line just above it,
 
@@ -28,7 +28,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import eval_table  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
-DEFAULT_DOCS = [REPO / "docs" / "RESULTS.md", REPO / "docs" / "BENCHMARKS.md"]
+DEFAULT_DOCS = ([REPO / "docs" / "RESULTS.md", REPO / "docs" / "BENCHMARKS.md"]
+                + sorted((REPO / "docs" / "notebook").glob("*.md")))
 MARKER = re.compile(r"^<!-- table: (\S+) -->\s*$")
 
 

@@ -25,9 +25,10 @@ def test_every_tied_table_equals_its_json_rendering():
 def test_a_hand_edited_figure_is_caught_and_rendered_back(tmp_path):
     docs = tmp_path / "docs"
     shutil.copytree(REPO / "docs" / "results", docs / "results")
-    doc = docs / "RESULTS.md"
-    text = (REPO / "docs" / "RESULTS.md").read_text()
-    marker = "<!-- table: results/distill/shelf-ambient-best-of-1.json -->\n"
+    (docs / "notebook").mkdir()
+    doc = docs / "notebook" / "distillation.md"
+    text = (REPO / "docs" / "notebook" / "distillation.md").read_text()
+    marker = "<!-- table: ../results/distill/shelf-ambient-best-of-1.json -->\n"
     assert marker in text
     head, tail = text.split(marker, 1)
     table, rest = tail.split("\n\n", 1)
@@ -35,7 +36,7 @@ def test_a_hand_edited_figure_is_caught_and_rendered_back(tmp_path):
     doc.write_text(head + marker + table.replace("28.8 % [26.0, 31.7]", "38.8 % [26.0, 31.7]", 1) + "\n\n" + rest)
     r = run("--check", doc)
     assert r.returncode == 1, r.stdout
-    assert "RESULTS.md" in r.stdout and "shelf-ambient-best-of-1.json" in r.stdout and "38.8 %" in r.stdout
+    assert "distillation.md" in r.stdout and "shelf-ambient-best-of-1.json" in r.stdout and "38.8 %" in r.stdout
     # A twin .md edited by hand is caught too.
     twin = docs / "results" / "distill" / "shelf-cotrain-best-of-1.md"
     twin.write_text(twin.read_text().replace("|", "| ", 1))

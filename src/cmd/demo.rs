@@ -43,7 +43,7 @@ pub struct DemoArgs {
     #[arg(long, default_value_t = 5000)]
     dq: usize,
     /// Training steps per planner (the shipped maze planner trains 9,000: 58 % best of 1,
-    /// 98.9 % best of 16 on 1,000 queries, docs/RESULTS.md).
+    /// 98.9 % best of 16 on 1,000 queries, docs/notebook/maze-open-loop.md).
     #[arg(long, default_value_t = 2500)]
     steps: usize,
     /// Held-out evaluation queries per planner.

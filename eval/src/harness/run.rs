@@ -517,7 +517,7 @@ mod tests {
         assert!(filter.data.dq.is_empty());
         assert_eq!(ambient.data.dq[0].sigma_tmin, 0.074);
         // The recipes are compared on the same network, budget and optimiser: the
-        // default chosen in docs/RESULTS.md ("Choosing the maze default").
+        // default chosen in docs/notebook/maze-open-loop.md ("Choosing the maze default").
         for other in [&cotrain, &filter] {
             let same = TrainConfig {
                 recipe: ambient.train.recipe,
