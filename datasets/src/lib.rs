@@ -20,6 +20,7 @@
 
 pub mod arm;
 pub mod atomic;
+pub mod builtin;
 pub mod error;
 pub mod generate;
 pub mod loader;
@@ -30,6 +31,7 @@ pub mod psd;
 pub mod shard;
 pub mod slots;
 
+pub use builtin::BuiltInScene;
 pub use error::DatasetError;
 pub use loader::{Bounds, Dataset, DatasetScene, Sample};
 pub use manifest::Manifest;

@@ -130,19 +130,21 @@ pub trait Environment: Send + Sync {
 
 /// The environment of a dataset's scene.
 pub fn environment_of(scene: &DatasetScene) -> Box<dyn Environment> {
+    environment_from(scene.clone())
+}
+
+/// The environment of `scene`: the one place a loaded scene picks its environment.
+pub fn environment_from(scene: DatasetScene) -> Box<dyn Environment> {
     match scene {
-        DatasetScene::Maze(m) => Box::new(MazeEnvironment::new((**m).clone())),
-        DatasetScene::Arm(a) => Box::new(ArmEnvironment::new((**a).clone())),
+        DatasetScene::Maze(m) => Box::new(MazeEnvironment::new(*m)),
+        DatasetScene::Arm(a) => Box::new(ArmEnvironment::new(*a)),
     }
 }
 
 /// The environment of the scene file at `path`: an arm scene when its `format` is
 /// `ambient-scene/arm`, else a maze (whose reader names any problem).
 pub fn load_environment(path: &Path) -> Result<Box<dyn Environment>, ambient_scenes::SceneError> {
-    Ok(match DatasetScene::load_file(path)? {
-        DatasetScene::Maze(m) => Box::new(MazeEnvironment::new(*m)),
-        DatasetScene::Arm(a) => Box::new(ArmEnvironment::new(*a)),
-    })
+    Ok(environment_from(DatasetScene::load_file(path)?))
 }
 
 /// The 2-D maze: exact segment checks against the unpadded walls, uniform queries.

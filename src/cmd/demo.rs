@@ -14,8 +14,7 @@ use ambient_datasets::plot::plot_datasets;
 use ambient_datasets::Dataset;
 
 use ambient_eval::harness::{
-    evaluate_checkpoint, one_line, sweep, DefaultScene, EvalConfig, Grid, RunConfig, SweepConfig,
-    SweepContext,
+    evaluate_checkpoint, one_line, sweep, EvalConfig, Grid, RunConfig, SweepConfig, SweepContext,
 };
 use ambient_viewer::assets::ViewerFiles;
 use ambient_viewer::html::write_html;
@@ -157,7 +156,7 @@ pub fn run(a: DemoArgs) -> Result<()> {
 /// with the shipped arm planner, best of `arm_best_of`, certifies them by the paper's
 /// rule (2 cm), and writes the report and one viewer page per query into `OUT/arm`.
 fn arm_part(a: &DemoArgs, device: tch::Device) -> Result<()> {
-    let env = DefaultScene::for_checkpoint(&a.arm_planner)?.environment();
+    let env = ambient_eval::harness::environment_for(None, &a.arm_planner)?;
     let config = EvalConfig::held_out(
         &*env,
         a.arm_queries,

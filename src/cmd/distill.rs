@@ -5,7 +5,7 @@ use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 
-use ambient_eval::harness::{device, distill_run, DefaultScene, DistillRun};
+use ambient_eval::harness::{device, distill_run, environment_for, DistillRun};
 use ambient_nmp::distill::{DistillConfig, StudentInit};
 use ambient_nmp::trainer::Trainer;
 use ambient_nmp::unet::UnetConfig;
@@ -65,7 +65,7 @@ pub struct DistillArgs {
 }
 
 pub fn run(a: DistillArgs) -> Result<()> {
-    let env = DefaultScene::environment_for(a.scene.as_deref(), &a.teacher)?;
+    let env = environment_for(a.scene.as_deref(), &a.teacher)?;
     let model = match &a.student_down_dims {
         None => None,
         Some(dims) => Some(UnetConfig {

@@ -30,7 +30,6 @@ use std::path::Path;
 
 use ambient_datasets::generate::Runtime;
 use ambient_eval::environment::Environment;
-use ambient_eval::harness::DefaultScene;
 use ambient_nmp::diffusion::Sampler;
 use ambient_planners::bridge::pool::WorkerCommand;
 use ambient_scenes::arm::ArmScene;
@@ -90,7 +89,7 @@ pub fn parse_sampler(text: &str) -> std::result::Result<Sampler, String> {
 
 /// The evaluation scene: `--scene`, else the default scene for the checkpoint's dof.
 pub fn environment(scene: Option<&Path>, ckpt: &Path) -> Result<Box<dyn Environment>> {
-    Ok(DefaultScene::environment_for(scene, ckpt)?)
+    Ok(ambient_eval::harness::environment_for(scene, ckpt)?)
 }
 
 /// `scene`, or the shipped default shelf.

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use ambient_datasets::atomic::write_atomic;
-use ambient_datasets::Dataset;
+use ambient_datasets::{BuiltInScene, Dataset};
 use ambient_nmp::diffusion::Sampler;
 use ambient_nmp::policy::{pad_rollouts, resample, ChunkSpec, Policy};
 use ambient_nmp::trainer::{CheckpointMeta, Trainer};
@@ -208,53 +208,32 @@ pub fn checked_meta(ckpt: &Path, env: &dyn Environment) -> Result<CheckpointMeta
     Ok(meta)
 }
 
-/// The built-in scene a checkpoint's planner runs in when no scene is named: the shelf
-/// for a 7-DoF planner, else the paper's maze.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DefaultScene {
-    Maze,
-    Shelf,
+/// The built-in scene the planner in `ckpt` runs in when no scene is named
+/// ([`BuiltInScene::for_dof`] of its checkpoint); a folder without a checkpoint gives
+/// the maze (evaluating it then names the missing file).
+///
+/// ```
+/// use ambient_datasets::BuiltInScene;
+/// use ambient_eval::harness::evaluate::built_in_scene_for;
+/// let none = std::path::Path::new("no/such/checkpoint");
+/// assert_eq!(built_in_scene_for(none).unwrap(), BuiltInScene::Maze);
+/// ```
+pub fn built_in_scene_for(ckpt: &Path) -> Result<BuiltInScene> {
+    if !Trainer::locate(ckpt).join("checkpoint.json").exists() {
+        return Ok(BuiltInScene::Maze);
+    }
+    Ok(BuiltInScene::for_dof(Trainer::read_meta(ckpt)?.dof))
 }
 
-impl DefaultScene {
-    /// For the checkpoint in `ckpt`; a folder without one gives the maze (evaluating
-    /// it then names the missing file).
-    ///
-    /// ```
-    /// use ambient_eval::harness::evaluate::DefaultScene;
-    /// let none = std::path::Path::new("no/such/checkpoint");
-    /// assert_eq!(DefaultScene::for_checkpoint(none).unwrap(), DefaultScene::Maze);
-    /// ```
-    pub fn for_checkpoint(ckpt: &Path) -> Result<Self> {
-        if !Trainer::locate(ckpt).join("checkpoint.json").exists() {
-            return Ok(Self::Maze);
-        }
-        Ok(match Trainer::read_meta(ckpt)?.dof {
-            7 => Self::Shelf,
-            _ => Self::Maze,
-        })
-    }
-
-    /// The environment of the scene file `scene`, or else the built-in scene of the
-    /// checkpoint in `ckpt` ([`DefaultScene::for_checkpoint`]).
-    pub fn environment_for(scene: Option<&Path>, ckpt: &Path) -> Result<Box<dyn Environment>> {
-        match scene {
-            Some(path) => Ok(crate::environment::load_environment(path)
-                .map_err(|e| HarnessError::Invalid(e.to_string()))?),
-            None => Ok(Self::for_checkpoint(ckpt)?.environment()),
-        }
-    }
-
-    /// The scene as an evaluation environment.
-    pub fn environment(self) -> Box<dyn Environment> {
-        match self {
-            Self::Maze => Box::new(crate::environment::MazeEnvironment::new(
-                ambient_scenes::Maze::default_maze(),
-            )),
-            Self::Shelf => Box::new(crate::environment::ArmEnvironment::new(
-                ambient_scenes::arm::ArmScene::default_shelf(),
-            )),
-        }
+/// The environment of the scene file `scene`, or else the built-in scene of the
+/// checkpoint in `ckpt` ([`built_in_scene_for`]).
+pub fn environment_for(scene: Option<&Path>, ckpt: &Path) -> Result<Box<dyn Environment>> {
+    match scene {
+        Some(path) => Ok(crate::environment::load_environment(path)
+            .map_err(|e| HarnessError::Invalid(e.to_string()))?),
+        None => Ok(crate::environment::environment_from(
+            built_in_scene_for(ckpt)?.scene(),
+        )),
     }
 }
 

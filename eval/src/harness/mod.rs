@@ -68,8 +68,8 @@ pub use distill::{distill_run, DistillRun};
 pub use error::{HarnessError, Result};
 pub use evaluate::PlanningTime;
 pub use evaluate::{
-    checked_meta, eval_queries, evaluate_checkpoint, evaluate_dataset, one_line, write_report,
-    DefaultScene, EvalConfig, EvalReport, SceneRef,
+    built_in_scene_for, checked_meta, environment_for, eval_queries, evaluate_checkpoint,
+    evaluate_dataset, one_line, write_report, EvalConfig, EvalReport, SceneRef,
 };
 pub use grid::{
     best_runs, pick_best, runs, same_step_runs, Method, RunResult, RunSpec, SnapshotScore,
@@ -79,9 +79,7 @@ pub use run::{
     device, snapshot_dir, snapshots, train_run, train_runs_together, DataConfig, DqEntry, RunConfig,
 };
 pub use sweep::{sweep, SweepContext};
-pub use sweep_config::{
-    Grid, SnapshotSelection, SweepConfig, SweepData, SweepEnvironment, SweepEval,
-};
+pub use sweep_config::{Grid, SnapshotSelection, SweepConfig, SweepData, SweepEval};
 pub use sweep_data::{arm_data_config, generate_data, maze_data_config};
 
 /// A progress bar of `len` steps in `template` (hidden when stderr is not a terminal).

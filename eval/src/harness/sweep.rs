@@ -24,9 +24,7 @@ pub use super::grid::{
 use super::report::write_reports;
 use super::run::{snapshot_dir, snapshots, train_run, train_runs_together, RunConfig};
 use super::sweep_config::validate;
-pub use super::sweep_config::{
-    Grid, SnapshotSelection, SweepConfig, SweepData, SweepEnvironment, SweepEval,
-};
+pub use super::sweep_config::{Grid, SnapshotSelection, SweepConfig, SweepData, SweepEval};
 pub use super::sweep_data::{arm_data_config, generate_data, maze_data_config};
 use crate::environment::{environment_of, Environment};
 
@@ -582,7 +580,7 @@ mod tests {
             wide
         );
         assert_eq!(wide_best.eval, best.eval);
-        assert_eq!(n1.data.environment, SweepEnvironment::Shelf);
+        assert_eq!(n1.data.environment, ambient_datasets::BuiltInScene::Shelf);
         assert_eq!((n1.train.model.dof, n1.train.policy), (7, Policy::FullPlan));
         assert!(n1.grid.cotrain_alpha.contains(&0.091));
         assert!(n1.grid.ambient_sigma_tmin.contains(&0.025));

@@ -5,6 +5,7 @@
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+use ambient_datasets::BuiltInScene;
 use ambient_nmp::classifier::ClassifierConfig;
 use ambient_nmp::diffusion::Sampler;
 use ambient_nmp::policy::{ChunkSpec, Policy};
@@ -24,7 +25,7 @@ pub struct SweepData {
     /// Which environment to generate for: `maze` (GCS D_p, RRT D_q) or `shelf` (the
     /// arm: trajectory-optimised D_p, RRTConnect D_q). Ignored with `dir` (the datasets
     /// say which scene they are on).
-    pub environment: SweepEnvironment,
+    pub environment: BuiltInScene,
     /// Scene file for generation (default: the paper's maze, or the built-in shelf).
     pub scene: Option<PathBuf>,
     /// D_p plans to generate.
@@ -45,7 +46,7 @@ impl Default for SweepData {
     fn default() -> Self {
         Self {
             dir: None,
-            environment: SweepEnvironment::Maze,
+            environment: BuiltInScene::Maze,
             scene: None,
             dp: 50,
             dq: 5000,
@@ -54,16 +55,6 @@ impl Default for SweepData {
             seed: 0,
         }
     }
-}
-
-/// The environment a sweep generates its datasets for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SweepEnvironment {
-    /// The 2-D maze (`ambient generate maze`).
-    Maze,
-    /// The 7-DoF arm in the shelf scene (`ambient generate shelf`).
-    Shelf,
 }
 
 /// How every run is evaluated.

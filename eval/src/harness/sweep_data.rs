@@ -8,7 +8,8 @@ use ambient_datasets::generate::{GenerationReport, MazeDatasetsConfig, Runtime};
 use ambient_datasets::pair::PairConfig;
 
 use super::error::{HarnessError, Result};
-use super::sweep_config::{SweepData, SweepEnvironment};
+use super::sweep_config::SweepData;
+use ambient_datasets::BuiltInScene;
 
 /// The generation config of environment `C` that a sweep's `[data]` asks for.
 pub fn data_config<C: PairConfig>(data: &SweepData) -> Result<C> {
@@ -42,8 +43,8 @@ pub fn generate_data(data: &SweepData, out: &Path, rt: &Runtime) -> Result<()> {
     }
     // The one place a sweep's environment picks its generation config.
     let report = match data.environment {
-        SweepEnvironment::Maze => generate::<MazeDatasetsConfig>(data, out, rt)?,
-        SweepEnvironment::Shelf => generate::<ArmDatasetsConfig>(data, out, rt)?,
+        BuiltInScene::Maze => generate::<MazeDatasetsConfig>(data, out, rt)?,
+        BuiltInScene::Shelf => generate::<ArmDatasetsConfig>(data, out, rt)?,
     };
     tracing::info!(
         "datasets in {}: D_p in {:.0} s, D_q in {:.0} s",

@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use ambient_eval::best_of_n::{best_of_groups, pick_best};
 use ambient_eval::environment::{EnvQuery, Environment};
-use ambient_eval::harness::{checked_meta, DefaultScene};
+use ambient_eval::harness::{checked_meta, environment_for};
 use ambient_eval::Smoothness;
 use ambient_nmp::policy::Policy;
 use ambient_nmp::trainer::Trainer;
@@ -247,7 +247,7 @@ pub fn run(config: &BestOfConfig) -> Result<BestOfReport, LabError> {
             "--queries and --n must be at least 1".into(),
         ));
     }
-    let env = DefaultScene::environment_for(config.scene.as_deref(), first)?;
+    let env = environment_for(config.scene.as_deref(), first)?;
     let mut planners = Vec::new();
     for ckpt in &config.checkpoints {
         checked_meta(ckpt, env.as_ref())?;

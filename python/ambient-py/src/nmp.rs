@@ -8,8 +8,9 @@ use std::sync::Mutex;
 use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 
+use ambient_datasets::BuiltInScene;
 use ambient_eval::best_of_n::pick_best;
-use ambient_eval::harness::{checked_meta, DefaultScene};
+use ambient_eval::harness::{built_in_scene_for, checked_meta};
 use ambient_eval::{Smoothness, TimedSmoothness};
 use ambient_nmp::policy::{pad_rollouts, Policy};
 use ambient_nmp::trainer::Trainer;
@@ -66,11 +67,11 @@ impl DiffusionPlanner {
                 // A folder without a checkpoint gives the maze; checked_meta then names
                 // the missing file.
                 let module = py.import("ambient._ambient")?;
-                match DefaultScene::for_checkpoint(&checkpoint).map_err(ambient_err)? {
-                    DefaultScene::Shelf => {
+                match built_in_scene_for(&checkpoint).map_err(ambient_err)? {
+                    BuiltInScene::Shelf => {
                         module.getattr("ArmScene")?.call_method0("default_shelf")?
                     }
-                    DefaultScene::Maze => module.getattr("Maze")?.call_method0("default")?,
+                    BuiltInScene::Maze => module.getattr("Maze")?.call_method0("default")?,
                 }
                 .unbind()
             }

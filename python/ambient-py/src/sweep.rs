@@ -7,9 +7,9 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use ambient_datasets::BuiltInScene;
 use ambient_eval::harness::{
     arm_data_config, maze_data_config, read_config, runs, sweep, SweepConfig, SweepContext,
-    SweepEnvironment,
 };
 
 use crate::convert::{ambient_err, to_py, value_err};
@@ -85,18 +85,11 @@ impl Sweep {
         }
         let d = PyDict::new(py);
         let data = &self.cfg.data;
-        // `environment` is the sweep file's own word for it (`maze`, `shelf`).
-        let (environment, config) = match data.environment {
-            SweepEnvironment::Maze => (
-                "maze",
-                to_py(py, &maze_data_config(data).map_err(ambient_err)?)?,
-            ),
-            SweepEnvironment::Shelf => (
-                "shelf",
-                to_py(py, &arm_data_config(data).map_err(ambient_err)?)?,
-            ),
+        let config = match data.environment {
+            BuiltInScene::Maze => to_py(py, &maze_data_config(data).map_err(ambient_err)?)?,
+            BuiltInScene::Shelf => to_py(py, &arm_data_config(data).map_err(ambient_err)?)?,
         };
-        d.set_item("environment", environment)?;
+        d.set_item("environment", data.environment.name())?;
         d.set_item("config", config)?;
         d.set_item("scene", data.scene.clone())?;
         Ok(Some(d.into_any().unbind()))
