@@ -624,29 +624,3 @@ pub fn generate_arm_datasets(
 ) -> Result<GenerationReport, DatasetError> {
     generate_pair(out, rt, |which| arm_job(scene, cfg, rt, which))
 }
-
-impl crate::pair::PairConfig for ArmDatasetsConfig {
-    fn set_size(&mut self, dp: usize, dq: usize, seed: u64, horizon: Option<usize>) {
-        (self.dp.count, self.dq.count, self.common.seed) = (dp, dq, seed);
-        if let Some(h) = horizon {
-            self.common.horizon = h;
-        }
-    }
-    fn set_dq_planner(&mut self, name: &str) -> Result<(), String> {
-        self.dq.plan.planner =
-            ArmPlannerKind::parse(name).ok_or("expected native-rrt-connect or ompl-rrt-connect")?;
-        Ok(())
-    }
-    fn generate(
-        &self,
-        out: &Path,
-        scene: Option<&Path>,
-        rt: &Runtime,
-    ) -> Result<GenerationReport, DatasetError> {
-        let scene = match scene {
-            Some(p) => ArmScene::load(p)?,
-            None => ArmScene::default_shelf(),
-        };
-        generate_arm_datasets(out, &scene, self, rt)
-    }
-}

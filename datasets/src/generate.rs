@@ -649,29 +649,3 @@ pub(crate) fn generate_pair<'a>(
         dq_seconds: t1.elapsed().as_secs_f64(),
     })
 }
-
-impl crate::pair::PairConfig for MazeDatasetsConfig {
-    fn set_size(&mut self, dp: usize, dq: usize, seed: u64, horizon: Option<usize>) {
-        (self.dp.count, self.dq.count, self.common.seed) = (dp, dq, seed);
-        if let Some(h) = horizon {
-            self.common.horizon = h;
-        }
-    }
-    fn set_dq_planner(&mut self, name: &str) -> Result<(), String> {
-        self.dq.planner = DqPlanner::parse(name)
-            .ok_or("expected ompl-rrt, native-rrt, ompl-rrt-connect or native-rrt-connect")?;
-        Ok(())
-    }
-    fn generate(
-        &self,
-        out: &Path,
-        scene: Option<&Path>,
-        rt: &Runtime,
-    ) -> Result<GenerationReport, DatasetError> {
-        let maze = match scene {
-            Some(p) => Maze::load(p)?,
-            None => Maze::default_maze(),
-        };
-        generate_maze_datasets(out, &maze, self, rt)
-    }
-}

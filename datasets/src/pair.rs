@@ -8,9 +8,15 @@
 
 use std::path::Path;
 
+use ambient_planners::arm_plan::ArmPlannerKind;
+use ambient_scenes::arm::ArmScene;
+use ambient_scenes::Maze;
 use serde::Serialize;
 
-use crate::generate::{GenerationReport, Runtime};
+use crate::arm::{generate_arm_datasets, ArmDatasetsConfig};
+use crate::generate::{
+    generate_maze_datasets, DqPlanner, GenerationReport, MazeDatasetsConfig, Runtime,
+};
 use crate::DatasetError;
 
 /// A paired D_p/D_q generation config of one environment.
@@ -39,4 +45,56 @@ pub trait PairConfig: Default + Serialize {
         scene: Option<&Path>,
         rt: &Runtime,
     ) -> Result<GenerationReport, DatasetError>;
+}
+
+impl PairConfig for MazeDatasetsConfig {
+    fn set_size(&mut self, dp: usize, dq: usize, seed: u64, horizon: Option<usize>) {
+        (self.dp.count, self.dq.count, self.common.seed) = (dp, dq, seed);
+        if let Some(h) = horizon {
+            self.common.horizon = h;
+        }
+    }
+    fn set_dq_planner(&mut self, name: &str) -> Result<(), String> {
+        self.dq.planner = DqPlanner::parse(name)
+            .ok_or("expected ompl-rrt, native-rrt, ompl-rrt-connect or native-rrt-connect")?;
+        Ok(())
+    }
+    fn generate(
+        &self,
+        out: &Path,
+        scene: Option<&Path>,
+        rt: &Runtime,
+    ) -> Result<GenerationReport, DatasetError> {
+        let maze = match scene {
+            Some(p) => Maze::load(p)?,
+            None => Maze::default_maze(),
+        };
+        generate_maze_datasets(out, &maze, self, rt)
+    }
+}
+
+impl PairConfig for ArmDatasetsConfig {
+    fn set_size(&mut self, dp: usize, dq: usize, seed: u64, horizon: Option<usize>) {
+        (self.dp.count, self.dq.count, self.common.seed) = (dp, dq, seed);
+        if let Some(h) = horizon {
+            self.common.horizon = h;
+        }
+    }
+    fn set_dq_planner(&mut self, name: &str) -> Result<(), String> {
+        self.dq.plan.planner =
+            ArmPlannerKind::parse(name).ok_or("expected native-rrt-connect or ompl-rrt-connect")?;
+        Ok(())
+    }
+    fn generate(
+        &self,
+        out: &Path,
+        scene: Option<&Path>,
+        rt: &Runtime,
+    ) -> Result<GenerationReport, DatasetError> {
+        let scene = match scene {
+            Some(p) => ArmScene::load(p)?,
+            None => ArmScene::default_shelf(),
+        };
+        generate_arm_datasets(out, &scene, self, rt)
+    }
 }
