@@ -90,7 +90,7 @@ impl TargetReport {
     }
 }
 
-/// Every target's figures (the JSON of docs/results/fuzz-*.json).
+/// Every target's figures (the JSON of `docs/results/fuzz-1m.json`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FuzzReport {
     pub inputs_per_target: usize,

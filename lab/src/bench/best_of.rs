@@ -73,7 +73,7 @@ pub struct BestOfFigures {
     pub selected_successes: usize,
 }
 
-/// The benchmark's JSON (docs/results/bench-best-of-*.json).
+/// The benchmark's JSON (as in `docs/results/distill/bench-best-of*.json`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BestOfReport {
     pub scene: String,

@@ -51,7 +51,7 @@ pub struct RrtRow {
     pub mean_checks: f64,
 }
 
-/// The benchmark's figures (the JSON of docs/results/rrt-*.json).
+/// The benchmark's figures (the JSON of `docs/bench-rrt.json`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RrtReport {
     pub command: String,
