@@ -33,7 +33,8 @@ pub use error::LabError;
 use std::path::Path;
 
 /// Writes `value` as pretty JSON (with a final newline) to `path`, creating its folder;
-/// the file is written to a temporary name and renamed, so a reader never sees half.
+/// the file is written to a temporary name and renamed
+/// ([`ambient_scenes::arm::files::write_json_atomic`]), so a reader never sees half.
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), LabError> {
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|source| LabError::Io {
@@ -41,11 +42,7 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), Lab
             source,
         })?;
     }
-    let text = serde_json::to_string_pretty(value)? + "\n";
-    ambient_datasets::atomic::write_atomic(path, text.as_bytes()).map_err(|source| LabError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    Ok(ambient_scenes::arm::files::write_json_atomic(path, value)?)
 }
 
 /// This process's command line, recorded in reports so each figure names its command.

@@ -133,11 +133,6 @@ pub struct RrtBenchArgs {
     out: Option<PathBuf>,
 }
 
-/// A progress bar of `len` steps that the library ticks.
-fn bar(len: u64) -> indicatif::ProgressBar {
-    indicatif::ProgressBar::new(len)
-}
-
 fn arm_collision(a: ArmCollisionBenchArgs) -> Result<()> {
     use ambient_scenes::arm::mbm::{load_problems, CylinderModel};
     let model = CylinderModel::parse(&a.cylinders).expect("clap checks the value");
@@ -286,7 +281,7 @@ fn rrt(a: RrtBenchArgs) -> Result<()> {
         resolution: a.resolution,
         seed: a.seed,
     };
-    let progress = bar(4 * a.queries);
+    let progress = indicatif::ProgressBar::new(4 * a.queries);
     let report = rrt::run(&config, &mut || progress.inc(1))?;
     progress.finish_and_clear();
     print!("{}", report.markdown());

@@ -14,7 +14,6 @@ use ambient_eval::harness::{
 use ambient_eval::SuccessCriteria;
 use ambient_nmp::diffusion::Sampler;
 use ambient_nmp::policy::ChunkSpec;
-use ambient_scenes::arm::ArmScene;
 
 #[derive(Args)]
 pub struct EvalArgs {
@@ -109,10 +108,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             let names: Vec<&str> = ClassicalPlanner::ALL.iter().map(|p| p.name()).collect();
             bail!("--planner {name:?}: expected one of {}", names.join(", "));
         };
-        let scene = match &a.scene {
-            Some(p) => ArmScene::load(p)?,
-            None => ArmScene::default_shelf(),
-        };
+        let scene = super::load_arm_scene(a.scene.as_deref())?;
         let env = ArmEnvironment::new(scene);
         let data: ArmDatasetsConfig = match &a.planner_config {
             Some(p) => super::read_config(p)?,

@@ -10,7 +10,6 @@ use ambient_datasets::generate::{
     generate_maze_datasets, DqPlanner, GenerationReport, MazeDatasetsConfig,
 };
 use ambient_planners::arm_plan::ArmPlannerKind;
-use ambient_scenes::arm::ArmScene;
 
 #[derive(Subcommand)]
 pub enum GenerateCommand {
@@ -115,10 +114,7 @@ fn print_report(report: &GenerationReport, out: &std::path::Path) {
 
 pub fn generate_shelf(a: &ShelfGenArgs) -> Result<()> {
     let cfg = resolve_shelf_config(a)?;
-    let scene = match &a.scene {
-        Some(p) => ArmScene::load(p)?,
-        None => ArmScene::default_shelf(),
-    };
+    let scene = super::load_arm_scene(a.scene.as_deref())?;
     let rt = super::runtime(a.workers)?;
     let t0 = std::time::Instant::now();
     let report = generate_arm_datasets(&a.out, &scene, &cfg, &rt)?;
