@@ -437,6 +437,46 @@ fn eval_checks_its_checkpoint_and_scores_datasets() {
         &[args.as_slice(), &["--diffusion-sampler", "ddim:0"]].concat(),
         &["ddim:0", "whole number"],
     );
+    // Plans projected onto a cubic B-spline of 8 control points: SciPy's constrained
+    // least squares of the same raw plans (the run above without the flag), the ends
+    // kept exactly, every plan smoother; recorded in the report.
+    let spline_out = tmp.path().join("eval-spline");
+    let mut args = vec!["eval", "--checkpoint", s(&ckpt), "--scene", s(&scene)];
+    args.extend(["--queries", "3"]);
+    run_ok(
+        &[
+            args.as_slice(),
+            &["--spline-control-points", "8", "--out", s(&spline_out)],
+        ]
+        .concat(),
+    );
+    assert_eq!(
+        json(&spline_out.join("eval.json"))["config"]["spline_control_points"],
+        8
+    );
+    let script =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("python/ambient_ref/spline_projection.py");
+    let sp = python_json(&[
+        script.as_os_str(),
+        eval_out.as_os_str(),
+        spline_out.as_os_str(),
+        OsStr::new("8"),
+    ]);
+    assert_eq!(sp["plans"], 3);
+    assert!(sp["max_difference"].as_f64().unwrap() < 1e-4, "{sp}");
+    assert!(sp["max_end_displacement"].as_f64().unwrap() < 1e-5, "{sp}");
+    assert!(
+        sp["smoothness_projected"].as_f64().unwrap() < sp["smoothness_raw"].as_f64().unwrap(),
+        "{sp}"
+    );
+    run_err(
+        &[args.as_slice(), &["--spline-control-points", "3"]].concat(),
+        &["control_points = 3", "at least 4"],
+    );
+    run_err(
+        &[args.as_slice(), &["--spline-control-points", "65"]].concat(),
+        &["control_points = 65", "64 waypoints"],
+    );
     // A checkpoint for another dof is refused.
     let meta_path = ckpt.join("checkpoint.json");
     let mut meta = json(&meta_path);

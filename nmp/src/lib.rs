@@ -26,6 +26,7 @@ pub mod policy;
 pub mod recipe;
 pub mod sampler;
 pub mod schedule;
+pub mod spline_projection;
 pub mod tensor_file;
 pub mod timesteps;
 pub mod train;

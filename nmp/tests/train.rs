@@ -336,3 +336,68 @@ fn the_acceleration_term_is_checked_trained_with_and_recorded() {
     let back = Trainer::resume(dir.path(), sources(64), Device::Cpu).unwrap();
     assert_eq!(back.config, weighted_config);
 }
+
+#[test]
+fn the_spline_projection_is_checked_applied_when_sampling_and_recorded() {
+    use ambient_nmp::policy::{ChunkSpec, Policy};
+    use ambient_nmp::spline_projection::SplineProjection;
+    let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
+    let with = |k| TrainConfig {
+        spline_projection: Some(SplineProjection { control_points: k }),
+        ..config(2)
+    };
+    let e = Trainer::new(with(3), sources(64), Device::Cpu)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("spline_projection.control_points = 3"), "{e}");
+    let chunked = TrainConfig {
+        policy: Policy::Chunk(ChunkSpec {
+            action_steps: 8,
+            execute_steps: 4,
+            ..ChunkSpec::default()
+        }),
+        ..with(6)
+    };
+    let e = Trainer::new(chunked, sources(64), Device::Cpu)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("spline_projection") && e.contains("chunk policy"),
+        "{e}"
+    );
+    // The same network and seed: projected plans are the raw plans projected.
+    let mut t = Trainer::new(config(2), sources(64), Device::Cpu).unwrap();
+    t.train_step();
+    let (starts, goals) = ([0.1f32, 0.2, 0.7, 0.3], [0.9f32, 0.8, 0.2, 0.6]);
+    let raw = t.sample(&starts, &goals, 2, 7).unwrap();
+    let e = t.set_spline_projection(17).unwrap_err().to_string();
+    assert!(
+        e.contains("control_points = 17") && e.contains("16 waypoints"),
+        "{e}"
+    );
+    t.set_spline_projection(6).unwrap();
+    let projected = t.sample(&starts, &goals, 2, 7).unwrap();
+    let p = SplineProjection { control_points: 6 }.matrix(H).unwrap();
+    let raw = Vec::<f32>::try_from(raw.flatten(0, -1)).unwrap();
+    let got = Vec::<f32>::try_from(projected.flatten(0, -1)).unwrap();
+    for (r, g) in raw.chunks(H * 2).zip(got.chunks(H * 2)) {
+        let r: Vec<f64> = r.iter().map(|&v| v as f64).collect();
+        let want = ambient_nmp::spline_projection::project_plan(&p, &r, 2);
+        for (a, b) in want.iter().zip(g) {
+            assert!((a - *b as f64).abs() < 1e-5, "{a} vs {b}");
+        }
+    }
+    // Recorded in the checkpoint only when on.
+    let dir = tempfile::tempdir().unwrap();
+    t.save(dir.path(), serde_json::json!({ "test": true }))
+        .unwrap();
+    let back = Trainer::resume(dir.path(), sources(64), Device::Cpu).unwrap();
+    assert_eq!(
+        back.config.spline_projection,
+        Some(SplineProjection { control_points: 6 })
+    );
+    let text = serde_json::to_string(&config(2)).unwrap();
+    assert!(!text.contains("spline_projection"), "{text}");
+}

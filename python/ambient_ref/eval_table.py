@@ -35,22 +35,32 @@ def sampler_text(s):
     return ",".join(parts)
 
 
+def sampler_cell(row):
+    """The sampler, and the B-spline its plans were projected onto if any."""
+    k = row.get("spline_control_points") or 0
+    return f"`{row['sampler']}`" + (f" + B-spline K = {k}" if k else "")
+
+
 def figures(name, folder):
     with open(os.path.join(folder, "eval.json")) as f:
         report = json.load(f)
     m = report["metrics"]
     config = report["config"]
     # The sampler the evaluation overrode, else the checkpoint's own.
-    sampler = config.get("diffusion_sampler")
-    if sampler is None:
-        with open(os.path.join(report["path"], "checkpoint.json")) as f:
-            sampler = json.load(f)["config"]["sampler"]
+    with open(os.path.join(report["path"], "checkpoint.json")) as f:
+        own = json.load(f)["config"]
+    sampler = config.get("diffusion_sampler") or own["sampler"]
+    # Likewise the B-spline projection of the sampled plans (0 or absent: none).
+    spline = config.get("spline_control_points")
+    if spline is None:
+        spline = (own.get("spline_projection") or {}).get("control_points", 0)
     return {
         "name": name,
         "folder": folder,
         "checkpoint": report["path"],
         "checkpoint_step": report.get("checkpoint_step"),
         "sampler": sampler_text(sampler),
+        "spline_control_points": spline,
         "best_of": config["best_of"],
         "seed": config["seed"],
         "queries": m["count"],
@@ -89,7 +99,7 @@ def markdown(table):
                 if "wilcoxon_p" in sm
                 else f"{sm.get('a_smoother', 0)} of {sm['queries']}"
             )
-        lines.append(f"| {r['name']} | `{r['sampler']}` | {cell} | {smooth} | {a} | {b} |")
+        lines.append(f"| {r['name']} | {sampler_cell(r)} | {cell} | {smooth} | {a} | {b} |")
     return "\n".join(lines) + "\n"
 
 

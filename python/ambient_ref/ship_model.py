@@ -1,14 +1,19 @@
 """Copies a trained checkpoint into models/ as a shipped planner and prints its table row.
 
-usage: python ship_model.py CHECKPOINT_DIR models/NAME [--sampler JSON]
+usage: python ship_model.py CHECKPOINT_DIR models/NAME [--sampler JSON] [--spline-control-points K]
 
 A shipped planner is what sampling needs: checkpoint.json and ema.safetensors (the EMA
 weights; no training weights or optimiser state). `--sampler` replaces the recorded
 sampler (a sampling setting, not a training one), e.g.
 '{"kind": "ddim", "steps": 5, "grid": "karras", "final_passes": 5}'; the replaced one is
-kept under provenance.shipped.original_sampler. The folder is written as a whole
-(NAME.tmp, then renamed). Prints the step, the SHA-256 of ema.safetensors and the scene
-hash, the columns of models/README.md that tests/models.rs checks.
+kept under provenance.shipped.original_sampler. `--spline-control-points K` sets the
+projection of the sampled plans onto a cubic B-spline of K control points (0: none;
+`ambient eval --spline-control-points`), the replaced setting kept under
+provenance.shipped.original_spline_projection. CHECKPOINT_DIR may be models/NAME itself
+(a shipped planner re-shipped with other sampling settings; its provenance is kept). The
+folder is written as a whole (NAME.tmp, then renamed). Prints the step, the SHA-256 of
+ema.safetensors and the scene hash, the columns of models/README.md that tests/models.rs
+checks.
 """
 
 import hashlib
@@ -19,17 +24,31 @@ import sys
 
 
 def main(argv):
-    if len(argv) not in (2, 4) or (len(argv) == 4 and argv[2] != "--sampler"):
-        sys.exit(__doc__)
-    src, dst = argv[0], argv[1]
+    import argparse
+    parser = argparse.ArgumentParser(usage=__doc__)
+    parser.add_argument("src")
+    parser.add_argument("dst")
+    parser.add_argument("--sampler")
+    parser.add_argument("--spline-control-points", type=int)
+    a = parser.parse_args(argv)
+    src, dst = a.src, a.dst
     meta_path = os.path.join(src, "checkpoint.json")
     with open(meta_path) as f:
         meta = json.load(f)
-    shipped = {"from": os.path.normpath(src)}
-    if len(argv) == 4:
-        sampler = json.loads(argv[3])
-        shipped["original_sampler"] = meta["config"]["sampler"]
-        meta["config"]["sampler"] = sampler
+    same = os.path.abspath(src) == os.path.abspath(dst)
+    shipped = meta["provenance"].get("shipped", {}) if same else {"from": os.path.normpath(src)}
+    if a.sampler is not None:
+        shipped.setdefault("original_sampler", meta["config"]["sampler"])
+        meta["config"]["sampler"] = json.loads(a.sampler)
+    if a.spline_control_points is not None:
+        k = a.spline_control_points
+        if k != 0 and k < 4:
+            sys.exit(f"--spline-control-points {k}: a cubic B-spline needs at least 4 (0: none)")
+        shipped.setdefault("original_spline_projection", meta["config"].get("spline_projection"))
+        if k:
+            meta["config"]["spline_projection"] = {"control_points": k}
+        else:
+            meta["config"].pop("spline_projection", None)
     meta["provenance"]["shipped"] = shipped
     tmp = dst.rstrip("/") + ".tmp"
     shutil.rmtree(tmp, ignore_errors=True)

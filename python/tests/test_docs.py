@@ -6,6 +6,8 @@ import shutil
 import subprocess
 import sys
 
+import pytest
+
 from conftest import REPO
 
 SCRIPT = REPO / "python" / "ambient_ref" / "render_docs.py"
@@ -88,3 +90,28 @@ def test_a_paired_probe_renders_one_row_per_step_and_the_data_row():
         assert cells[3].startswith(f"{s['roughness']['a_lower']} of {n} ")
         assert cells[5].startswith(f"{s['x0_mse']['a_lower']} of {n} ")
     assert f"{data['data_roughness']:.3g}" in table[-1] and data["a"] in table[-1]
+
+
+def test_several_runs_render_as_median_and_range_and_filters_select_rows():
+    import json
+    sys.path.insert(0, str(SCRIPT.parent))
+    import doc_tables
+    results = REPO / "docs" / "results"
+    runs = [results / f"mbm-native-seed7-halton-epyc-avx512-2026-12-25-{i}.json" for i in range(1, 6)]
+    sources = [doc_tables.Source(str(p), json.loads(p.read_text())) for p in runs]
+    table = doc_tables.render(sources).splitlines()
+    cage = next(r for r in table if "| cage |" in r)
+    medians = sorted(s.data["vamp"]["scenarios"]["cage"]["plan_us"]["median"] for s in sources)
+    want = f"{medians[2]:.1f} ({medians[0]:.1f}–{medians[-1]:.1f})"
+    assert f"| {want} |" in cage, cage
+    assert "| 5 |" in cage  # the runs column
+    # Two runs give a plain range, one run a single figure.
+    two = doc_tables.render(sources[:2]).splitlines()
+    assert "–" in next(r for r in two if "| cage |" in r)
+    # key=value keeps the rows of a JSON list that match, and naming none is an error.
+    members = json.loads((results / "bench-members.json").read_text())
+    src = [doc_tables.Source("bench-members.json", members)]
+    rows = doc_tables.render(src, {"horizon": "161"}).splitlines()[2:]
+    assert len(rows) == sum(1 for r in members if r["horizon"] == 161)
+    with pytest.raises(doc_tables.RenderError, match="no row has"):
+        doc_tables.render(src, {"horizon": "7"})

@@ -44,6 +44,26 @@ def test_a_sampler_override_plans_as_the_cli_with_the_same_sampler(cli, checkpoi
         ambient.DiffusionPlanner(checkpoint, sampler="ddim:10,grid=cosine")
 
 
+def test_a_spline_projection_is_scipys_least_squares_spline_of_the_raw_plans(checkpoint):
+    import sys
+    from conftest import REPO
+    sys.path.insert(0, str(REPO / "python" / "ambient_ref"))
+    from spline_projection import project
+
+    raw = ambient.DiffusionPlanner(checkpoint, spline_control_points=0)
+    smooth = ambient.DiffusionPlanner(checkpoint, spline_control_points=6)
+    assert raw.spline_control_points == 0 and smooth.spline_control_points == 6
+    start, goal = [0.5, 0.5], [4.5, 4.5]
+    a = raw.plan(start, goal, n=3, seed=4).astype(np.float64)
+    b = smooth.plan(start, goal, n=3, seed=4).astype(np.float64)
+    for p, q in zip(a, b):
+        np.testing.assert_allclose(q, project(p, 6), atol=1e-5)
+        np.testing.assert_array_equal(q[[0, -1]], p[[0, -1]].astype(np.float32))
+        assert ambient.smoothness(q) < ambient.smoothness(p)
+    with pytest.raises(ValueError, match="control_points = 3: a cubic B-spline needs at least 4"):
+        ambient.DiffusionPlanner(checkpoint, spline_control_points=3)
+
+
 def test_planner_errors(checkpoint, tmp_path):
     planner = ambient.DiffusionPlanner(checkpoint)
     with pytest.raises(ValueError, match="goal = .* inside a wall"):

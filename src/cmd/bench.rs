@@ -112,6 +112,9 @@ pub struct NearestBenchArgs {
     /// Queries per tree size.
     #[arg(long, default_value_t = 20_000)]
     queries: usize,
+    /// Write the figures as JSON here.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -212,6 +215,9 @@ fn nearest(a: NearestBenchArgs) -> Result<()> {
         ..Default::default()
     });
     print!("{}", report.markdown());
+    if let Some(out) = &a.out {
+        ambient_lab::write_json(out, &report)?;
+    }
     Ok(())
 }
 

@@ -80,6 +80,11 @@ pub struct EvalArgs {
     /// checkpoint's `low_pass_time_constant`.
     #[arg(long, value_name = "SECONDS", conflicts_with = "dataset")]
     low_pass_tau: Option<f64>,
+    /// Project each sampled full plan onto the cubic B-spline with K control points and
+    /// the same ends, least squares (0: plans as sampled); default: the checkpoint's
+    /// `spline_projection`.
+    #[arg(long, value_name = "K", conflicts_with = "dataset")]
+    spline_control_points: Option<usize>,
     /// With --dataset: measure smoothness on the plans resampled at the default chunk
     /// policy's control period, in real time, as a closed-loop evaluation reports it.
     #[arg(long, requires = "dataset")]
@@ -147,6 +152,7 @@ pub fn run(a: EvalArgs) -> Result<()> {
             inpaint_endpoints: a.inpaint_endpoints,
             diffusion_sampler: a.diffusion_sampler,
             low_pass_time_constant: a.low_pass_tau,
+            spline_control_points: a.spline_control_points,
             check_all_candidates: !a.pick_only,
             ..EvalConfig::held_out(env.as_ref(), a.queries, a.best_of, a.seed, criteria)
         };

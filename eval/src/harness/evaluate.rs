@@ -112,6 +112,10 @@ pub struct EvalConfig {
     /// Overrides a chunk policy's `low_pass_time_constant` (s) when set.
     #[serde(default)]
     pub low_pass_time_constant: Option<f64>,
+    /// Overrides a full-plan checkpoint's `spline_projection` when set: `K` control
+    /// points of the cubic B-spline each sampled plan is projected onto, 0 for none.
+    #[serde(default)]
+    pub spline_control_points: Option<usize>,
     pub criteria: SuccessCriteria,
     /// Fully check every candidate of best-of-N (`true`, the default: every candidate's
     /// figures are reported), or only those that can still win (`false`: the same pick,
@@ -145,6 +149,7 @@ impl EvalConfig {
             inpaint_endpoints: None,
             diffusion_sampler: None,
             low_pass_time_constant: None,
+            spline_control_points: None,
             criteria,
             check_all_candidates: true,
         }
@@ -271,6 +276,11 @@ pub fn evaluate_checkpoint(
         spec.low_pass_time_constant = tau;
         spec.check()
             .map_err(|e| HarnessError::Invalid(format!("--low-pass-tau: {e}")))?;
+    }
+    if let Some(k) = config.spline_control_points {
+        planner
+            .set_spline_projection(k)
+            .map_err(|e| HarnessError::Invalid(format!("--spline-control-points {k}: {e}")))?;
     }
     let queries = eval_queries(env, config)?;
     let (n, dof) = (config.best_of, env.dof());
@@ -596,6 +606,7 @@ pub fn evaluate_dataset(
             inpaint_endpoints: None,
             diffusion_sampler: None,
             low_pass_time_constant: None,
+            spline_control_points: None,
             criteria,
             check_all_candidates: true,
         },

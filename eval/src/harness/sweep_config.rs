@@ -9,6 +9,7 @@ use ambient_datasets::BuiltInScene;
 use ambient_nmp::classifier::ClassifierConfig;
 use ambient_nmp::diffusion::Sampler;
 use ambient_nmp::policy::{ChunkSpec, Policy};
+use ambient_nmp::spline_projection::SplineProjection;
 use ambient_nmp::trainer::TrainConfig;
 
 use super::error::{bail, HarnessError, Result};
@@ -82,6 +83,9 @@ pub struct SweepEval {
     /// Overrides a chunk policy's `low_pass_time_constant`, s: its executed positions
     /// pass through a first-order low-pass filter, as the paper's robot's do.
     pub low_pass_time_constant: Option<f64>,
+    /// Overrides every full-plan run's `spline_projection`: `K` control points of the
+    /// cubic B-spline each sampled plan is projected onto, 0 for none.
+    pub spline_control_points: Option<usize>,
     /// `false`: fully check only the best-of-N candidates that can still win (the same
     /// pick from a fraction of the checking; the candidates' own figures are then not
     /// reported). `true` (the default): check every candidate.
@@ -108,6 +112,7 @@ impl SweepEval {
         EvalConfig {
             diffusion_sampler: self.diffusion_sampler,
             low_pass_time_constant: self.low_pass_time_constant,
+            spline_control_points: self.spline_control_points,
             check_all_candidates: self.check_all_candidates,
             ..EvalConfig::held_out(env, queries, self.best_of, seed, criteria)
         }
@@ -125,6 +130,7 @@ impl Default for SweepEval {
             label: None,
             diffusion_sampler: None,
             low_pass_time_constant: None,
+            spline_control_points: None,
             check_all_candidates: true,
         }
     }
@@ -251,6 +257,16 @@ pub(crate) fn validate(cfg: &SweepConfig) -> Result<()> {
         }
         .check()
         .map_err(|e| HarnessError::Invalid(format!("eval.low_pass_time_constant = {tau}: {e}")))?;
+    }
+    if let Some(k) = cfg.eval.spline_control_points.filter(|&k| k > 0) {
+        if matches!(cfg.train.policy, Policy::Chunk(_)) {
+            bail!(
+                "eval.spline_control_points = {k}: projects full plans, but train.policy is a chunk policy (its executed positions take eval.low_pass_time_constant)"
+            );
+        }
+        SplineProjection { control_points: k }
+            .check(usize::MAX)
+            .map_err(|e| HarnessError::Invalid(format!("eval.spline_{e}")))?;
     }
     if let Some(sel) = cfg.eval.select_snapshot {
         if cfg.snapshot_every == 0 {

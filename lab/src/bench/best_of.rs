@@ -218,7 +218,14 @@ fn figures(ckpt: &Path, planner: &Trainer, n: usize, rows: &[Row]) -> BestOfFigu
     let p95 = sorted[((sorted.len() as f64 * 0.95).ceil() as usize).clamp(1, sorted.len()) - 1];
     BestOfFigures {
         checkpoint: ckpt.to_path_buf(),
-        sampler: planner.config.sampler.label(planner.config.diffusion_steps),
+        sampler: match planner.config.spline_projection {
+            Some(p) => format!(
+                "{} + B-spline K={}",
+                planner.config.sampler.label(planner.config.diffusion_steps),
+                p.control_points
+            ),
+            None => planner.config.sampler.label(planner.config.diffusion_steps),
+        },
         calls: planner.config.sampler.calls(planner.config.diffusion_steps),
         n,
         queries: rows.len(),

@@ -7,6 +7,7 @@ use tch::{Device, Kind, Tensor};
 use super::{TrainError, Trainer};
 use crate::diffusion::{Known, Sampler};
 use crate::policy::Policy;
+use crate::spline_projection::SplineProjection;
 
 /// Which of a run's two sets of weights [`Trainer::sample_conditioned`] uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -109,6 +110,30 @@ impl Trainer {
         Ok(paths)
     }
 
+    /// Projects the plans [`Trainer::sample`] returns onto a cubic B-spline of
+    /// `control_points` control points ([`SplineProjection`]), or not at all for 0: the
+    /// override `ambient eval --spline-control-points` and the Python planner apply.
+    /// Errors for a chunk policy (its executed positions take the low-pass filter) and
+    /// for more control points than the horizon holds.
+    pub fn set_spline_projection(&mut self, control_points: usize) -> Result<(), TrainError> {
+        if control_points == 0 {
+            self.config.spline_projection = None;
+            return Ok(());
+        }
+        if matches!(self.config.policy, Policy::Chunk(_)) {
+            return Err(TrainError::Data(format!(
+                "spline_projection.control_points = {control_points}: projects full plans, but \
+                 this planner is a chunk policy (its executed positions take the low-pass filter)"
+            )));
+        }
+        let projection = SplineProjection { control_points };
+        projection
+            .check(self.horizon)
+            .map_err(|e| TrainError::Data(format!("spline_projection.{e}")))?;
+        self.config.spline_projection = Some(projection);
+        Ok(())
+    }
+
     /// Checks the queries given to [`Trainer::sample`] and [`Trainer::rollout`]:
     /// `starts` and `goals` the same length, a whole number (≥ 1) of queries of the
     /// planner's dof, every value finite, and `n ≥ 1` plans each. Returns the number
@@ -151,7 +176,8 @@ impl Trainer {
     }
 
     /// Samples `n` plans per query with the EMA weights: `starts`/`goals` are `[Q, dof]`
-    /// in data units; returns `[Q, n, H, dof]` in data units. For full-plan policies
+    /// in data units; returns `[Q, n, H, dof]` in data units, each plan projected onto a
+    /// B-spline when the config's `spline_projection` asks for it. For full-plan policies
     /// (a chunk policy's plans come from [`Trainer::rollout`]). Bad queries are an
     /// error ([`Trainer::check_queries`]).
     pub fn sample(
@@ -180,10 +206,13 @@ impl Trainer {
             self.device,
         );
         let x0 = self.sample_conditioned(&cond, x_t, self.config.sampler, Weights::Ema);
-        let plans = x0.permute([0, 2, 1]);
-        Ok(self
-            .normalizer
-            .denormalize(&plans)
+        let mut plans = self.normalizer.denormalize(&x0.permute([0, 2, 1]));
+        if let Some(projection) = &self.config.spline_projection {
+            plans = projection
+                .apply(&plans)
+                .map_err(|e| TrainError::Data(format!("spline_projection.{e}")))?;
+        }
+        Ok(plans
             .reshape([q, n as i64, self.horizon as i64, d])
             .contiguous())
     }

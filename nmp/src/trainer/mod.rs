@@ -17,6 +17,7 @@ use crate::loss::{buffered_t_min, AccelerationTerm, LossKind};
 use crate::policy::{resample, ChunkBank, Policy};
 use crate::recipe::{BatchSampler, Recipe, RecipeError, Source, StepAnnotation};
 use crate::schedule::NoiseSchedule;
+use crate::spline_projection::SplineProjection;
 use crate::timesteps::TimestepDensity;
 use crate::train::{
     draws_for_step, ema_update, make_batch, noised_batch, weighted_batch_loss, AdamW, Normalizer,
@@ -52,6 +53,11 @@ pub struct TrainConfig {
     /// Sampler used by [`Trainer::sample`] and [`Trainer::rollout`] (default:
     /// [`Sampler::default`], 10 network calls).
     pub sampler: Sampler,
+    /// Project each full plan [`Trainer::sample`] returns onto a cubic B-spline with the
+    /// same ends ([`SplineProjection`]). `None` (the default, absent in older checkpoints,
+    /// and not written when off): plans as the sampler leaves them. Sampling only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spline_projection: Option<SplineProjection>,
     /// Pin each sampled plan's first and last waypoints to the query's start and goal
     /// while denoising (inpainting; see [`Diffusion::sample_pinned`]). Off: the
     /// endpoints come from the start/goal condition alone, as in the paper.
@@ -77,6 +83,7 @@ impl Default for TrainConfig {
             clip_sample: true,
             diffusion_steps: 100,
             sampler: Sampler::default(),
+            spline_projection: None,
             inpaint_endpoints: false,
             policy: Policy::FullPlan,
             model: UnetConfig::default(),
@@ -185,6 +192,19 @@ fn check_config(config: &TrainConfig) -> Result<(), TrainError> {
     }
     if let Some(term) = &config.acceleration {
         term.check().map_err(TrainError::Data)?;
+    }
+    if let Some(projection) = &config.spline_projection {
+        // The horizon is checked when sampling; the least a cubic needs, here.
+        projection
+            .check(usize::MAX)
+            .map_err(|e| TrainError::Data(format!("spline_projection.{e}")))?;
+        if matches!(config.policy, Policy::Chunk(_)) {
+            return Err(TrainError::Data(
+                "spline_projection smooths full plans; a chunk policy's executed positions \
+                 go through policy.low_pass_time_constant instead (remove spline_projection)"
+                    .into(),
+            ));
+        }
     }
     if let Policy::Chunk(spec) = &config.policy {
         spec.check().map_err(TrainError::Data)?;

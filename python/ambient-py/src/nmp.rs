@@ -23,7 +23,9 @@ use crate::scenes::SceneArg;
 /// checked in and its best-of-N candidates judged by (default: the built-in maze or
 /// shelf, by the checkpoint's dof); the checkpoint's recorded scene hash must match.
 /// `sampler` overrides the checkpoint's reverse process, in `ambient eval
-/// --diffusion-sampler`'s grammar (for example `"ddim:10,grid=karras"`).
+/// --diffusion-sampler`'s grammar (for example `"ddim:10,grid=karras"`), and
+/// `spline_control_points` its B-spline projection of the plans (`ambient eval
+/// --spline-control-points`: K control points, 0 for plans as sampled).
 ///
 /// >>> planner = ambient.DiffusionPlanner("runs/demo/runs/ambient-sigma-0.074/checkpoint")  # doctest: +SKIP
 /// >>> planner.plan(start, goal, n=4, best_of=16).shape                         # doctest: +SKIP
@@ -46,13 +48,14 @@ fn device(name: &str) -> PyResult<tch::Device> {
 #[pymethods]
 impl DiffusionPlanner {
     #[new]
-    #[pyo3(signature = (checkpoint, device="cpu", scene=None, sampler=None))]
+    #[pyo3(signature = (checkpoint, device="cpu", scene=None, sampler=None, spline_control_points=None))]
     fn new(
         py: Python<'_>,
         checkpoint: PathBuf,
         device: &str,
         scene: Option<Bound<'_, PyAny>>,
         sampler: Option<&str>,
+        spline_control_points: Option<usize>,
     ) -> PyResult<Self> {
         let sampler: Option<ambient_nmp::sampler::Sampler> = sampler
             .map(|text| {
@@ -84,6 +87,11 @@ impl DiffusionPlanner {
         if let Some(s) = sampler {
             trainer.config.sampler = s;
         }
+        if let Some(k) = spline_control_points {
+            trainer
+                .set_spline_projection(k)
+                .map_err(|e| value_err(e.to_string()))?;
+        }
         Ok(Self {
             trainer: Mutex::new(trainer),
             scene,
@@ -110,6 +118,15 @@ impl DiffusionPlanner {
     fn sampler(&self) -> String {
         let t = self.lock();
         t.config.sampler.label(t.config.diffusion_steps)
+    }
+
+    /// Control points of the cubic B-spline plans are projected onto (0: none).
+    #[getter]
+    fn spline_control_points(&self) -> usize {
+        self.lock()
+            .config
+            .spline_projection
+            .map_or(0, |p| p.control_points)
     }
 
     /// The training step of the loaded weights.

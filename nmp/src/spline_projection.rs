@@ -1,0 +1,130 @@
+//! Sampled plans projected onto a clamped cubic B-spline: the least-squares smooth plan
+//! with the same ends.
+//!
+//! A full plan's waypoints `x_0 … x_{H−1}` are read as samples of a curve at
+//! `s_i = i / (H − 1)` and replaced by the clamped uniform cubic B-spline with `K`
+//! control points closest to them in the least-squares sense, its first and last
+//! control points pinned to `x_0` and `x_{H−1}` (so the ends, start and goal under
+//! inpainting, are kept exactly). It is a linear map `P` (H × H), the same for every
+//! plan and joint, applied after sampling; training never sees it.
+//!
+//! Why: the sampled plans' roughness is the waypoint noise the last denoising call
+//! leaves (about 0.01 rad per waypoint on the arm; docs/notebook/low-noise-end.md), a
+//! signal at the highest frequencies the horizon holds, while the plan itself — the
+//! D_p data is a 12-control-point cubic B-spline in the arm's case — lives at the lowest.
+//! `K` sets the cut: fewer control points remove more (and round corners more); the
+//! cost is one H × H matrix product per plan.
+//!
+//! ```
+//! use ambient_nmp::spline_projection::SplineProjection;
+//! let p = SplineProjection { control_points: 8 };
+//! let m = p.matrix(32).unwrap();
+//! // Ends are kept, and a straight line (any affine plan) is reproduced exactly.
+//! let line: Vec<f64> = (0..32).map(|i| 2.0 - 0.1 * i as f64).collect();
+//! let out: Vec<f64> = (0..32).map(|r| (0..32).map(|c| m[r * 32 + c] * line[c]).sum()).collect();
+//! assert!(out.iter().zip(&line).all(|(a, b)| (a - b).abs() < 1e-9));
+//! ```
+
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+use tch::Tensor;
+
+use ambient_planners::trajopt::bspline::BsplineBasis;
+
+/// Order (degree + 1) of the B-spline plans are projected onto: cubic, so the plan's
+/// acceleration is continuous, as the smoothness metric's cubic spline assumes.
+const ORDER: usize = 4;
+
+/// The projection's one setting.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplineProjection {
+    /// Control points `K` of the cubic B-spline (4 ≤ K ≤ H). Fewer: smoother plans that
+    /// follow the sampled path less closely (measured on the arm in
+    /// docs/RESULTS.md, "Plans projected onto a B-spline").
+    pub control_points: usize,
+}
+
+impl SplineProjection {
+    /// Why this projection cannot be built for plans of `horizon` waypoints, if it cannot
+    /// (`control_points = K: …`; callers put their field's path in front).
+    pub fn check(&self, horizon: usize) -> Result<(), String> {
+        let k = self.control_points;
+        if k < ORDER {
+            return Err(format!(
+                "control_points = {k}: a cubic B-spline needs at least {ORDER}"
+            ));
+        }
+        if k > horizon {
+            return Err(format!(
+                "control_points = {k}: more than the plan's {horizon} waypoints"
+            ));
+        }
+        Ok(())
+    }
+
+    /// The projection `P`, row-major `[H, H]`: plan ↦ `P · plan` for each joint.
+    pub fn matrix(&self, horizon: usize) -> Result<Vec<f64>, String> {
+        self.check(horizon)?;
+        let (h, k) = (horizon, self.control_points);
+        let basis = BsplineBasis::new(ORDER, k);
+        // B[i, j]: basis function j at s_i.
+        let mut b = DMatrix::<f64>::zeros(h, k);
+        for i in 0..h {
+            let s = if h == 1 {
+                0.0
+            } else {
+                i as f64 / (h - 1) as f64
+            };
+            let (first, w) = basis.evaluate(s);
+            for (j, v) in w.into_iter().enumerate() {
+                b[(i, first + j)] = v;
+            }
+        }
+        // Ends pinned: c_0 = x_0, c_{K−1} = x_{H−1} (a clamped spline passes through
+        // both), so `E x` is their contribution and the K − 2 interior control points
+        // fit the rest: P = E + B_in (B_inᵀ B_in)⁻¹ B_inᵀ (I − E).
+        let mut e = DMatrix::<f64>::zeros(h, h);
+        e.set_column(0, &b.column(0));
+        e.set_column(h - 1, &b.column(k - 1));
+        let inner = b.columns(1, k - 2).into_owned();
+        let normal = inner.transpose() * &inner;
+        let solve = normal.cholesky().ok_or_else(|| {
+            format!("control_points = {k}: too many for {h} waypoints (singular fit)")
+        })?;
+        let fit = solve.solve(&inner.transpose());
+        let p = &e + &inner * fit * (DMatrix::<f64>::identity(h, h) - &e);
+        Ok((0..h)
+            .flat_map(|r| (0..h).map(move |c| (r, c)))
+            .map(|(r, c)| p[(r, c)])
+            .collect())
+    }
+
+    /// Projects plans `[..., H, dof]` (any float tensor, any device) along `H`.
+    pub fn apply(&self, plans: &Tensor) -> Result<Tensor, String> {
+        let size = plans.size();
+        let h = size[size.len() - 2] as usize;
+        let p = Tensor::from_slice(&self.matrix(h)?)
+            .reshape([h as i64, h as i64])
+            .to_kind(plans.kind())
+            .to_device(plans.device());
+        Ok(p.matmul(plans))
+    }
+}
+
+/// `P · plan` for one row-major plan `[H, dof]` in f64 (the reference the tests use).
+pub fn project_plan(p: &[f64], plan: &[f64], dof: usize) -> Vec<f64> {
+    let h = plan.len() / dof;
+    let mut out = vec![0.0; plan.len()];
+    for r in 0..h {
+        for c in 0..h {
+            let w = p[r * h + c];
+            if w != 0.0 {
+                for j in 0..dof {
+                    out[r * dof + j] += w * plan[c * dof + j];
+                }
+            }
+        }
+    }
+    out
+}
