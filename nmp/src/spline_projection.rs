@@ -10,8 +10,8 @@
 //!
 //! Why: the sampled plans' roughness is the waypoint noise the last denoising call
 //! leaves (about 0.01 rad per waypoint on the arm; docs/notebook/low-noise-end.md), a
-//! signal at the highest frequencies the horizon holds, while the plan itself — the
-//! D_p data is a 12-control-point cubic B-spline in the arm's case — lives at the lowest.
+//! signal at the highest frequencies the horizon holds, while the plan itself — the arm's
+//! D_p is optimised as a 12-control-point cubic B-spline — lives at the lowest.
 //! `K` sets the cut: fewer control points remove more (and round corners more); the
 //! cost is one H × H matrix product per plan.
 //!
@@ -40,8 +40,8 @@ const ORDER: usize = 4;
 #[serde(deny_unknown_fields)]
 pub struct SplineProjection {
     /// Control points `K` of the cubic B-spline (4 ≤ K ≤ H). Fewer: smoother plans that
-    /// follow the sampled path less closely (measured on the arm in
-    /// docs/RESULTS.md, "Plans projected onto a B-spline").
+    /// follow the sampled path less closely (every K measured on the shipped planners in
+    /// docs/notebook/spline-projection.md).
     pub control_points: usize,
 }
 
@@ -70,13 +70,9 @@ impl SplineProjection {
         let basis = BsplineBasis::new(ORDER, k);
         // B[i, j]: basis function j at s_i.
         let mut b = DMatrix::<f64>::zeros(h, k);
+        // h ≥ K ≥ 4 (checked), so the s_i are well defined.
         for i in 0..h {
-            let s = if h == 1 {
-                0.0
-            } else {
-                i as f64 / (h - 1) as f64
-            };
-            let (first, w) = basis.evaluate(s);
+            let (first, w) = basis.evaluate(i as f64 / (h - 1) as f64);
             for (j, v) in w.into_iter().enumerate() {
                 b[(i, first + j)] = v;
             }
@@ -103,7 +99,10 @@ impl SplineProjection {
     /// Projects plans `[..., H, dof]` (any float tensor, any device) along `H`.
     pub fn apply(&self, plans: &Tensor) -> Result<Tensor, String> {
         let size = plans.size();
-        let h = size[size.len() - 2] as usize;
+        let Some(&h) = size.len().checked_sub(2).map(|i| &size[i]) else {
+            return Err(format!("plans of shape {size:?}: expected [..., H, dof]"));
+        };
+        let h = h as usize;
         let p = Tensor::from_slice(&self.matrix(h)?)
             .reshape([h as i64, h as i64])
             .to_kind(plans.kind())
