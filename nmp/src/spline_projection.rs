@@ -89,7 +89,8 @@ impl SplineProjection {
             format!("control_points = {k}: too many for {h} waypoints (singular fit)")
         })?;
         let fit = solve.solve(&inner.transpose());
-        let p = &e + &inner * fit * (DMatrix::<f64>::identity(h, h) - &e);
+        // Associated so that no H × H × H product is formed: (K − 2) × H × H twice.
+        let p = &e + &inner * (fit * (DMatrix::<f64>::identity(h, h) - &e));
         Ok((0..h)
             .flat_map(|r| (0..h).map(move |c| (r, c)))
             .map(|(r, c)| p[(r, c)])

@@ -216,16 +216,13 @@ fn figures(ckpt: &Path, planner: &Trainer, n: usize, rows: &[Row]) -> BestOfFigu
     let mut sorted = total.clone();
     sorted.sort_by(f64::total_cmp);
     let p95 = sorted[((sorted.len() as f64 * 0.95).ceil() as usize).clamp(1, sorted.len()) - 1];
+    let mut sampler = planner.config.sampler.label(planner.config.diffusion_steps);
+    if let Some(p) = planner.config.spline_projection {
+        sampler += &format!(" + B-spline K={}", p.control_points);
+    }
     BestOfFigures {
         checkpoint: ckpt.to_path_buf(),
-        sampler: match planner.config.spline_projection {
-            Some(p) => format!(
-                "{} + B-spline K={}",
-                planner.config.sampler.label(planner.config.diffusion_steps),
-                p.control_points
-            ),
-            None => planner.config.sampler.label(planner.config.diffusion_steps),
-        },
+        sampler,
         calls: planner.config.sampler.calls(planner.config.diffusion_steps),
         n,
         queries: rows.len(),
