@@ -15,15 +15,25 @@
 //! The student keeps the teacher's conditioning, endpoint or observation inpainting,
 //! normaliser and (unless told otherwise) network shape: its checkpoint is an ordinary one (every entry point
 //! plans with it), whose `distillation` field names the teacher and these settings.
+//!
+//! A student may also sample fewer waypoints than its teacher
+//! ([`DistillConfig::student_horizon`]): the teacher's plans, projected onto its cubic
+//! B-spline, are read out at the student's waypoints, the teacher's noise is restricted
+//! to the student's time resolution ([`noise_restriction`]), and the student's own
+//! spline projection reads its plans out at the teacher's length again.
 
 use rand::Rng;
 use std::path::Path;
 use tch::{Device, Kind, Tensor};
 
+use nalgebra::DMatrix;
+
 use crate::diffusion::Sampler;
 pub use crate::distill_config::{DistillConfig, Distillation, StudentInit};
 use crate::loss::second_difference;
 use crate::narrow::narrow_into;
+use crate::policy::Policy;
+use crate::spline_projection::SplineProjection;
 use crate::train::{ema_update, AdamW, OptimConfig};
 use crate::trainer::{TrainError, Trainer, Weights};
 
@@ -87,6 +97,32 @@ impl TeacherPairs {
         })
     }
 
+    /// The pairs a student of `horizon` waypoints learns from: each plan projected by
+    /// `projection` (the teacher's, its control points) and read out at `horizon`
+    /// times, each noise restricted to them by [`noise_restriction`]. Errors when the
+    /// projection cannot be built for these lengths.
+    pub fn resampled(&self, horizon: usize, projection: SplineProjection) -> Result<Self, String> {
+        let h = self.noise.size()[2] as usize;
+        let to_student = SplineProjection {
+            waypoints: Some(horizon),
+            ..projection
+        };
+        let matrix = |m: Vec<f64>| {
+            Tensor::from_slice(&m)
+                .reshape([horizon as i64, h as i64])
+                .to_kind(self.plans.kind())
+                .to_device(self.plans.device())
+                .transpose(0, 1)
+        };
+        let plans = matrix(to_student.matrix(h)?);
+        let noise = matrix(noise_restriction(horizon, h)?);
+        Ok(Self {
+            cond: self.cond.shallow_clone(),
+            noise: self.noise.matmul(&noise),
+            plans: self.plans.matmul(&plans),
+        })
+    }
+
     /// Number of pairs.
     pub fn len(&self) -> usize {
         self.cond.size()[0] as usize
@@ -146,6 +182,52 @@ impl TeacherPairs {
         }
         Ok(pairs)
     }
+}
+
+/// The map `A` (row-major `[h, H]`) from a teacher's starting noise over `H` waypoints
+/// to a student's over `h`: the teacher's noise averaged around each student waypoint's
+/// time (hat functions on the student's equally spaced times, read at the teacher's),
+/// whitened so the rows are orthonormal (`A Aᵀ = I`): white noise of unit variance maps
+/// to white noise of unit variance, the student's prior. What the teacher's plan owes to
+/// noise finer than the student's spacing the student cannot see; it learns the
+/// teacher's average over it. For `h = H`, the identity.
+///
+/// ```
+/// use ambient_nmp::distill::noise_restriction;
+/// let a = noise_restriction(4, 10).unwrap();
+/// for (i, j) in [(0, 0), (1, 1), (0, 1), (2, 3)] {
+///     let dot: f64 = (0..10).map(|c| a[i * 10 + c] * a[j * 10 + c]).sum();
+///     assert!((dot - if i == j { 1.0 } else { 0.0 }).abs() < 1e-9);
+/// }
+/// ```
+pub fn noise_restriction(h: usize, big_h: usize) -> Result<Vec<f64>, String> {
+    if h < 2 || h > big_h {
+        return Err(format!(
+            "student horizon {h}: must be 2 to the teacher's {big_h} waypoints"
+        ));
+    }
+    // L[i, j]: the hat function of student waypoint j at teacher waypoint i's time.
+    let mut l = DMatrix::<f64>::zeros(big_h, h);
+    for i in 0..big_h {
+        let u = i as f64 / (big_h - 1) as f64 * (h - 1) as f64;
+        let j = (u.floor() as usize).min(h - 2);
+        let f = u - j as f64;
+        l[(i, j)] = 1.0 - f;
+        l[(i, j + 1)] = f;
+    }
+    // A = (LᵀL)^(−1/2) Lᵀ: rows spanning the hats, orthonormal.
+    let eig = (l.transpose() * &l).symmetric_eigen();
+    if eig.eigenvalues.iter().any(|&v| v <= 1e-12) {
+        return Err(format!(
+            "student horizon {h}: its waypoints do not all fall between the teacher's {big_h}"
+        ));
+    }
+    let inv_sqrt = DMatrix::from_diagonal(&eig.eigenvalues.map(|v| v.powf(-0.5)));
+    let a = &eig.eigenvectors * inv_sqrt * eig.eigenvectors.transpose() * l.transpose();
+    Ok((0..h)
+        .flat_map(|r| (0..big_h).map(move |c| (r, c)))
+        .map(|(r, c)| a[(r, c)])
+        .collect())
 }
 
 /// A distillation run: the student, its settings and the teacher's pairs.
@@ -223,6 +305,10 @@ impl Distiller {
                 student
             }
         };
+        let pairs = match config.student_horizon {
+            None => pairs,
+            Some(h) => shorten(&mut teacher, h, &pairs)?,
+        };
         teacher.opt = AdamW::new(&teacher.params);
         teacher.step = 0;
         teacher.train_time_s = Some(0.0);
@@ -249,6 +335,24 @@ impl Distiller {
         };
         let mut student = Trainer::load_for_sampling(dir, device)?;
         student.load_training_state(dir, &meta)?;
+        let pairs = match (
+            record.config.student_horizon,
+            student.config.spline_projection,
+        ) {
+            (Some(h), Some(projection)) => pairs
+                .resampled(h, projection)
+                .map_err(|e| TrainError::Data(format!("student_horizon = {h}: {e}")))?,
+            (Some(h), None) => {
+                return Err(TrainError::Checkpoint {
+                    path: dir.join("checkpoint.json"),
+                    message: format!(
+                        "distilled at student_horizon = {h} but records no spline_projection \
+                         to read its plans out at the teacher's length"
+                    ),
+                })
+            }
+            (None, _) => pairs,
+        };
         check_pairs(&student, &pairs)?;
         let optim = record.config.optim(&student.config.optim);
         Ok(Self {
@@ -336,6 +440,42 @@ impl Distiller {
     pub fn into_student(self) -> Trainer {
         self.student
     }
+}
+
+/// Makes `student` (the teacher's network or a fresh one, still at the teacher's
+/// horizon and projection) sample `h` waypoints and read its plans out at the teacher's
+/// length, and returns the teacher's `pairs` as such a student learns them
+/// ([`TeacherPairs::resampled`]).
+fn shorten(
+    student: &mut Trainer,
+    h: usize,
+    pairs: &TeacherPairs,
+) -> Result<TeacherPairs, TrainError> {
+    let bad = |m: String| TrainError::Data(format!("student_horizon = {h}: {m}"));
+    if matches!(student.config.policy, Policy::Chunk(_)) {
+        return Err(bad(
+            "a chunk policy's chunks are executed as sampled; only full-plan students \
+             sample fewer waypoints"
+                .into(),
+        ));
+    }
+    let Some(projection) = student.config.spline_projection else {
+        return Err(bad(
+            "the teacher has no spline_projection: a student of fewer waypoints learns \
+             the teacher's projected plans and reads its own out through the same \
+             projection (ship the teacher with --spline-control-points K first)"
+                .into(),
+        ));
+    };
+    student.config.model.check_horizon(h).map_err(bad)?;
+    projection.check(h).map_err(bad)?;
+    let resampled = pairs.resampled(h, projection).map_err(bad)?;
+    student.config.spline_projection = Some(SplineProjection {
+        waypoints: Some(student.plan_horizon()),
+        ..projection
+    });
+    student.horizon = h;
+    Ok(resampled)
 }
 
 /// Whether `pairs` fit `planner`'s condition and sample shapes.

@@ -50,6 +50,17 @@ pub struct DistillConfig {
     /// How a student with its own `model` starts. Absent in older records: fresh.
     #[serde(default)]
     pub student_init: StudentInit,
+    /// Waypoints the student samples, when fewer than its teacher's: the network's cost
+    /// is about proportional to them. Needs a teacher with a spline projection (its
+    /// plans are then a cubic B-spline of K control points, which K ≤ this many
+    /// waypoints hold exactly): the student learns the teacher's projected plans read
+    /// out at this many times, from the part of the teacher's starting noise at its own
+    /// time resolution ([`crate::distill::noise_restriction`]), and returns plans of the
+    /// teacher's length through the same projection. Must suit the student's network
+    /// (divisible by 2^(levels − 1)). Absent (the default, and older records): the
+    /// teacher's horizon.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub student_horizon: Option<usize>,
 }
 
 /// How a student narrower than its teacher ([`DistillConfig::model`]) starts.
@@ -105,6 +116,7 @@ impl Default for DistillConfig {
             seed: 0,
             model: None,
             student_init: StudentInit::Fresh,
+            student_horizon: None,
         }
     }
 }
@@ -130,6 +142,11 @@ impl DistillConfig {
                  student is the teacher's network and starts from all its weights)"
                     .into(),
             );
+        }
+        if let Some(h) = self.student_horizon.filter(|&h| h < 4) {
+            return Err(format!(
+                "student_horizon = {h}: must be at least 4 (a cubic B-spline's control points)"
+            ));
         }
         if !(self.lr.is_finite() && self.lr > 0.0) {
             return Err(format!("lr = {}: must be > 0", self.lr));

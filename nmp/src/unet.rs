@@ -38,6 +38,27 @@ pub const MAX_LEVELS: usize = 5;
 pub const MAX_KERNEL: i64 = 15;
 
 impl UnetConfig {
+    /// Why this network cannot take plans of `horizon` waypoints, if it cannot: each
+    /// level but the last halves the horizon and the up path doubles it back, so it must
+    /// be divisible by 2^(levels − 1).
+    ///
+    /// ```
+    /// use ambient_nmp::unet::UnetConfig;
+    /// let three = UnetConfig { down_dims: vec![32, 64, 128], ..UnetConfig::default() };
+    /// assert!(three.check_horizon(100).is_ok() && three.check_horizon(16).is_ok());
+    /// assert!(three.check_horizon(18).unwrap_err().contains("divisible by 4"));
+    /// ```
+    pub fn check_horizon(&self, horizon: usize) -> Result<(), String> {
+        let m = 1usize << self.down_dims.len().saturating_sub(1);
+        if horizon == 0 || !horizon.is_multiple_of(m) {
+            return Err(format!(
+                "horizon {horizon}: a U-Net of {} levels needs one divisible by {m}",
+                self.down_dims.len()
+            ));
+        }
+        Ok(())
+    }
+
     /// Why the network cannot be built, naming the field: sizes must be positive and
     /// bounded (a corrupt file must not ask for a network of billions of parameters),
     /// the kernel odd, and the GroupNorm groups must divide every level's channels.

@@ -5,8 +5,11 @@
 
 use ambient_nmp::diffusion::Prediction;
 use ambient_nmp::diffusion::Sampler;
-use ambient_nmp::distill::{DistillConfig, Distillation, Distiller, StudentInit, TeacherPairs};
+use ambient_nmp::distill::{
+    noise_restriction, DistillConfig, Distillation, Distiller, StudentInit, TeacherPairs,
+};
 use ambient_nmp::recipe::{Quality, Source};
+use ambient_nmp::spline_projection::SplineProjection;
 use ambient_nmp::trainer::{TrainConfig, TrainSource, Trainer, Weights};
 use ambient_nmp::unet::UnetConfig;
 use tch::{Device, Kind, Tensor};
@@ -118,6 +121,7 @@ fn a_one_call_student_of_an_exact_teacher_reproduces_its_samples() {
         acceleration_weight: 0.0,
         model: None,
         student_init: StudentInit::Fresh,
+        student_horizon: None,
     };
     let mut d = Distiller::new(planner(0), settings, train, None).expect("distiller");
     let before = student_error(d.student(), &held_out);
@@ -282,4 +286,192 @@ fn a_narrow_student_starts_from_every_other_channel_of_its_teacher() {
         e.to_string().contains("student_init = teacher_channels"),
         "{e}"
     );
+}
+
+/// A full-plan planner of 32 waypoints in the plane, endpoints inpainted, its plans
+/// projected onto a cubic B-spline of 6 control points when `projected`.
+fn spline_teacher(projected: bool) -> Trainer {
+    const H: usize = 32;
+    let plans: Vec<f32> = (0..4)
+        .flat_map(|n| {
+            (0..H).flat_map(move |i| {
+                let s = i as f32 / (H - 1) as f32;
+                [-1.0 + 2.0 * s, (n as f32 - 1.5) / 1.5 * (1.0 - 2.0 * s)]
+            })
+        })
+        .collect();
+    let source = TrainSource {
+        source: Source {
+            name: "lines".into(),
+            len: 4,
+            quality: Quality::P,
+            weight: 1.0,
+            annotation: None,
+        },
+        plans,
+        durations: vec![1.0; 4],
+        horizon: H,
+        dof: 2,
+    };
+    let config = TrainConfig {
+        prediction: Prediction::V,
+        inpaint_endpoints: true,
+        spline_projection: projected.then(|| SplineProjection::new(6)),
+        model: UnetConfig {
+            dof: 2,
+            down_dims: vec![16, 32],
+            step_embed_dim: 16,
+            n_groups: 8,
+            ..UnetConfig::default()
+        },
+        ..TrainConfig::default()
+    };
+    Trainer::new(config, vec![source], Device::Cpu).expect("a valid planner")
+}
+
+#[test]
+fn a_shorter_student_learns_projected_plans_and_returns_its_teachers_length() {
+    let _rng = rng_lock();
+    let (h_teacher, h) = (32_i64, 8_usize);
+    let teacher = spline_teacher(true);
+    let (starts, goals): (Vec<f32>, Vec<f32>) = (
+        (0..32).map(|i| (i as f32 * 0.37).sin()).collect(),
+        (0..32).map(|i| (i as f32 * 0.61).cos()).collect(),
+    );
+    let cond = teacher.query_conditions(&starts, &goals).unwrap();
+    let pairs =
+        TeacherPairs::generate(&teacher, &cond, teacher.config.sampler, 0, 8, &mut |_| {}).unwrap();
+    // What the student learns, read out at the teacher's length again, is the teacher's
+    // plan projected: nothing of the plan is lost but what the projection removes anyway.
+    let short = pairs.resampled(h, SplineProjection::new(6)).unwrap();
+    assert_eq!(short.plans.size(), [16, 2, h as i64]);
+    let back = SplineProjection {
+        waypoints: Some(h_teacher as usize),
+        ..SplineProjection::new(6)
+    };
+    let along = |p: &Tensor| p.transpose(1, 2);
+    let read_out = back.apply(&along(&short.plans)).unwrap();
+    let projected = SplineProjection::new(6)
+        .apply(&along(&pairs.plans))
+        .unwrap();
+    let off = f64::try_from((read_out - projected).abs().max()).unwrap();
+    assert!(
+        off < 1e-4,
+        "read back {off} from the teacher's projected plans"
+    );
+    // The student's noise is the teacher's through the orthonormal restriction.
+    let a = noise_restriction(h, h_teacher as usize).unwrap();
+    let a = Tensor::from_slice(&a)
+        .reshape([h as i64, h_teacher])
+        .to_kind(Kind::Float);
+    let want = pairs.noise.matmul(&a.tr());
+    assert!(f64::try_from((&short.noise - want).abs().max()).unwrap() < 1e-5);
+
+    let record = Distillation {
+        teacher: "spline teacher".into(),
+        teacher_step: 0,
+        teacher_sampler: teacher.config.sampler,
+        config: DistillConfig::default(),
+        conditions: serde_json::json!({ "kind": "fixed" }),
+    };
+    let settings = DistillConfig {
+        steps: 2,
+        batch_size: 4,
+        pairs: 16,
+        student_horizon: Some(h),
+        ..DistillConfig::default()
+    };
+    let record = Distillation {
+        config: settings.clone(),
+        ..record
+    };
+    let mut d = Distiller::new(teacher, settings.clone(), pairs, Some(record)).unwrap();
+    assert!(d.step().is_finite());
+    let s = d.student();
+    assert_eq!((s.horizon, s.plan_horizon()), (h, h_teacher as usize));
+    let plans = s.sample(&starts[..4], &goals[..4], 3, 0).unwrap();
+    assert_eq!(plans.size(), [2, 3, h_teacher, 2]);
+    // Inpainted and pinned: every plan starts and ends on its query.
+    let first = Vec::<f32>::try_from(plans.select(2, 0).flatten(0, -1)).unwrap();
+    let last = Vec::<f32>::try_from(plans.select(2, h_teacher - 1).flatten(0, -1)).unwrap();
+    for (q, i) in (0..2).flat_map(|q| (0..3).map(move |i| (q, i))) {
+        for j in 0..2 {
+            let (f, l) = (first[(q * 3 + i) * 2 + j], last[(q * 3 + i) * 2 + j]);
+            assert!(
+                (f - starts[q * 2 + j]).abs() < 1e-4,
+                "start {f} of query {q}"
+            );
+            assert!((l - goals[q * 2 + j]).abs() < 1e-4, "goal {l} of query {q}");
+        }
+    }
+    // The checkpoint keeps both lengths; a resume resamples the teacher's pairs again.
+    let dir = tempfile::tempdir().unwrap();
+    d.save(&dir.path().join("student"), serde_json::json!({}))
+        .unwrap();
+    let mut loaded = Trainer::load_for_sampling(&dir.path().join("student"), Device::Cpu).unwrap();
+    assert_eq!(
+        (loaded.horizon, loaded.plan_horizon()),
+        (h, h_teacher as usize)
+    );
+    let e = loaded.set_spline_projection(0).unwrap_err().to_string();
+    assert!(e.contains("cannot be turned off"), "{e}");
+    loaded.set_spline_projection(5).unwrap();
+    assert_eq!(loaded.plan_horizon(), h_teacher as usize);
+    let again = TeacherPairs::generate(
+        &spline_teacher(true),
+        &cond,
+        Sampler::default(),
+        0,
+        8,
+        &mut |_| {},
+    )
+    .unwrap();
+    let mut resumed = Distiller::resume(&dir.path().join("student"), again, Device::Cpu).unwrap();
+    assert!(resumed.step().is_finite());
+    assert_eq!(resumed.student().step, 2);
+}
+
+#[test]
+fn a_shorter_student_is_refused_what_it_cannot_be() {
+    let _rng = rng_lock();
+    let cond = Tensor::zeros([8, 4], (Kind::Float, Device::Cpu));
+    let attempt = |projected: bool, h: usize| {
+        let teacher = spline_teacher(projected);
+        let pairs =
+            TeacherPairs::generate(&teacher, &cond, teacher.config.sampler, 0, 8, &mut |_| {})
+                .unwrap();
+        let settings = DistillConfig {
+            steps: 1,
+            batch_size: 4,
+            pairs: 8,
+            student_horizon: Some(h),
+            ..DistillConfig::default()
+        };
+        Distiller::new(teacher, settings, pairs, None)
+            .err()
+            .expect("refused")
+            .to_string()
+    };
+    let e = attempt(false, 8);
+    assert!(
+        e.contains("student_horizon = 8") && e.contains("no spline_projection"),
+        "{e}"
+    );
+    let e = attempt(true, 9);
+    assert!(
+        e.contains("student_horizon = 9") && e.contains("divisible by 2"),
+        "{e}"
+    );
+    let e = attempt(true, 4);
+    assert!(
+        e.contains("control_points = 6") && e.contains("4 waypoints"),
+        "{e}"
+    );
+    let e = DistillConfig {
+        student_horizon: Some(3),
+        ..DistillConfig::default()
+    }
+    .check()
+    .unwrap_err();
+    assert!(e.contains("student_horizon = 3"), "{e}");
 }

@@ -343,7 +343,7 @@ fn the_spline_projection_is_checked_applied_when_sampling_and_recorded() {
     use ambient_nmp::spline_projection::SplineProjection;
     let _turn = TORCH.lock().unwrap_or_else(|e| e.into_inner());
     let with = |k| TrainConfig {
-        spline_projection: Some(SplineProjection { control_points: k }),
+        spline_projection: Some(SplineProjection::new(k)),
         ..config(2)
     };
     let e = Trainer::new(with(3), sources(64), Device::Cpu)
@@ -379,7 +379,7 @@ fn the_spline_projection_is_checked_applied_when_sampling_and_recorded() {
     );
     t.set_spline_projection(6).unwrap();
     let projected = t.sample(&starts, &goals, 2, 7).unwrap();
-    let p = SplineProjection { control_points: 6 }.matrix(H).unwrap();
+    let p = SplineProjection::new(6).matrix(H).unwrap();
     let raw = Vec::<f32>::try_from(raw.flatten(0, -1)).unwrap();
     let got = Vec::<f32>::try_from(projected.flatten(0, -1)).unwrap();
     for (r, g) in raw.chunks(H * 2).zip(got.chunks(H * 2)) {
@@ -396,7 +396,7 @@ fn the_spline_projection_is_checked_applied_when_sampling_and_recorded() {
     let back = Trainer::resume(dir.path(), sources(64), Device::Cpu).unwrap();
     assert_eq!(
         back.config.spline_projection,
-        Some(SplineProjection { control_points: 6 })
+        Some(SplineProjection::new(6))
     );
     let text = serde_json::to_string(&config(2)).unwrap();
     assert!(!text.contains("spline_projection"), "{text}");

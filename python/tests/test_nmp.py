@@ -100,3 +100,34 @@ def test_a_distilled_student_plans_from_python_as_the_cli(cli, checkpoint, tmp_p
     # Its teacher is named in its checkpoint.
     meta = json.loads((out / "checkpoint" / "checkpoint.json").read_text())
     assert meta["distillation"]["teacher"] == str(checkpoint)
+
+
+def test_a_student_of_fewer_waypoints_returns_plans_of_its_teachers_length(cli, checkpoint, tmp_path):
+    # The teacher projects its plans onto a B-spline (a student of fewer waypoints needs
+    # one); the student samples 8 waypoints and reads its plans out at the teacher's 64.
+    teacher = tmp_path / "teacher"
+    import shutil
+    shutil.copytree(checkpoint, teacher)
+    meta = json.loads((teacher / "checkpoint.json").read_text())
+    meta["config"]["spline_projection"] = {"control_points": 4}
+    (teacher / "checkpoint.json").write_text(json.dumps(meta))
+    out = tmp_path / "student"
+    cli("distill", "--teacher", teacher, "--out", out, "--calls", 2, "--pairs", 16,
+        "--steps", 2, "--batch-size", 4, "--student-horizon", 8)
+    record = json.loads((out / "checkpoint" / "checkpoint.json").read_text())
+    assert record["horizon"] == 8 and record["distillation"]["config"]["student_horizon"] == 8
+    assert record["config"]["spline_projection"] == {"control_points": 4, "waypoints": meta["horizon"]}
+    student = ambient.DiffusionPlanner(out / "checkpoint")
+    assert student.horizon == meta["horizon"] and student.spline_control_points == 4
+    ours = student.plan([0.5, 0.5], [4.5, 4.5], n=3, seed=4)
+    assert ours.shape == (3, meta["horizon"], 2)
+    plans = tmp_path / "plans.safetensors"
+    cli("plan", "--checkpoint", out / "checkpoint", "--start", "0.5,0.5", "--goal", "4.5,4.5",
+        "--n", 3, "--seed", 4, "--out", plans)
+    np.testing.assert_array_equal(ours, load_file(plans)["plans"][0])
+    with pytest.raises(ValueError, match="cannot be turned off"):
+        ambient.DiffusionPlanner(out / "checkpoint", spline_control_points=0)
+    # A teacher without a projection is refused, naming the setting.
+    bad = cli("distill", "--teacher", checkpoint, "--out", tmp_path / "bad", "--pairs", 16,
+              "--steps", 1, "--batch-size", 4, "--student-horizon", 8, ok=False)
+    assert bad.returncode != 0 and "student_horizon = 8" in bad.stderr, bad.stderr

@@ -51,6 +51,12 @@ pub struct DistillArgs {
     /// (every r-th channel of the teacher's weights, r its width over the student's).
     #[arg(long, default_value = "fresh", value_parser = clap::builder::PossibleValuesParser::new(StudentInit::NAMES))]
     student_init: String,
+    /// Waypoints the student samples, fewer than the teacher's for speed (the network's
+    /// cost is about proportional to them; for example 16 for the arm's 100). Needs a
+    /// teacher with a spline projection; the student's plans are read out at the
+    /// teacher's length through it. Absent: the teacher's horizon.
+    #[arg(long)]
+    student_horizon: Option<usize>,
     /// Scene file (default: the built-in scene for the teacher's dof).
     #[arg(long)]
     scene: Option<PathBuf>,
@@ -86,6 +92,7 @@ pub fn run(a: DistillArgs) -> Result<()> {
             acceleration_weight: a.acceleration_weight,
             model,
             student_init: a.student_init.parse().map_err(anyhow::Error::msg)?,
+            student_horizon: a.student_horizon,
             ..DistillConfig::default()
         },
         query_seed: a.query_seed,

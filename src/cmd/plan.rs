@@ -83,7 +83,7 @@ pub fn run(a: PlanArgs) -> Result<()> {
             "{}: {} plans of {} waypoints",
             a.out.display(),
             a.n,
-            t.horizon
+            t.plan_horizon()
         );
         vec![("plans", t.sample(&a.start, &a.goal, a.n, a.seed)?)]
     };

@@ -288,7 +288,7 @@ pub fn evaluate_checkpoint(
         Policy::Chunk(spec) => Some(spec),
         Policy::FullPlan => None,
     };
-    let smooth = Smoothness::new(planner.horizon);
+    let smooth = Smoothness::new(planner.plan_horizon());
     let mut timed = TimedSmoothness::default();
     let per_batch = (PLANS_PER_BATCH / n).max(1);
     let bar = super::progress_bar(
@@ -318,7 +318,7 @@ pub fn evaluate_checkpoint(
             None => {
                 let flat =
                     Vec::<f32>::try_from(planner.sample(&starts, &goals, n, seed)?.flatten(0, -1))?;
-                flat.chunks_exact(planner.horizon * dof)
+                flat.chunks_exact(planner.plan_horizon() * dof)
                     .map(<[f32]>::to_vec)
                     .collect()
             }

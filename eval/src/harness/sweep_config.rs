@@ -264,7 +264,7 @@ pub(crate) fn validate(cfg: &SweepConfig) -> Result<()> {
                 "eval.spline_control_points = {k}: projects full plans, but train.policy is a chunk policy (its executed positions take eval.low_pass_time_constant)"
             );
         }
-        SplineProjection { control_points: k }
+        SplineProjection::new(k)
             .check(usize::MAX)
             .map_err(|e| HarnessError::Invalid(format!("eval.spline_{e}")))?;
     }

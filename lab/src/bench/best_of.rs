@@ -137,7 +137,7 @@ fn time_query(
     seed: u64,
 ) -> Result<Row, LabError> {
     let criteria = env.default_criteria();
-    let (dof, h) = (env.dof(), planner.horizon);
+    let (dof, h) = (env.dof(), planner.plan_horizon());
     let smooth = Smoothness::new(h);
     let f = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
     let t0 = Instant::now();

@@ -113,10 +113,24 @@ impl Trainer {
     /// Projects the plans [`Trainer::sample`] returns onto a cubic B-spline of
     /// `control_points` control points ([`SplineProjection`]), or not at all for 0: the
     /// override `ambient eval --spline-control-points` and the Python planner apply.
-    /// Errors for a chunk policy (its executed positions take the low-pass filter) and
-    /// for more control points than the horizon holds.
+    /// A planner that resamples its plans ([`SplineProjection::waypoints`]) keeps doing
+    /// so. Errors for a chunk policy (its executed positions take the low-pass filter),
+    /// for more control points than the horizon holds, and for 0 on a planner that
+    /// resamples (its plans would come back at the sampled length).
     pub fn set_spline_projection(&mut self, control_points: usize) -> Result<(), TrainError> {
+        let waypoints = self
+            .config
+            .spline_projection
+            .and_then(|p| p.waypoints)
+            .filter(|&w| w != self.horizon);
         if control_points == 0 {
+            if let Some(w) = waypoints {
+                return Err(TrainError::Data(format!(
+                    "spline_projection.control_points = 0: this planner samples {} waypoints \
+                     and returns {w} through its projection, which cannot be turned off",
+                    self.horizon
+                )));
+            }
             self.config.spline_projection = None;
             return Ok(());
         }
@@ -126,12 +140,24 @@ impl Trainer {
                  this planner is a chunk policy (its executed positions take the low-pass filter)"
             )));
         }
-        let projection = SplineProjection { control_points };
+        let projection = SplineProjection {
+            control_points,
+            waypoints,
+        };
         projection
             .check(self.horizon)
             .map_err(|e| TrainError::Data(format!("spline_projection.{e}")))?;
         self.config.spline_projection = Some(projection);
         Ok(())
+    }
+
+    /// Waypoints of each plan [`Trainer::sample`] returns: the network's horizon, or
+    /// what the spline projection reads out ([`SplineProjection::waypoints`]).
+    pub fn plan_horizon(&self) -> usize {
+        match &self.config.spline_projection {
+            Some(p) => p.output_waypoints(self.horizon),
+            None => self.horizon,
+        }
     }
 
     /// Checks the queries given to [`Trainer::sample`] and [`Trainer::rollout`]:
@@ -176,8 +202,9 @@ impl Trainer {
     }
 
     /// Samples `n` plans per query with the EMA weights: `starts`/`goals` are `[Q, dof]`
-    /// in data units; returns `[Q, n, H, dof]` in data units, each plan projected onto a
-    /// B-spline when the config's `spline_projection` asks for it. For full-plan policies
+    /// in data units; returns `[Q, n, W, dof]` in data units (W:
+    /// [`Trainer::plan_horizon`]), each plan projected onto a B-spline when the config's
+    /// `spline_projection` asks for it. For full-plan policies
     /// (a chunk policy's plans come from [`Trainer::rollout`]). Bad queries are an
     /// error ([`Trainer::check_queries`]).
     pub fn sample(
@@ -213,7 +240,7 @@ impl Trainer {
                 .map_err(|e| TrainError::Data(format!("spline_projection.{e}")))?;
         }
         Ok(plans
-            .reshape([q, n as i64, self.horizon as i64, d])
+            .reshape([q, n as i64, self.plan_horizon() as i64, d])
             .contiguous())
     }
 

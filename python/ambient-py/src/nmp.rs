@@ -100,10 +100,11 @@ impl DiffusionPlanner {
         })
     }
 
-    /// Waypoints per plan.
+    /// Waypoints per plan (what the network samples, or what its spline projection
+    /// reads out).
     #[getter]
     fn horizon(&self) -> usize {
-        self.lock().horizon
+        self.lock().plan_horizon()
     }
 
     /// Coordinates per waypoint (2 for the maze, 7 for the arm).
@@ -203,14 +204,14 @@ impl DiffusionPlanner {
                         .map_err(|e| e.to_string())?
                         .flatten(0, -1);
                     let flat = Vec::<f32>::try_from(t).map_err(|e| e.to_string())?;
-                    let h = trainer.horizon * dof;
+                    let h = trainer.plan_horizon() * dof;
                     (flat.chunks_exact(h).map(<[f32]>::to_vec).collect(), None)
                 }
             };
             let kept: Vec<Vec<f32>> = if best_of == 1 {
                 plans
             } else {
-                let smooth = Smoothness::new(trainer.horizon);
+                let smooth = Smoothness::new(trainer.plan_horizon());
                 let mut timed = TimedSmoothness::default();
                 // Only the picks are returned, so each query's group is checked only as far
                 // as it takes to prove its pick (the same pick as checking all).
@@ -245,7 +246,7 @@ impl DiffusionPlanner {
             "DiffusionPlanner({:?}, step={}, horizon={}, dof={})",
             self.path.display().to_string(),
             t.step,
-            t.horizon,
+            t.plan_horizon(),
             t.dof
         )
     }
