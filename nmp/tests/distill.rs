@@ -367,13 +367,6 @@ fn a_shorter_student_learns_projected_plans_and_returns_its_teachers_length() {
     let want = pairs.noise.matmul(&a.tr());
     assert!(f64::try_from((&short.noise - want).abs().max()).unwrap() < 1e-5);
 
-    let record = Distillation {
-        teacher: "spline teacher".into(),
-        teacher_step: 0,
-        teacher_sampler: teacher.config.sampler,
-        config: DistillConfig::default(),
-        conditions: serde_json::json!({ "kind": "fixed" }),
-    };
     let settings = DistillConfig {
         steps: 2,
         batch_size: 4,
@@ -382,8 +375,11 @@ fn a_shorter_student_learns_projected_plans_and_returns_its_teachers_length() {
         ..DistillConfig::default()
     };
     let record = Distillation {
+        teacher: "spline teacher".into(),
+        teacher_step: 0,
+        teacher_sampler: teacher.config.sampler,
         config: settings.clone(),
-        ..record
+        conditions: serde_json::json!({ "kind": "fixed" }),
     };
     let mut d = Distiller::new(teacher, settings.clone(), pairs, Some(record)).unwrap();
     assert!(d.step().is_finite());
