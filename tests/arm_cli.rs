@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use ambient_scenes::arm::ArmScene;
 
 fn mbm_problems() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/mbm/panda_mbm.json")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/mbm/panda_mbm.json.gz")
 }
 
 /// A JSON file, plain or gzipped (VAMP's shipped labels).
@@ -191,13 +191,97 @@ fn motionbenchmaker_import_reproduces_vamp_labels() {
 
 /// The first `per` problems of each scenario of the shipped MBM file.
 fn mbm_subset(dir: &std::path::Path, per: usize) -> PathBuf {
-    let mut file = read(&mbm_problems());
-    for (_, list) in file["problems"].as_object_mut().unwrap() {
+    subset_of(&mbm_problems(), dir, per)
+}
+
+/// The first `per` problems of each scenario of the problems file `file`, written in `dir`.
+fn subset_of(file: &Path, dir: &Path, per: usize) -> PathBuf {
+    let mut data = read(file);
+    for (_, list) in data["problems"].as_object_mut().unwrap() {
         list.as_array_mut().unwrap().truncate(per);
     }
-    let path = dir.join("subset.json");
-    std::fs::write(&path, file.to_string()).unwrap();
+    let name = file
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .replace(".gz", "");
+    let path = dir.join(format!("subset-{name}"));
+    std::fs::write(&path, data.to_string()).unwrap();
     path
+}
+
+#[test]
+fn mbm_benchmark_plans_several_problem_files_in_one_run() {
+    // The shipped scenarios beside the three unseen ones: VAMP's times exist for the
+    // first four only, and the comparison says so by covering their problems alone.
+    let dir = tempfile::tempdir().unwrap();
+    let unseen = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes/assets/mbm/panda_mbm_unseen.json.gz");
+    let (a, b) = (mbm_subset(dir.path(), 2), subset_of(&unseen, dir.path(), 2));
+    let out = dir.path().join("both.json");
+    let stdout = run_ok(&[
+        "bench",
+        "mbm",
+        "--problems",
+        s(&a),
+        "--problems",
+        s(&b),
+        "--seed",
+        "7",
+        "--out",
+        s(&out),
+    ])
+    .stdout;
+    let stdout = String::from_utf8_lossy(&stdout);
+    assert!(
+        stdout.contains(&format!("{} + {}", s(&a), s(&b))),
+        "{stdout}"
+    );
+    let r = read(&out);
+    let names: Vec<&str> = r["scenarios"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "bookshelf_small",
+            "bookshelf_tall",
+            "bookshelf_thin",
+            "box",
+            "cage",
+            "table_pick",
+            "table_under_pick"
+        ]
+    );
+    assert_eq!(r["problems"].as_array().unwrap().len(), 14);
+    assert_eq!(r["summary"]["solved"], 14, "{}", r["summary"]);
+    let vamp: Vec<&str> = r["vamp"]["scenarios"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
+    assert_eq!(
+        vamp,
+        ["bookshelf_small", "bookshelf_tall", "cage", "table_pick"]
+    );
+    assert_eq!(r["vamp"]["problems"], 8);
+    run_err(
+        &[
+            "bench",
+            "mbm",
+            "--problems",
+            s(&a),
+            "--problems",
+            s(&dir.path().join("none.json")),
+            "--out",
+            s(&dir.path().join("x.json")),
+        ],
+        &["none.json"],
+    );
 }
 
 #[test]

@@ -183,7 +183,8 @@ fn assert_arm_plan_shape(len: usize, dof: usize) {
 /// certified check's hundreds per segment of a long jump); more samples tighten the bound
 /// for plans that collide between their waypoints, so fewer candidates are certified.
 /// 3 certified the fewest candidates in the least time on the arm sweep's checkpoints
-/// (docs/BENCHMARKS.md, "Best-of-100 latency").
+/// (docs/notebook/benchmark-history.md, "Best-of-100 latency of the arm planner, before
+/// the 16-waypoint students").
 pub const ARM_BOUND_SEGMENT_SAMPLES: usize = 3;
 
 /// How far (m) below the threshold the deepest penetration an interior sample could

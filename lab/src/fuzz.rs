@@ -249,8 +249,8 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
 /// The first `k` problems of each scenario of the shipped MotionBenchMaker file (a
 /// small seed).
 fn mbm_seed(k: usize) -> Result<Vec<u8>> {
-    let mut v: serde_json::Value =
-        serde_json::from_slice(&repo_file("scenes/assets/mbm/panda_mbm.json")?)?;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/assets/mbm/panda_mbm.json.gz");
+    let mut v: serde_json::Value = serde_json::from_str(&ambient_scenes::io::read_text(&path)?)?;
     if let Some(scenarios) = v["problems"].as_object_mut() {
         for (_, list) in scenarios.iter_mut() {
             if let Some(a) = list.as_array_mut() {

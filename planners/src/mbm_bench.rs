@@ -148,7 +148,7 @@ pub enum MbmBenchError {
 /// ```no_run
 /// use ambient_planners::mbm_bench::{run_mbm, MbmBenchConfig};
 /// use ambient_scenes::arm::mbm::{load_problems, CylinderModel};
-/// let problems = load_problems("scenes/assets/mbm/panda_mbm.json".as_ref(), CylinderModel::Vamp)?;
+/// let problems = load_problems("scenes/assets/mbm/panda_mbm.json.gz".as_ref(), CylinderModel::Vamp)?;
 /// let report = run_mbm(&problems, &MbmBenchConfig::default(), |_, _| {})?;
 /// println!("{} / {} solved", report.summary.solved, report.summary.problems);
 /// # Ok::<(), Box<dyn std::error::Error>>(())

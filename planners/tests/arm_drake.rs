@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 fn mbm(model: CylinderModel) -> Vec<ArmScene> {
     let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/assets/mbm/panda_mbm.json");
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/assets/mbm/panda_mbm.json.gz");
     let problems = load_problems(&path, model).unwrap();
     // One problem of each scenario.
     let mut seen = std::collections::BTreeSet::new();

@@ -15,7 +15,7 @@ use std::path::PathBuf;
 
 fn problems() -> Vec<MbmInstance> {
     let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/assets/mbm/panda_mbm.json");
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/assets/mbm/panda_mbm.json.gz");
     load_problems(&path, CylinderModel::Vamp)
         .unwrap()
         .into_iter()

@@ -125,7 +125,7 @@ fn around_a_sphere_the_optimum_is_the_tangent_arc_geodesic() {
 #[test]
 fn mbm_trajectories_pass_an_independent_dense_recheck() {
     let path =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/assets/mbm/panda_mbm.json");
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenes/assets/mbm/panda_mbm.json.gz");
     let problems: Vec<_> = load_problems(&path, CylinderModel::Vamp)
         .unwrap()
         .into_iter()

@@ -250,6 +250,10 @@ def mbm_side_by_side_markdown(sources):
         rows.append([name] + [f"{c['solved']} / {c['problems']}, {micros(c['plan_us']['median'])}"
                               for c in sc]
                     + [f"{sc[-1]['plan_us']['median'] / sc[0]['plan_us']['median']:.1f}×"])
+    summ = [r["summary"] for r in runs]
+    rows.append(["**all**"] + [f"{c['solved']} / {c['problems']}, {micros(c['plan_us']['median'])}"
+                               for c in summ]
+                + [f"{summ[-1]['plan_us']['median'] / summ[0]['plan_us']['median']:.1f}×"])
     return table(["scene"] + [label(r) for r in runs] + [ratio], rows,
                  "l" + "l" * len(runs) + "r")
 

@@ -198,7 +198,7 @@ def test_mbm_scenes_agree_with_vamps_labels(cli, tmp_path):
     from conftest import REPO
 
     assets = REPO / "scenes" / "assets" / "mbm"
-    cli("scene", "mbm", "--problems", assets / "panda_mbm.json", "--cylinders", "vamp", "--out", tmp_path)
+    cli("scene", "mbm", "--problems", assets / "panda_mbm.json.gz", "--cylinders", "vamp", "--out", tmp_path)
     with gzip.open(assets / "panda_mbm_vamp_truth.json.gz", "rt") as f:
         truth = json.load(f)["problems"]
     checked = 0

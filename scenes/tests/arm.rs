@@ -621,7 +621,7 @@ fn culled_signed_distance_equals_the_full_clearance_minimum_bit_for_bit() {
     // configurations in the joint limits, and near-contact ones between them.
     let mut scenes = vec![ArmScene::default_shelf().checker().clone()];
     let problems = ambient_scenes::arm::mbm::load_problems(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mbm/panda_mbm.json"),
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mbm/panda_mbm.json.gz"),
         CylinderModel::Vamp,
     )
     .unwrap();

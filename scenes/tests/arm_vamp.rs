@@ -31,7 +31,7 @@ fn labels_agree_with_vamp_on_motionbenchmaker() {
         &ambient_scenes::io::read_text(&assets().join("panda_mbm_vamp_truth.json.gz")).unwrap(),
     )
     .unwrap();
-    let problems = load_problems(&assets().join("panda_mbm.json"), CylinderModel::Vamp).unwrap();
+    let problems = load_problems(&assets().join("panda_mbm.json.gz"), CylinderModel::Vamp).unwrap();
     let (mut total, mut agree, mut far) = (0usize, 0usize, Vec::new());
     let mut batch_mismatch = 0usize;
     let mut scenes = 0;

@@ -37,7 +37,7 @@ pub enum BenchCommand {
 #[derive(Args)]
 pub struct ArmCollisionBenchArgs {
     /// MotionBenchMaker problems file.
-    #[arg(long, default_value = "scenes/assets/mbm/panda_mbm.json")]
+    #[arg(long, default_value = "scenes/assets/mbm/panda_mbm.json.gz")]
     problems: PathBuf,
     /// Cylinder model of the scenes.
     #[arg(long, default_value = "vamp", value_parser = ["exact", "capsule", "vamp"])]

@@ -14,9 +14,11 @@ use ambient_scenes::arm::ArmScene;
 
 #[derive(Args)]
 pub struct MbmBenchArgs {
-    /// MotionBenchMaker problems file.
-    #[arg(long, default_value = "scenes/assets/mbm/panda_mbm.json")]
-    problems: PathBuf,
+    /// MotionBenchMaker problems file; repeat it to plan several files' scenarios in one
+    /// run (`scenes/assets/mbm/panda_mbm_unseen.json.gz` beside the default), so their
+    /// ratios share the machine's state.
+    #[arg(long, default_value = "scenes/assets/mbm/panda_mbm.json.gz")]
+    problems: Vec<PathBuf>,
     /// Instead of `--problems`: an arm scene file (`ambient scene shelf --seed N`), one
     /// per `--queries` file, in the same order; each scene is one scenario.
     #[arg(long = "scene", requires = "queries")]
@@ -77,7 +79,11 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
     let planner = ArmPlannerKind::parse(&a.planner).expect("clap checks the value");
     let sampler: StateSampler = a.sampler.parse()?;
     let problems = if a.scenes.is_empty() {
-        load_problems(&a.problems, model)?
+        let mut problems = Vec::new();
+        for file in &a.problems {
+            problems.extend(load_problems(file, model)?);
+        }
+        problems
     } else {
         if a.scenes.len() != a.queries.len() {
             bail!(
@@ -138,7 +144,11 @@ pub fn run(a: MbmBenchArgs) -> Result<()> {
     })?;
     bar.finish_and_clear();
     let source = if a.scenes.is_empty() {
-        a.problems.display().to_string()
+        a.problems
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(" + ")
     } else {
         format!(
             "{} scenes ({} problems)",

@@ -219,6 +219,15 @@ fn figures(ckpt: &Path, planner: &Trainer, n: usize, rows: &[Row]) -> BestOfFigu
     let mut sampler = planner.config.sampler.label(planner.config.diffusion_steps);
     if let Some(p) = planner.config.spline_projection {
         sampler += &format!(" + B-spline K={}", p.control_points);
+        // A student that samples fewer waypoints than it returns says so: its speed
+        // comes from the sampled horizon, not the sampler.
+        if planner.plan_horizon() != planner.horizon {
+            sampler += &format!(
+                ", {} sampled → {} waypoints",
+                planner.horizon,
+                planner.plan_horizon()
+            );
+        }
     }
     BestOfFigures {
         checkpoint: ckpt.to_path_buf(),

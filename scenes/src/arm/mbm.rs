@@ -110,7 +110,7 @@ pub struct MbmInstance {
 ///
 /// ```no_run
 /// use ambient_scenes::arm::mbm::{load_problems, CylinderModel};
-/// let problems = load_problems("panda_mbm.json".as_ref(), CylinderModel::Vamp)?;
+/// let problems = load_problems("panda_mbm.json.gz".as_ref(), CylinderModel::Vamp)?;
 /// println!("{} problems", problems.len());
 /// # Ok::<(), ambient_scenes::SceneError>(())
 /// ```
