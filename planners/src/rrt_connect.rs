@@ -33,8 +33,9 @@ pub struct RrtConnectConfig {
     pub dynamic_domain: Option<DynamicDomain>,
     /// Where the samples the trees grow towards come from. Changes the iterations a
     /// search takes, not their cost: on MotionBenchMaker's cage the plain Halton
-    /// sequence takes ~40 % fewer than uniform draws (docs/notebook/benchmark-history.md, "Why cage was
-    /// slower"), but a fixed sequence gives a failed search nothing new on a retry.
+    /// sequence takes ~40 % fewer than uniform draws (docs/notebook/benchmark-history.md,
+    /// "Why cage was slower"), but a fixed sequence gives a failed search nothing new on
+    /// a retry.
     pub sampler: StateSampler,
 }
 
