@@ -91,7 +91,7 @@ def obstacles(text: str, where: str) -> dict[str, list]:
             raise ConvertError(f"{at}: expected one primitive and one pose, got {len(prims)} and {len(poses)}")
         if "pose" in obj:
             raise ConvertError(f"{at}: an object pose besides the primitive's is not supported")
-        kind, dims = prims[0].get("type"), prims[0].get("dimensions")
+        kind, dims = prims[0].get("type"), prims[0].get("dimensions") or []
         position = [float(v) for v in poses[0]["position"]]
         quat = np.asarray(poses[0]["orientation"], dtype=float)
         if quat.shape != (4,) or not np.all(np.isfinite(quat)) or np.linalg.norm(quat) < 1e-9:
@@ -118,9 +118,11 @@ def query(text: str, where: str) -> tuple[list[float], list[float]]:
     data = yaml.safe_load(text)
     js = _field(data, ["start_state", "joint_state"], where)
     names, positions = js.get("name", []), js.get("position", [])
-    goal_rows = _field(data, ["goal_constraints"], where)[0].get("joint_constraints", [])
-    goal = {row["joint_name"]: float(row["position"]) for row in goal_rows}
+    goals = _field(data, ["goal_constraints"], where)
+    if not goals:
+        raise ConvertError(f"{where}: `goal_constraints` is empty")
     try:
+        goal = {row["joint_name"]: float(row["position"]) for row in goals[0].get("joint_constraints", [])}
         start = [float(positions[names.index(j)]) for j in JOINTS]
         goal_q = [goal[j] for j in JOINTS]
     except (ValueError, KeyError, IndexError) as e:
